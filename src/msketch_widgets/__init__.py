@@ -1,0 +1,35 @@
+"""msketch_widgets: sketch-based parametric modeling of human characters in Jupyter.
+
+The core (prototype, measurement, deformation, fitting) needs only numpy, scipy, pandas and
+trimesh. Widget names are loaded on first use, so ``import msketch_widgets`` stays light and
+works without a browser or Jupyter.
+"""
+from __future__ import annotations
+
+from importlib import import_module
+
+from .core.prototype import (PROTOTYPE_NAMES, Prototype, PrototypeAssetError,
+                             load_prototype)
+
+__version__ = "0.1.0"
+
+# Public name -> module that defines it, imported on first attribute access.
+_LAZY = {
+    "prototype_view": "msketch_widgets.widgets.view3d",
+}
+
+__all__ = ["PROTOTYPE_NAMES", "Prototype", "PrototypeAssetError", "load_prototype",
+           "__version__", *_LAZY]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'msketch_widgets' has no attribute {name!r}")
+    value = getattr(import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -1,0 +1,1 @@
+"""Core library: numpy, scipy, pandas and trimesh only. Never imports widget libraries."""

@@ -1,0 +1,203 @@
+"""The prototype human: an immutable mesh, its parts, UVs, mirror table and rig.
+
+Assets are built once by ``prototype/build.py`` from MakeHuman's CC0 hm08 base mesh and
+committed; loading them is a few ``numpy.load`` calls (no pickles, no network).
+
+Conventions (see DESIGN.md): millimetres, +Y up, +Z front, +X the character's left,
+feet on y = 0, centred on x = 0. Body vertices keep the hm08 numbering (0 … 13379).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import scipy.sparse as sp
+
+from .paths import prototype_dir
+
+PROTOTYPE_NAMES = ("female", "male")
+TOPOLOGY_FILE = "hm08_topology.npz"
+MANIFEST_FILE = "manifest.json"
+PART_NAMES = ("body", "eye_l", "eye_r", "teeth_upper", "teeth_lower", "tongue",
+              "eyelashes_l", "eyelashes_r")
+
+
+class PrototypeAssetError(ValueError):
+    """A prototype asset file is missing, damaged or inconsistent."""
+
+
+@dataclass(frozen=True, eq=False)
+class Prototype:
+    """An immutable rigged human mesh.
+
+    Attributes
+    ----------
+    name : "female" or "male".
+    vertices : (N, 3) float64, mm.
+    faces : (F, 3) int32 triangles of every drawable part (body quads split in two).
+    quads : (Q, 4) int32 quads of the body (hm08 faces).
+    groups : part name -> (n,) int32 vertex indices (``PART_NAMES``).
+    face_groups : part name -> (f,) int32 row indices into ``faces``.
+    uv : (n_uv, 2) float64 texture coordinates in [0, 1].
+    uv_faces : (F, 3) int32 rows of ``uv`` for each corner of ``faces`` (UV seams split
+        corners, not vertices, so the hm08 vertex numbering is kept).
+    mirror : (N,) int32 index of each vertex's mirror twin (itself on the midline).
+    source_index : (N,) int32 vertex index in the hm08 source mesh (identity for the body).
+    joints : DataFrame indexed by joint name, columns parent, x, y, z (mm): the default
+        rig's joint centres (bone heads), from the hm08 joint helper cubes.
+    skin_weights : (N, n_joints) scipy.sparse CSR, rows sum to 1, columns ordered as
+        ``joints.index``.
+    landmarks : DataFrame indexed by landmark name (vertex, side, description, rule), or
+        empty when the landmark table is not built yet.
+    """
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    quads: np.ndarray
+    groups: dict
+    face_groups: dict
+    uv: np.ndarray
+    uv_faces: np.ndarray
+    mirror: np.ndarray
+    source_index: np.ndarray
+    joints: pd.DataFrame
+    skin_weights: sp.csr_matrix
+    landmarks: pd.DataFrame = field(default_factory=pd.DataFrame)
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def body_faces(self) -> np.ndarray:
+        """(2Q, 3) int32 triangles of the body alone."""
+        return self.faces[self.face_groups["body"]]
+
+    @property
+    def stature(self) -> float:
+        """Height of the body's top vertex above the floor (mm)."""
+        return float(self.vertices[self.groups["body"], 1].max())
+
+    def body_trimesh(self, vertices: np.ndarray | None = None):
+        """The body as a ``trimesh.Trimesh`` (unprocessed, hm08 numbering kept)."""
+        import trimesh
+
+        v = self.vertices if vertices is None else vertices
+        n_body = len(self.groups["body"])
+        return trimesh.Trimesh(v[:n_body], self.body_faces, process=False)
+
+    def __repr__(self) -> str:
+        return (f"Prototype({self.name!r}: {self.n_vertices} vertices, {len(self.faces)} "
+                f"triangles, {len(self.joints)} joints, stature {self.stature:.0f} mm)")
+
+
+def _sha256_array(a: np.ndarray) -> str:
+    a = np.ascontiguousarray(a)
+    h = hashlib.sha256(str(a.dtype).encode() + str(a.shape).encode())
+    h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def array_checksums(npz: dict) -> dict:
+    """sha256 of every array in a loaded npz (dtype, shape and bytes)."""
+    return {k: _sha256_array(v) for k, v in sorted(npz.items())}
+
+
+def _read_npz(path: Path) -> dict:
+    if not path.is_file():
+        raise PrototypeAssetError(f"prototype asset missing: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except Exception as exc:  # zipfile.BadZipFile, ValueError, OSError, EOFError …
+        raise PrototypeAssetError(f"prototype asset {path} cannot be read: {exc}") from exc
+
+
+def _verify(path: Path, arrays: dict, manifest: dict) -> None:
+    expected = manifest.get("arrays", {}).get(path.name)
+    if expected is None:
+        raise PrototypeAssetError(f"{path}: not listed in {MANIFEST_FILE}")
+    got = array_checksums(arrays)
+    missing = sorted(set(expected) - set(got))
+    if missing:
+        raise PrototypeAssetError(f"{path}: arrays missing: {', '.join(missing)}")
+    bad = sorted(k for k in expected if got[k] != expected[k])
+    if bad:
+        raise PrototypeAssetError(
+            f"{path}: arrays damaged (checksum differs from {MANIFEST_FILE}): {', '.join(bad)}")
+
+
+def _load_manifest(folder: Path) -> dict:
+    path = folder / MANIFEST_FILE
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise PrototypeAssetError(f"prototype manifest missing: {path}") from None
+    except json.JSONDecodeError as exc:
+        raise PrototypeAssetError(f"prototype manifest {path} is not valid JSON: {exc}") from exc
+
+
+def _load_landmarks(folder: Path, name: str, n_vertices: int) -> pd.DataFrame:
+    path = folder / "landmarks.csv"
+    if not path.is_file():
+        return pd.DataFrame(columns=["vertex", "side", "description", "rule"]).rename_axis("name")
+    table = pd.read_csv(path, keep_default_na=False)
+    column = f"vertex_{name}"
+    if column not in table.columns:
+        raise PrototypeAssetError(f"{path}: no column {column!r}")
+    out = table.set_index("name")[["side", "description", "rule"]].copy()
+    out.insert(0, "vertex", table[column].astype(np.int64).to_numpy())
+    bad = out.index[(out["vertex"] < 0) | (out["vertex"] >= n_vertices)]
+    if len(bad):
+        raise PrototypeAssetError(f"{path}: vertex out of range for landmark {bad[0]!r}")
+    return out
+
+
+def load_prototype(name: str = "female", folder: str | Path | None = None) -> Prototype:
+    """Load a built prototype ("female" default, or "male"), checking its checksums.
+
+    ``folder`` overrides where the assets are read from (default: the package's assets).
+    Raises ``PrototypeAssetError`` naming the file and what is wrong.
+    """
+    if name not in PROTOTYPE_NAMES:
+        raise ValueError(f"unknown prototype {name!r}; choose one of {PROTOTYPE_NAMES}")
+    return _load_cached(name, str(Path(folder) if folder is not None else prototype_dir()))
+
+
+@lru_cache(maxsize=8)
+def _load_cached(name: str, folder_str: str) -> Prototype:
+    folder = Path(folder_str)
+    manifest = _load_manifest(folder)
+    topo_path, shape_path = folder / TOPOLOGY_FILE, folder / f"{name}.npz"
+    topo, shape = _read_npz(topo_path), _read_npz(shape_path)
+    _verify(topo_path, topo, manifest)
+    _verify(shape_path, shape, manifest)
+
+    vertices = shape["vertices"].astype(np.float64)
+    n = len(vertices)
+    faces = topo["faces"]
+    if faces.size and (faces.min() < 0 or faces.max() >= n):
+        raise PrototypeAssetError(f"{topo_path}: face index out of range for {n} vertices")
+    groups = {p: topo[f"group_{p}"] for p in PART_NAMES}
+    face_groups = {p: topo[f"face_group_{p}"] for p in PART_NAMES}
+    joint_names = [str(s) for s in topo["joint_names"]]
+    joints = pd.DataFrame(
+        {"parent": [str(s) for s in topo["joint_parents"]],
+         "x": shape["joints"][:, 0], "y": shape["joints"][:, 1], "z": shape["joints"][:, 2]},
+        index=pd.Index(joint_names, name="name"))
+    weights = sp.csr_matrix(
+        (topo["skin_data"], topo["skin_indices"], topo["skin_indptr"]),
+        shape=(n, len(joint_names)))
+    for a in (vertices, faces, topo["uv"], topo["mirror"]):
+        a.setflags(write=False)
+    return Prototype(
+        name=name, vertices=vertices, faces=faces, quads=topo["quads"], groups=groups,
+        face_groups=face_groups, uv=topo["uv"], uv_faces=topo["uv_faces"],
+        mirror=topo["mirror"], source_index=topo["source_index"], joints=joints,
+        skin_weights=weights, landmarks=_load_landmarks(folder, name, n))

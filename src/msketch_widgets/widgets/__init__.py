@@ -1,0 +1,1 @@
+"""Notebook widgets (pythreejs 3D view, ipycanvas pen layer, report view)."""
