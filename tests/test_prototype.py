@@ -1,0 +1,188 @@
+"""The prototypes, checked the way a modeler checks a base mesh."""
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import msketch_widgets as msk
+from msketch_widgets.core.paths import prototype_dir
+from msketch_widgets.core.prototype import MANIFEST_FILE, PART_NAMES, array_checksums
+
+ROOT = Path(__file__).resolve().parents[1]
+N_BODY = 13380
+
+
+@pytest.fixture(scope="module", params=msk.PROTOTYPE_NAMES)
+def proto(request):
+    return msk.load_prototype(request.param)
+
+
+def test_default_is_female():
+    assert msk.load_prototype().name == "female"
+
+
+def test_unknown_name_is_refused():
+    with pytest.raises(ValueError, match="unknown prototype 'alien'"):
+        msk.load_prototype("alien")
+
+
+def test_body_is_watertight_outward_and_hm08_sized(proto):
+    body = proto.body_trimesh()
+    assert len(body.vertices) == N_BODY
+    assert np.array_equal(proto.groups["body"], np.arange(N_BODY))
+    assert body.is_watertight
+    assert body.is_winding_consistent
+    assert body.volume > 0, "normals point inward"
+    assert body.euler_number == 2
+    assert len(proto.quads) == 13378 and len(proto.body_faces) == 2 * 13378
+
+
+def test_no_degenerate_faces(proto):
+    v, f = proto.vertices, proto.faces
+    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+    assert area.min() > 1e-6
+
+
+def test_parts_cover_all_vertices_and_faces(proto):
+    assert set(proto.groups) == set(PART_NAMES)
+    all_v = np.concatenate([proto.groups[p] for p in PART_NAMES])
+    assert np.array_equal(np.sort(all_v), np.arange(proto.n_vertices))
+    all_f = np.concatenate([proto.face_groups[p] for p in PART_NAMES])
+    assert np.array_equal(np.sort(all_f), np.arange(len(proto.faces)))
+    for part in PART_NAMES:  # each part's faces use only its own vertices
+        used = np.unique(proto.faces[proto.face_groups[part]])
+        assert np.array_equal(used, proto.groups[part]), part
+
+
+def test_mirror_twins_mirror(proto):
+    v, m = proto.vertices, proto.mirror
+    assert np.array_equal(m[m], np.arange(len(m))), "mirror must be an involution"
+    assert np.abs(v[m] * [-1, 1, 1] - v).max() <= 1e-6
+    midline = m == np.arange(len(m))
+    assert np.abs(v[midline, 0]).max() <= 1e-6
+    assert np.array_equal(np.sort(m[proto.groups["eye_l"]]), np.sort(proto.groups["eye_r"]))
+
+
+def test_skin_weights(proto):
+    w = proto.skin_weights
+    assert w.shape == (proto.n_vertices, len(proto.joints))
+    assert w.data.min() >= 0
+    np.testing.assert_allclose(np.asarray(w.sum(axis=1)).ravel(), 1.0, atol=1e-9)
+
+
+def test_rig(proto):
+    j = proto.joints
+    assert list(j.columns) == ["parent", "x", "y", "z"]
+    roots = j.index[j["parent"] == ""]
+    assert list(roots) == ["root"]
+    assert set(j["parent"][j["parent"] != ""]) <= set(j.index)
+    body = proto.vertices[proto.groups["body"]]
+    lo, hi = body.min(axis=0), body.max(axis=0)
+    inside = ((j[["x", "y", "z"]].to_numpy() >= lo - 10) & (j[["x", "y", "z"]].to_numpy() <= hi + 10))
+    assert inside.all(), "joint centres lie within 10 mm of the body's bounding box (the head-top joint sits just above)"
+    # left eye joint on the character's left (+X), at eye height
+    assert j.loc["eye.L", "x"] > 20 and j.loc["eye.R", "x"] < -20
+    eye_l = proto.vertices[proto.groups["eye_l"]].mean(axis=0)
+    np.testing.assert_allclose(j.loc["eye.L", ["x", "y", "z"]].to_numpy(float), eye_l, atol=3.0)
+
+
+def test_units_orientation_and_floor(proto):
+    v = proto.vertices
+    body = v[proto.groups["body"]]
+    assert body[:, 1].min() == 0.0, "feet rest on y = 0"
+    assert abs(body[:, 0].max() + body[:, 0].min()) < 1e-6, "centred on x = 0"
+    eyes = v[np.concatenate([proto.groups["eye_l"], proto.groups["eye_r"]])]
+    head = body[body[:, 1] > eyes[:, 1].min() - 150]
+    # the face looks to +Z: the eyes sit in the front part of the head's bounding box
+    front, back = head[:, 2].max(), head[:, 2].min()
+    assert eyes[:, 2].mean() > back + 0.75 * (front - back)
+    # +X is the character's left
+    assert v[proto.groups["eye_l"], 0].mean() > 0 > v[proto.groups["eye_r"], 0].mean()
+
+
+def test_statures():
+    female, male = msk.load_prototype("female"), msk.load_prototype("male")
+    assert 1550 < female.stature < 1750
+    assert male.stature > female.stature + 50
+
+
+def test_both_share_topology():
+    female, male = msk.load_prototype("female"), msk.load_prototype("male")
+    assert female.faces is male.faces or np.array_equal(female.faces, male.faces)
+    assert np.array_equal(female.mirror, male.mirror)
+    assert not np.allclose(female.vertices, male.vertices)
+
+
+def test_uv(proto):
+    assert proto.uv_faces.shape == proto.faces.shape
+    assert proto.uv_faces.min() >= 0 and proto.uv_faces.max() < len(proto.uv)
+    assert 0 <= proto.uv.min() and proto.uv.max() <= 1
+
+
+def test_load_is_fast():
+    t0 = time.perf_counter()
+    msk.core.prototype._load_cached.__wrapped__("male", str(prototype_dir()))
+    # a loose bound on a shared machine; the benchmark script reports the real figure
+    assert time.perf_counter() - t0 < 2.0
+
+
+def _copy_assets(tmp_path):
+    folder = tmp_path / "assets"
+    shutil.copytree(prototype_dir(), folder)
+    return folder
+
+
+def test_damaged_array_is_refused(tmp_path):
+    folder = _copy_assets(tmp_path)
+    with np.load(folder / "female.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["vertices"][100, 1] += 5.0
+    np.savez_compressed(folder / "female.npz", **arrays)
+    with pytest.raises(msk.PrototypeAssetError, match=r"female\.npz.*damaged.*vertices"):
+        msk.load_prototype("female", folder=folder)
+
+
+def test_truncated_file_is_refused(tmp_path):
+    folder = _copy_assets(tmp_path)
+    data = (folder / "hm08_topology.npz").read_bytes()
+    (folder / "hm08_topology.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(msk.PrototypeAssetError, match=r"hm08_topology\.npz cannot be read"):
+        msk.load_prototype("male", folder=folder)
+
+
+def test_missing_file_and_manifest_are_refused(tmp_path):
+    folder = _copy_assets(tmp_path)
+    (folder / "male.npz").unlink()
+    with pytest.raises(msk.PrototypeAssetError, match=r"missing: .*male\.npz"):
+        msk.load_prototype("male", folder=folder)
+    (folder / MANIFEST_FILE).write_text("{not json")
+    with pytest.raises(msk.PrototypeAssetError, match="not valid JSON"):
+        msk.load_prototype("female", folder=folder)
+
+
+def test_manifest_records_provenance():
+    manifest = json.loads((prototype_dir() / MANIFEST_FILE).read_text())
+    assert manifest["source"]["package"] == "anny==0.6.2"
+    assert len(manifest["source"]["sha256"]) == 64
+    assert manifest["macro_settings"]["female"]["gender"] == 0.0
+    assert (ROOT / "prototype" / "PROVENANCE.md").is_file()
+
+
+@pytest.mark.slow
+def test_build_reproduces_committed_assets(tmp_path):
+    """Rebuild from the CC0 source (downloads the anny wheel) and compare every array."""
+    out = tmp_path / "assets"
+    subprocess.run([sys.executable, str(ROOT / "prototype" / "build.py"), "--out", str(out)],
+                   check=True)
+    committed = json.loads((prototype_dir() / MANIFEST_FILE).read_text())
+    rebuilt = json.loads((out / MANIFEST_FILE).read_text())
+    assert rebuilt["arrays"] == committed["arrays"]
+    assert rebuilt["source"]["sha256"] == committed["source"]["sha256"]
+    for name in committed["arrays"]:
+        with np.load(out / name) as z:
+            assert array_checksums({k: z[k] for k in z.files}) == committed["arrays"][name]
