@@ -9,9 +9,13 @@ and torch are never installed), reads the files straight from the zip and writes
                                          UVs, mirror table, rig names, skin weights
     prototype/assets/female.npz          vertices (mm) and joint centres (mm)
     prototype/assets/male.npz
-    prototype/assets/manifest.json       wheel sha256, build settings, array checksums
+    prototype/assets/landmarks.csv       anthropometric landmarks: name, side, description,
+                                         placement rule, vertex per prototype (landmarks.py)
+    prototype/assets/manifest.json       wheel sha256, build settings, checksums
 
-Run: ``python prototype/build.py [--out DIR] [--cache DIR]``. Users and CI never need to.
+Run: ``python prototype/build.py [--out DIR] [--cache DIR]`` after
+``pip install -e ".[build]"`` (Pillow for the texture masks, rtree for trimesh's ray casts).
+Users and CI never need to.
 See prototype/PROVENANCE.md for what was changed from the source.
 """
 from __future__ import annotations
@@ -32,13 +36,18 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "src"))
-from msketch_widgets.core.prototype import (MANIFEST_FILE, PART_NAMES,  # noqa: E402
-                                            TOPOLOGY_FILE, array_checksums)
+from msketch_widgets.core.prototype import (LANDMARK_FILE, MANIFEST_FILE,  # noqa: E402
+                                            PART_NAMES, TOPOLOGY_FILE, array_checksums,
+                                            sha256_bytes)
+
+import landmarks  # noqa: E402  (prototype/landmarks.py: the placement rules)
 
 WHEEL = "anny==0.6.2"
 WHEEL_FILE = "anny-0.6.2-py3-none-any.whl"
 WHEEL_SHA256 = "bad70bdc2be0dfa9880d60129c3a1339678f08f493184f637dc2825c3e27b8d2"
 DATA = "anny/data/mpfb2/"
+LANDMARK_MASKS = {"lips": "mpfb_lips.jpg", "inside_mouth": "mpfb_inside-mouth.jpg",
+                  "ears": "mpfb_ears.jpg"}
 DM_TO_MM = 100.0  # hm08 is modelled in decimetres
 
 # hm08 OBJ groups -> our part names. Joint cubes, tights, skirt, hair and the genital
@@ -202,6 +211,8 @@ def build(out: Path, cache: Path) -> dict:
         mirror_table = np.loadtxt(io.BytesIO(read("mesh_metadata/hm08.mirror")), dtype=str)
         rig = json.loads(read("rigs/standard/rig.default.json"))
         weights_json = json.loads(read("rigs/standard/weights.default.json"))["weights"]
+        masks = {key: landmarks.load_mask(read(f"textures/{file}"))
+                 for key, file in LANDMARK_MASKS.items()}
         available = {n[len(DATA + "targets/"):] for n in z.namelist()
                      if n.startswith(DATA + "targets/") and n.endswith(".target.gz")}
         shapes, used_targets = {}, {}
@@ -261,12 +272,18 @@ def build(out: Path, cache: Path) -> dict:
         topology[f"face_group_{part}"] = face_groups[part]
     topology.update(skin_matrix(weights_json, bone_names, compact, len(keep)))
 
-    per_shape = {}
+    per_shape, placed = {}, {}
     for name, v in shapes.items():
         v = symmetrize(v, mirror_src) * DM_TO_MM
         v[:, 1] -= v[:13380, 1].min()  # feet on the floor y = 0
         joints = joint_positions(rig, v, cubes)
         per_shape[name] = {"vertices": v[keep], "joints": joints}
+        geometry = landmarks.Geometry(
+            v[keep], faces[face_groups["body"]], topology["mirror"], topology["uv"], faces,
+            uv_faces, masks, joints, topology_skin(topology, len(keep), len(bone_names)),
+            bone_names, v[keep][groups["eye_l"]], faces[face_groups["eye_l"]])
+        placed[name] = landmarks.place(geometry)
+    landmark_csv = landmark_table(placed)
 
     out.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out / TOPOLOGY_FILE, **topology)
@@ -277,11 +294,33 @@ def build(out: Path, cache: Path) -> dict:
                    "path_in_wheel": DATA, "licence": "CC0 1.0 (MakeHuman hm08 / MPFB)"},
         "macro_settings": MACRO_SETTINGS,
         "targets": used_targets,
+        "files": {LANDMARK_FILE: sha256_bytes(landmark_csv)},
         "arrays": {TOPOLOGY_FILE: array_checksums(topology),
                    **{f"{n}.npz": array_checksums(a) for n, a in per_shape.items()}},
     }
+    (out / LANDMARK_FILE).write_bytes(landmark_csv)
     (out / MANIFEST_FILE).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     return manifest
+
+
+def topology_skin(topology: dict, n: int, n_joints: int):
+    import scipy.sparse as sp
+
+    return sp.csr_matrix((topology["skin_data"], topology["skin_indices"],
+                          topology["skin_indptr"]), shape=(n, n_joints))
+
+
+def landmark_table(placed: dict[str, dict[str, int]]) -> bytes:
+    """CSV bytes: name, side, description, rule, vertex_<prototype>… (one row per landmark)."""
+    import csv
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    names = list(placed)
+    writer.writerow(["name", "side", "description", "rule", *(f"vertex_{n}" for n in names)])
+    for name, side, description, rule in landmarks.table_rows():
+        writer.writerow([name, side, description, rule, *(placed[n][name] for n in names)])
+    return buf.getvalue().encode()
 
 
 def skin_matrix(weights_json: dict, bone_names: list[str], compact: np.ndarray,

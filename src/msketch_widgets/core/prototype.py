@@ -9,8 +9,9 @@ feet on y = 0, centred on x = 0. Body vertices keep the hm08 numbering (0 … 13
 from __future__ import annotations
 
 import hashlib
+import io
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from .paths import prototype_dir
 PROTOTYPE_NAMES = ("female", "male")
 TOPOLOGY_FILE = "hm08_topology.npz"
 MANIFEST_FILE = "manifest.json"
+LANDMARK_FILE = "landmarks.csv"
 PART_NAMES = ("body", "eye_l", "eye_r", "teeth_upper", "teeth_lower", "tongue",
               "eyelashes_l", "eyelashes_r")
 
@@ -52,8 +54,8 @@ class Prototype:
         rig's joint centres (bone heads), from the hm08 joint helper cubes.
     skin_weights : (N, n_joints) scipy.sparse CSR, rows sum to 1, columns ordered as
         ``joints.index``.
-    landmarks : DataFrame indexed by landmark name (vertex, side, description, rule), or
-        empty when the landmark table is not built yet.
+    landmarks : DataFrame indexed by landmark name: vertex (body index), side (midline,
+        left, right), description (Farkas definition) and rule (how the build placed it).
     """
 
     name: str
@@ -68,7 +70,7 @@ class Prototype:
     source_index: np.ndarray
     joints: pd.DataFrame
     skin_weights: sp.csr_matrix
-    landmarks: pd.DataFrame = field(default_factory=pd.DataFrame)
+    landmarks: pd.DataFrame
 
     @property
     def n_vertices(self) -> int:
@@ -102,6 +104,10 @@ def _sha256_array(a: np.ndarray) -> str:
     h = hashlib.sha256(str(a.dtype).encode() + str(a.shape).encode())
     h.update(a.tobytes())
     return h.hexdigest()
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
 
 
 def array_checksums(npz: dict) -> dict:
@@ -143,11 +149,14 @@ def _load_manifest(folder: Path) -> dict:
         raise PrototypeAssetError(f"prototype manifest {path} is not valid JSON: {exc}") from exc
 
 
-def _load_landmarks(folder: Path, name: str, n_vertices: int) -> pd.DataFrame:
-    path = folder / "landmarks.csv"
+def _load_landmarks(folder: Path, name: str, n_vertices: int, manifest: dict) -> pd.DataFrame:
+    path = folder / LANDMARK_FILE
     if not path.is_file():
-        return pd.DataFrame(columns=["vertex", "side", "description", "rule"]).rename_axis("name")
-    table = pd.read_csv(path, keep_default_na=False)
+        raise PrototypeAssetError(f"landmark table missing: {path}")
+    data = path.read_bytes()
+    if sha256_bytes(data) != manifest.get("files", {}).get(LANDMARK_FILE):
+        raise PrototypeAssetError(f"{path}: damaged (checksum differs from {MANIFEST_FILE})")
+    table = pd.read_csv(io.BytesIO(data), keep_default_na=False)
     column = f"vertex_{name}"
     if column not in table.columns:
         raise PrototypeAssetError(f"{path}: no column {column!r}")
@@ -200,4 +209,4 @@ def _load_cached(name: str, folder_str: str) -> Prototype:
         name=name, vertices=vertices, faces=faces, quads=topo["quads"], groups=groups,
         face_groups=face_groups, uv=topo["uv"], uv_faces=topo["uv_faces"],
         mirror=topo["mirror"], source_index=topo["source_index"], joints=joints,
-        skin_weights=weights, landmarks=_load_landmarks(folder, name, n))
+        skin_weights=weights, landmarks=_load_landmarks(folder, name, n, manifest))

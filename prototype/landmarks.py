@@ -1,0 +1,592 @@
+"""Anthropometric landmark placement on the built prototypes (run by ``build.py``).
+
+Every landmark is one body vertex chosen by a stated geometric rule, so the table can be
+rebuilt and checked. Rules work on the character's left side (+X); right-side twins are the
+left vertex's mirror twin. Farkas (1994) names; ``_l``/``_r`` is the character's own side.
+
+Semantic regions come from the CC0 MakeHuman texture masks (lips, inside of the mouth, ears)
+sampled at each vertex's UVs, and from the default rig (joint centres, skin weights).
+"""
+from __future__ import annotations
+
+import io
+import re
+
+import numpy as np
+
+N_BODY = 13380
+
+
+class Geometry:
+    """Everything the rules look at, for one prototype's body (mm, +Y up, +Z front, +X left)."""
+
+    def __init__(self, v, faces_body, mirror, uv, faces, uv_faces, masks, joints, weights,
+                 joint_names, eye_vertices, eye_faces):
+        import trimesh
+
+        self.v = v[:N_BODY]
+        self.mesh = trimesh.Trimesh(self.v, faces_body, process=False)
+        self.normals = self.mesh.vertex_normals
+        self.mirror = mirror[:N_BODY]
+        self.midline = self.mirror == np.arange(N_BODY)
+        self.masks = {k: self._sample(m, uv, faces, uv_faces) for k, m in masks.items()}
+        self.joints = dict(zip(joint_names, joints))
+        self.weights = weights[:N_BODY]
+        self.joint_names = list(joint_names)
+        self.eye_centre, self.eye_radius = fit_sphere(eye_vertices)
+        near_eye = np.zeros(N_BODY, bool)
+        for c in (self.eye_centre, self.eye_centre * [-1, 1, 1]):
+            near_eye |= np.linalg.norm(self.v - c, axis=1) < self.eye_radius + 2.0
+        # the outer skin: not the inside of the mouth, not the eye sockets
+        self.outer = (self.masks["inside_mouth"] < 0.5) & ~near_eye
+        self.head = self.v[:, 1] > self.joints["neck02"][1]
+        self.fissure = self._visible_eyeball(v, faces_body, eye_faces)
+
+    def _visible_eyeball(self, v, faces_body, eye_faces):
+        """(n,2) front-view x, y of the grid points where the left eyeball shows between the lids."""
+        import trimesh
+
+        c, r = self.eye_centre, self.eye_radius
+        faces = np.vstack([faces_body, eye_faces])
+        is_eye = np.r_[np.zeros(len(faces_body), bool), np.ones(len(eye_faces), bool)]
+        near = np.linalg.norm(v[faces].mean(axis=1) - c, axis=1) < 3 * r
+        mesh = trimesh.Trimesh(v, faces[near], process=False)
+        xs = np.arange(c[0] - 1.4 * r, c[0] + 1.4 * r, 0.3)
+        ys = np.arange(c[1] - r, c[1] + r, 0.3)
+        gx, gy = np.meshgrid(xs, ys)
+        origins = np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, c[2] + 100.0)]
+        hit = mesh.ray.intersects_first(origins, np.tile([0.0, 0.0, -1.0], (len(origins), 1)))
+        seen = np.zeros(len(origins), bool)
+        seen[hit >= 0] = is_eye[near][hit[hit >= 0]]
+        if not seen.any():
+            raise ValueError("the eyeball is not visible from the front")
+        return origins[seen, :2]
+
+    @staticmethod
+    def _sample(image, uv, faces, uv_faces):
+        """Texture mask value per body vertex: the largest over its face corners."""
+        h, w = image.shape
+        px = np.clip(np.rint(uv[:, 0] * (w - 1)).astype(int), 0, w - 1)
+        py = np.clip(np.rint((1 - uv[:, 1]) * (h - 1)).astype(int), 0, h - 1)
+        corner = image[py, px][uv_faces.ravel()]
+        out = np.zeros(faces.max() + 1)
+        np.maximum.at(out, faces.ravel(), corner)
+        return out[:N_BODY]
+
+    def part(self, pattern: str) -> np.ndarray:
+        """(N_BODY,) skin weight summed over the joints whose name matches ``pattern``."""
+        cols = [i for i, n in enumerate(self.joint_names) if re.fullmatch(pattern, n)]
+        return np.asarray(self.weights[:, cols].sum(axis=1)).ravel()
+
+    def pick(self, mask: np.ndarray, score: np.ndarray, what: str) -> int:
+        """The vertex in ``mask`` with the largest ``score``."""
+        idx = np.flatnonzero(mask)
+        if not len(idx):
+            raise ValueError(f"landmark rule found no candidate vertex: {what}")
+        return int(idx[np.argmax(score[idx])])
+
+    def nearest(self, mask: np.ndarray, point, what: str) -> int:
+        return self.pick(mask, -np.linalg.norm(self.v - np.asarray(point), axis=1), what)
+
+
+def fit_sphere(points: np.ndarray):
+    """Least-squares sphere through (n,3) points -> centre (3,), radius."""
+    a = np.c_[2 * points, np.ones(len(points))]
+    sol = np.linalg.lstsq(a, (points ** 2).sum(axis=1), rcond=None)[0]
+    centre = sol[:3]
+    return centre, float(np.sqrt(sol[3] + centre @ centre))
+
+
+def load_mask(blob: bytes) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(blob)).convert("L"), float) / 255.0
+
+
+# name -> (side, description, rule). Rules are evaluated in this order; later rules may use
+# earlier landmarks. side: "m" midline, "b" bilateral (placed on the left, mirrored).
+SPEC: dict[str, tuple[str, str, str]] = {}
+RULES = {}
+
+
+def landmark(name, side, description, rule):
+    def register(fn):
+        SPEC[name] = (side, description, rule)
+        RULES[name] = fn
+        return fn
+    return register
+
+
+@landmark("v", "m", "vertex: highest point of the head", "highest midline vertex")
+def _v(g, L):
+    return g.pick(g.midline, g.v[:, 1], "v")
+
+
+FISSURE_RULE = ("the eye fissure is the eyeball area seen between the lids in the front view "
+                "(rays along -Z every 0.3 mm); the landmark is the body vertex touching the "
+                "eyeball (within 1.5 mm of its fitted sphere, front half) nearest, in the front "
+                "view, to the fissure's {} point")
+
+
+@landmark("en", "b", "endocanthion: inner corner of the eye fissure",
+          FISSURE_RULE.format("most medial"))
+def _en(g, L):
+    return _fissure_point(g, lambda p: -p[:, 0])
+
+
+@landmark("ex", "b", "exocanthion: outer corner of the eye fissure",
+          FISSURE_RULE.format("most lateral"))
+def _ex(g, L):
+    return _fissure_point(g, lambda p: p[:, 0])
+
+
+@landmark("ps", "b", "palpebrale superius: highest point of the upper lid margin",
+          FISSURE_RULE.format("highest"))
+def _ps(g, L):
+    return _fissure_point(g, lambda p: p[:, 1])
+
+
+@landmark("pi", "b", "palpebrale inferius: lowest point of the lower lid margin",
+          FISSURE_RULE.format("lowest"))
+def _pi(g, L):
+    return _fissure_point(g, lambda p: -p[:, 1])
+
+
+def _fissure_point(g, score):
+    pts = g.fissure
+    target = pts[np.argmax(score(pts))]
+    c, r = g.eye_centre, g.eye_radius
+    rel = g.v - c
+    touching = (np.abs(np.linalg.norm(rel, axis=1) - r) < 1.5) & (rel[:, 2] > 0)
+    return g.pick(touching, -np.linalg.norm(g.v[:, :2] - target, axis=1), "eye fissure")
+
+
+def _eye_y(g, L):
+    return 0.5 * (g.v[L["ps"], 1] + g.v[L["pi"], 1])
+
+
+@landmark("g", "m", "glabella: most prominent midline point between the eyebrows",
+          "most anterior outer midline vertex 5–40 mm above the eye fissure's mid-height")
+def _g(g, L):
+    y = _eye_y(g, L)
+    return g.pick(g.outer & g.midline & (g.v[:, 1] > y + 5) & (g.v[:, 1] < y + 40),
+                  g.v[:, 2], "g")
+
+
+@landmark("prn", "m", "pronasale: most anterior point of the nose tip",
+          "most anterior outer midline vertex 10–70 mm below the eye fissure's mid-height")
+def _prn(g, L):
+    y = _eye_y(g, L)
+    return g.pick(g.outer & g.midline & (g.v[:, 1] < y - 10) & (g.v[:, 1] > y - 70),
+                  g.v[:, 2], "prn")
+
+
+@landmark("se", "m", "sellion: deepest point of the nasofrontal angle",
+          "most posterior frontal-profile midline vertex between glabella and pronasale heights "
+          "(profile: outer midline vertices in front of the eyeball centres)")
+def _se(g, L):
+    lo, hi = g.v[L["prn"], 1], g.v[L["g"], 1]
+    return g.pick(_front_profile(g) & (g.v[:, 1] > lo + 5) & (g.v[:, 1] < hi),
+                  -g.v[:, 2], "se")
+
+
+def _front_profile(g):
+    return g.outer & g.midline & (g.v[:, 2] > g.eye_centre[2])
+
+
+@landmark("n", "m", "nasion: midline point of the nasal root at the nasofrontal suture",
+          "frontal-profile midline vertex nearest the height halfway between sellion and glabella")
+def _n(g, L):
+    y = 0.5 * (g.v[L["se"], 1] + g.v[L["g"], 1])
+    return g.pick(_front_profile(g), -np.abs(g.v[:, 1] - y), "n")
+
+
+def _lips(g):
+    return g.masks["lips"] >= 0.5
+
+
+def _mouth_y(g):
+    lips = _lips(g) & g.midline
+    return 0.5 * (g.v[lips, 1].min() + g.v[lips, 1].max())
+
+
+@landmark("sts", "m", "stomion superius: lowest midline point of the upper lip vermilion",
+          "lowest midline lips-mask vertex above the mouth's mid-height")
+def _sts(g, L):
+    y = _mouth_y(g)
+    return g.pick(_lips(g) & g.midline & (g.v[:, 1] > y), -g.v[:, 1], "sts")
+
+
+@landmark("sti", "m", "stomion inferius: highest midline point of the lower lip vermilion",
+          "highest midline lips-mask vertex below the mouth's mid-height")
+def _sti(g, L):
+    y = _mouth_y(g)
+    return g.pick(_lips(g) & g.midline & (g.v[:, 1] < y), g.v[:, 1], "sti")
+
+
+@landmark("sto", "m", "stomion: midpoint of the closed mouth's labial fissure",
+          "the more anterior of stomion superius and inferius")
+def _sto(g, L):
+    return L["sts"] if g.v[L["sts"], 2] >= g.v[L["sti"], 2] else L["sti"]
+
+
+@landmark("ls", "m", "labiale superius: midpoint of the upper vermilion line",
+          "highest midline lips-mask vertex")
+def _ls(g, L):
+    return g.pick(_lips(g) & g.midline, g.v[:, 1], "ls")
+
+
+@landmark("sn", "m", "subnasale: junction of the columella and the upper lip",
+          "most posterior frontal-profile midline vertex between labiale superius and pronasale")
+def _sn(g, L):
+    lo, hi = g.v[L["ls"], 1], g.v[L["prn"], 1]
+    return g.pick(_front_profile(g) & (g.v[:, 1] > lo) & (g.v[:, 1] < hi), -g.v[:, 2], "sn")
+
+
+@landmark("c'", "m", "columella: midpoint of the columella crest",
+          "frontal-profile midline vertex nearest the point halfway between pronasale and subnasale")
+def _c(g, L):
+    mid = 0.5 * (g.v[L["prn"]] + g.v[L["sn"]])
+    return g.nearest(_front_profile(g), mid, "c'")
+
+
+@landmark("li", "m", "labiale inferius: midpoint of the lower vermilion line",
+          "lowest midline lips-mask vertex")
+def _li(g, L):
+    return g.pick(_lips(g) & g.midline, -g.v[:, 1], "li")
+
+
+@landmark("pg", "m", "pogonion: most anterior midpoint of the chin",
+          "most anterior frontal-profile midline vertex 5–50 mm below labiale inferius")
+def _pg(g, L):
+    y = g.v[L["li"], 1]
+    return g.pick(_front_profile(g) & (g.v[:, 1] < y - 5) & (g.v[:, 1] > y - 50),
+                  g.v[:, 2], "pg")
+
+
+@landmark("sl", "m", "sublabiale: deepest point of the labiomental fold",
+          "most posterior frontal-profile midline vertex between labiale inferius and pogonion")
+def _sl(g, L):
+    lo, hi = g.v[L["pg"], 1], g.v[L["li"], 1]
+    return g.pick(_front_profile(g) & (g.v[:, 1] > lo) & (g.v[:, 1] < hi), -g.v[:, 2], "sl")
+
+
+@landmark("me", "m", "menton: lowest point of the chin",
+          "lowest outer midline head vertex no more than 25 mm behind pogonion")
+def _me(g, L):
+    p = g.v[L["pg"]]
+    return g.pick(g.outer & g.midline & g.head & (g.v[:, 2] > p[2] - 25) & (g.v[:, 1] < p[1]),
+                  -g.v[:, 1], "me")
+
+
+@landmark("gn", "m", "gnathion: lowest, most anterior midline point of the chin",
+          "outer midline vertex between pogonion and menton farthest along (0, -1, 1)/√2")
+def _gn(g, L):
+    lo, hi = g.v[L["me"], 1], g.v[L["pg"], 1]
+    band = g.outer & g.midline & (g.v[:, 1] >= lo) & (g.v[:, 1] <= hi) & \
+        (g.v[:, 2] > g.v[L["me"], 2] - 1)
+    return g.pick(band, g.v[:, 2] - g.v[:, 1], "gn")
+
+
+@landmark("op", "m", "opisthocranion: most posterior point of the head",
+          "most posterior midline vertex above the eye fissure's mid-height")
+def _op(g, L):
+    return g.pick(g.midline & (g.v[:, 1] > _eye_y(g, L)), -g.v[:, 2], "op")
+
+
+@landmark("tr", "m", "trichion: midpoint of the hairline",
+          "frontal midline vertex nearest the height one third of the way from glabella to vertex "
+          "(hm08 has no hairline; this is the conventional position)")
+def _tr(g, L):
+    y = g.v[L["g"], 1] + (g.v[L["v"], 1] - g.v[L["g"], 1]) / 3
+    return g.pick(_front_profile(g), -np.abs(g.v[:, 1] - y), "tr")
+
+
+def _ear(g):
+    return (g.masks["ears"] >= 0.5) & (g.v[:, 0] > 0)
+
+
+@landmark("sa", "b", "superaurale: highest point of the ear", "highest ears-mask vertex")
+def _sa(g, L):
+    return g.pick(_ear(g), g.v[:, 1], "sa")
+
+
+@landmark("sba", "b", "subaurale: lowest point of the ear lobe", "lowest ears-mask vertex")
+def _sba(g, L):
+    return g.pick(_ear(g), -g.v[:, 1], "sba")
+
+
+@landmark("pa", "b", "postaurale: most posterior point of the ear",
+          "most posterior ears-mask vertex")
+def _pa(g, L):
+    return g.pick(_ear(g), -g.v[:, 2], "pa")
+
+
+@landmark("pra", "b", "preaurale: most anterior point of the ear, at the helix attachment",
+          "most anterior ears-mask vertex in the upper half of the ear")
+def _pra(g, L):
+    mid = 0.5 * (g.v[L["sa"], 1] + g.v[L["sba"], 1])
+    return g.pick(_ear(g) & (g.v[:, 1] > mid), g.v[:, 2], "pra")
+
+
+@landmark("t", "b", "tragion: notch at the upper margin of the tragus",
+          "most anterior ears-mask vertex within 8 mm of the ear's mid-height")
+def _t(g, L):
+    mid = 0.5 * (g.v[L["sa"], 1] + g.v[L["sba"], 1])
+    return g.pick(_ear(g) & (np.abs(g.v[:, 1] - mid) < 8), g.v[:, 2], "t")
+
+
+@landmark("eu", "b", "eurion: most lateral point of the head",
+          "most lateral vertex above superaurale")
+def _eu(g, L):
+    return g.pick(g.head & (g.v[:, 1] > g.v[L["sa"], 1]) & (g.v[:, 0] > 0), g.v[:, 0], "eu")
+
+
+@landmark("zy", "b", "zygion: most lateral point of the zygomatic arch",
+          "most lateral outer head vertex in front of tragion, between the heights of "
+          "subaurale and palpebrale inferius")
+def _zy(g, L):
+    band = g.outer & g.head & (g.v[:, 0] > 0) & ~_ear(g) & (g.v[:, 2] > g.v[L["t"], 2] + 3) & \
+        (g.v[:, 1] < g.v[L["pi"], 1]) & (g.v[:, 1] > g.v[L["sba"], 1])
+    return g.pick(band, g.v[:, 0], "zy")
+
+
+@landmark("ch", "b", "cheilion: corner of the mouth", "most lateral lips-mask vertex")
+def _ch(g, L):
+    return g.pick(_lips(g) & (g.v[:, 0] > 0), g.v[:, 0], "ch")
+
+
+@landmark("cph", "b", "crista philtri: peak of Cupid's bow on the upper vermilion line",
+          "highest lips-mask vertex between 2 mm from the midline and halfway to cheilion")
+def _cph(g, L):
+    band = _lips(g) & (g.v[:, 0] > 2) & (g.v[:, 0] < 0.5 * g.v[L["ch"], 0])
+    return g.pick(band, g.v[:, 1], "cph")
+
+
+@landmark("go", "b", "gonion: most lateral point of the mandibular angle",
+          "outer vertex skinned mostly (≥ 0.5) to the jaw joint, farthest from cheilion along "
+          "(1, -1, -1)/√3: lateral, low and back")
+def _go(g, L):
+    jaw = g.outer & (g.part("jaw") >= 0.5) & (g.v[:, 0] > 0)
+    return g.pick(jaw, (g.v - g.v[L["ch"]]) @ np.array([1.0, -1.0, -1.0]), "go")
+
+
+@landmark("al", "b", "alare: most lateral point of the ala",
+          "most lateral outer vertex between subnasale and pronasale heights, within 25 mm of "
+          "the midline, whose normal points sideways (n_x > 0.8)")
+def _al(g, L):
+    band = g.outer & (g.v[:, 1] > g.v[L["sn"], 1]) & (g.v[:, 1] < g.v[L["prn"], 1]) & \
+        (g.v[:, 0] > 0) & (g.v[:, 0] < 25) & (g.normals[:, 0] > 0.8)
+    return g.pick(band, g.v[:, 0], "al")
+
+
+@landmark("ac", "b", "alar curvature point: deepest point of the alar crease",
+          "most posterior outer vertex within 8 mm of alare, not medial to it (x ≥ al_x − 1)")
+def _ac(g, L):
+    a = g.v[L["al"]]
+    near = g.outer & (np.linalg.norm(g.v - a, axis=1) < 8) & (g.v[:, 0] >= a[0] - 1)
+    return g.pick(near, -g.v[:, 2], "ac")
+
+
+@landmark("sbal", "b", "subalare: lowest point of the alar base, where it meets the lip",
+          "lowest outer vertex within 4 mm (x, z) of the alar curvature point and above subnasale "
+          "height − 4 mm")
+def _sbal(g, L):
+    a = g.v[L["ac"]]
+    near = g.outer & (np.hypot(g.v[:, 0] - a[0], g.v[:, 2] - a[2]) < 4) & \
+        (g.v[:, 1] < a[1]) & (g.v[:, 1] > g.v[L["sn"], 1] - 4)
+    return g.pick(near, -g.v[:, 1], "sbal")
+
+
+@landmark("or", "b", "orbitale: lowest point on the lower margin of the orbit",
+          "outer vertex nearest the point 10 mm below palpebrale inferius, on the front surface")
+def _or(g, L):
+    p = g.v[L["pi"]] + [0, -10, 0]
+    front = g.outer & (g.normals[:, 2] > 0.3)
+    return g.nearest(front & (np.abs(g.v[:, 0] - p[0]) < 3) & (np.abs(g.v[:, 1] - p[1]) < 3),
+                     p + [0, 0, 50], "or")
+
+
+@landmark("os", "b", "orbitale superius: highest point on the upper margin of the orbit",
+          "most anterior outer vertex within 5 mm of palpebrale superius' x, 8–25 mm above it")
+def _os(g, L):
+    p = g.v[L["ps"]]
+    band = g.outer & (np.abs(g.v[:, 0] - p[0]) < 5) & (g.v[:, 1] > p[1] + 8) & \
+        (g.v[:, 1] < p[1] + 25)
+    return g.pick(band, g.v[:, 2], "os")
+
+
+@landmark("crease", "b", "deepest point of the upper eyelid crease (Model-Sketch, non-Farkas)",
+          "most posterior outer vertex within 3 mm of palpebrale superius' x, between it and "
+          "orbitale superius")
+def _crease(g, L):
+    p, top = g.v[L["ps"]], g.v[L["os"]]
+    band = g.outer & (np.abs(g.v[:, 0] - p[0]) < 3) & (g.v[:, 1] > p[1] + 2) & \
+        (g.v[:, 1] < top[1]) & (g.normals[:, 2] > 0)
+    return g.pick(band, -g.v[:, 2], "crease")
+
+
+@landmark("cheek", "b", "cheekbone bulge: most prominent point of the cheekbone (Model-Sketch)",
+          "outer vertex 5–30 mm below orbitale and lateral to it farthest along (1, 0, 1)/√2")
+def _cheek(g, L):
+    o = g.v[L["or"]]
+    band = g.outer & (g.v[:, 1] < o[1] - 5) & (g.v[:, 1] > o[1] - 30) & \
+        (g.v[:, 0] > o[0]) & (g.v[:, 2] > g.v[L["t"], 2] + 10)
+    return g.pick(band, g.v[:, 0] + g.v[:, 2], "cheek")
+
+
+@landmark("ft", "b", "frontotemporale: most medial point on the temporal crest of the forehead",
+          "most lateral front-facing (normal z > 0.7) outer vertex at glabella height + 15 mm (±3)")
+def _ft(g, L):
+    y = g.v[L["g"], 1] + 15
+    band = g.outer & (np.abs(g.v[:, 1] - y) < 3) & (g.normals[:, 2] > 0.7) & (g.v[:, 0] > 0)
+    return g.pick(band, g.v[:, 0], "ft")
+
+
+# ---- body -------------------------------------------------------------------------------
+
+def _side(g, pattern, threshold=0.5):
+    return (g.part(pattern) >= threshold) & (g.v[:, 0] > 0)
+
+
+@landmark("cervicale", "m", "cervicale: tip of the 7th cervical spinous process",
+          "most posterior midline vertex within 25 mm of the neck01 joint's height")
+def _cervicale(g, L):
+    y = g.joints["neck01"][1]
+    return g.pick(g.midline & (np.abs(g.v[:, 1] - y) < 25), -g.v[:, 2], "cervicale")
+
+
+@landmark("suprasternale", "m", "suprasternale: jugular notch, top of the sternum",
+          "most posterior front-midline vertex 0–50 mm below the neck01 joint")
+def _suprasternale(g, L):
+    y = g.joints["neck01"][1]
+    band = g.midline & (g.v[:, 2] > g.joints["neck01"][2]) & (g.v[:, 1] < y) & \
+        (g.v[:, 1] > y - 50)
+    return g.pick(band, -g.v[:, 2], "suprasternale")
+
+
+@landmark("omphalion", "m", "omphalion: centre of the navel",
+          "most posterior front-facing midline vertex between the spine04 and spine02 joint "
+          "heights (the spine joints are numbered from the neck down)")
+def _omphalion(g, L):
+    lo, hi = g.joints["spine04"][1], g.joints["spine02"][1]
+    band = g.midline & (g.v[:, 2] > g.joints["spine03"][2]) & (g.v[:, 1] > lo) & (g.v[:, 1] < hi)
+    return g.pick(band & (g.normals[:, 2] > 0.5), -g.v[:, 2], "omphalion")
+
+
+@landmark("crotch", "m", "crotch: lowest midline point between the legs",
+          "lowest midline vertex above knee height")
+def _crotch(g, L):
+    return g.pick(g.midline & (g.v[:, 1] > g.joints["lowerleg01.L"][1]), -g.v[:, 1], "crotch")
+
+
+@landmark("acromion", "b", "acromion: lateral tip of the shoulder's acromial process",
+          "highest vertex within 25 mm (in x and z) of the upperarm01 (shoulder) joint")
+def _acromion(g, L):
+    j = g.joints["upperarm01.L"]
+    near = (np.hypot(g.v[:, 0] - j[0], g.v[:, 2] - j[2]) < 25) & (g.v[:, 0] > 0)
+    return g.pick(near, g.v[:, 1], "acromion")
+
+
+@landmark("radiale", "b", "radiale: top of the head of the radius, at the elbow",
+          "most lateral arm vertex within 15 mm of the lowerarm01 joint's height")
+def _radiale(g, L):
+    j = g.joints["lowerarm01.L"]
+    arm = _side(g, r"(upperarm|lowerarm).*\.L") & (np.abs(g.v[:, 1] - j[1]) < 15)
+    return g.pick(arm, g.v[:, 0], "radiale")
+
+
+@landmark("stylion", "b", "stylion: tip of the radial styloid process at the wrist",
+          "most anterior (thumb-side) vertex within 15 mm of the wrist joint's height among "
+          "forearm and hand vertices")
+def _stylion(g, L):
+    j = g.joints["wrist.L"]
+    band = _side(g, r"(lowerarm.*|wrist)\.L", 0.3) & (np.abs(g.v[:, 1] - j[1]) < 15)
+    return g.pick(band, g.v[:, 2], "stylion")
+
+
+@landmark("dactylion", "b", "dactylion: tip of the middle finger",
+          "hand vertex farthest from the wrist joint")
+def _dactylion(g, L):
+    hand = _side(g, r"(finger.*|metacarpal.*|wrist)\.L", 0.3)
+    return g.pick(hand, np.linalg.norm(g.v - g.joints["wrist.L"], axis=1), "dactylion")
+
+
+@landmark("iliocristale", "b", "iliocristale: highest point of the iliac crest, at the side",
+          "most lateral torso vertex within 10 mm of the height halfway between the spine04 and "
+          "spine03 joints")
+def _iliocristale(g, L):
+    y = 0.5 * (g.joints["spine04"][1] + g.joints["spine03"][1])
+    torso = (g.part(r"(spine.*|pelvis\.L|root)") >= 0.5) & (g.v[:, 0] > 0)
+    return g.pick(torso & (np.abs(g.v[:, 1] - y) < 10), g.v[:, 0], "iliocristale")
+
+
+@landmark("trochanterion", "b", "trochanterion: top of the greater trochanter",
+          "most lateral hip/thigh vertex within 10 mm of the upperleg01 joint's height")
+def _trochanterion(g, L):
+    y = g.joints["upperleg01.L"][1]
+    hip = (g.part(r"(upperleg.*|pelvis)\.L") >= 0.5) & (g.v[:, 0] > 0)
+    return g.pick(hip & (np.abs(g.v[:, 1] - y) < 10), g.v[:, 0], "trochanterion")
+
+
+@landmark("tibiale", "b", "tibiale: upper medial border of the tibia's head",
+          "most medial leg vertex 10–25 mm below the lowerleg01 (knee) joint")
+def _tibiale(g, L):
+    y = g.joints["lowerleg01.L"][1]
+    leg = _side(g, r"(upperleg|lowerleg).*\.L") & (g.v[:, 1] < y - 10) & (g.v[:, 1] > y - 25)
+    return g.pick(leg, -g.v[:, 0], "tibiale")
+
+
+@landmark("sphyrion", "b", "sphyrion: tip of the medial malleolus",
+          "most medial leg or foot vertex within 8 mm of the foot (ankle) joint's height")
+def _sphyrion(g, L):
+    j = g.joints["foot.L"]
+    ankle = _side(g, r"(lowerleg.*|foot)\.L", 0.3) & (np.abs(g.v[:, 1] - j[1]) < 8)
+    return g.pick(ankle, -g.v[:, 0], "sphyrion")
+
+
+@landmark("thelion", "b", "thelion: the nipple",
+          "most anterior torso vertex between the breast and clavicle joint heights, more than "
+          "30 mm from the midline")
+def _thelion(g, L):
+    lo = g.joints["breast.L"][1] - 150
+    hi = g.joints["clavicle.L"][1]
+    band = (g.v[:, 0] > 30) & (g.v[:, 1] > lo) & (g.v[:, 1] < hi) & \
+        (g.part(r"(spine.*|breast\.L|clavicle\.L)") >= 0.5)
+    return g.pick(band, g.v[:, 2], "thelion")
+
+
+@landmark("floor", "b", "floor: lowest point of the sole under the heel",
+          "lowest foot vertex behind the ankle joint")
+def _floor(g, L):
+    foot = _side(g, r"(foot|toe.*)\.L", 0.3) & (g.v[:, 2] < g.joints["foot.L"][2])
+    return g.pick(foot, -g.v[:, 1], "floor")
+
+
+def place(g: Geometry) -> dict[str, int]:
+    """Run every rule in order; returns name -> body vertex (bilateral: both sides)."""
+    left: dict[str, int] = {}
+    for name, rule in RULES.items():
+        left[name] = rule(g, left)
+    out = {}
+    for name, (side, _, _) in SPEC.items():
+        if side == "m":
+            if not g.midline[left[name]]:
+                raise AssertionError(f"midline landmark {name} is off the midline")
+            out[name] = left[name]
+        else:
+            if g.v[left[name], 0] <= 0:
+                raise AssertionError(f"left landmark {name}_l is not on the left (+X)")
+            out[f"{name}_l"] = left[name]
+            out[f"{name}_r"] = int(g.mirror[left[name]])
+    return out
+
+
+def table_rows():
+    """(name, side, description, rule) rows in table order, bilateral names expanded."""
+    for name, (side, description, rule) in SPEC.items():
+        if side == "m":
+            yield name, "midline", description, rule
+        else:
+            for s, word in (("l", "left"), ("r", "right")):
+                yield f"{name}_{s}", word, description, rule
