@@ -10,6 +10,11 @@ from importlib import import_module
 
 from .core.prototype import (PROTOTYPE_NAMES, Prototype, PrototypeAssetError,
                              load_prototype)
+from .core.params import (LANDMARK_NAMES, ParameterFileError, ParameterSet,
+                          list_parameter_sets, load_parameter_set, load_parameter_sets)
+from .core.measure import SurfaceGeodesic
+from .core.report import (LandmarkMesh, Reporter, landmark_limits, parameter_limits, report,
+                          style_report, violations)
 
 __version__ = "0.1.0"
 
@@ -19,7 +24,10 @@ _LAZY = {
 }
 
 __all__ = ["PROTOTYPE_NAMES", "Prototype", "PrototypeAssetError", "load_prototype",
-           "__version__", *_LAZY]
+           "LANDMARK_NAMES", "ParameterFileError", "ParameterSet", "list_parameter_sets",
+           "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
+           "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
+           "violations", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):

@@ -1,0 +1,453 @@
+"""Parameter sets: human-editable CSV files of anthropometric norms (thesis §6.2.4).
+
+A set file is plain CSV with ``# key: value`` metadata lines on top; ``params/README.md``
+describes the format for researchers. ``load_parameter_set`` reads the whole file, checks
+every cell, and only then returns an immutable ``ParameterSet``; any problem raises
+``ParameterFileError`` naming the file, line, column and problem. Nothing is evaluated:
+cells are only ever parsed as text or as decimal numbers.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Iterable, Mapping
+
+import pandas as pd
+
+from .measure import parse_axis
+from .paths import params_dir
+
+# Landmark names the prototypes carry (the character's own left/right: ``_l`` / ``_r``).
+MIDLINE_HEAD = ("v", "tr", "g", "n", "se", "prn", "c'", "sn", "ls", "sts", "sto", "sti", "li",
+                "sl", "pg", "gn", "me", "op")
+BILATERAL_FACE = ("en", "ex", "ps", "pi", "or", "os", "zy", "go", "t", "sa", "sba", "pra", "pa",
+                  "eu", "ch", "ft", "al", "ac", "sbal", "cph", "crease", "cheek")
+MIDLINE_BODY = ("cervicale", "suprasternale", "omphalion", "crotch")
+BILATERAL_BODY = ("acromion", "radiale", "stylion", "dactylion", "iliocristale", "trochanterion",
+                  "tibiale", "sphyrion", "thelion", "floor")
+LANDMARK_NAMES = tuple(
+    list(MIDLINE_HEAD) + [f"{b}_{s}" for b in BILATERAL_FACE for s in "lr"]
+    + list(MIDLINE_BODY) + [f"{b}_{s}" for b in BILATERAL_BODY for s in "lr"])
+
+MEASUREMENT_TYPES = ("shortest", "axial", "incline", "tangential", "angle", "ratio")
+LENGTH_TYPES = ("shortest", "axial", "tangential")
+ANGLE_TYPES = ("incline", "angle")
+UNIT_OF_TYPE = {"shortest": "mm", "axial": "mm", "tangential": "mm", "incline": "deg",
+                "angle": "deg", "ratio": "ratio"}
+METHODS = ("exact", "ratio")
+SYMMETRIES = ("none", "left-to-right", "right-to-left")
+
+REQUIRED_COLUMNS = ("name", "landmark1", "landmark2", "type", "mean", "sd")
+OPTIONAL_COLUMNS = ("axis", "unit", "mean2", "sd2", "source", "landmark3", "landmark4",
+                    "description", "notes")
+REQUIRED_META = ("name", "method")
+SINGLE_META = ("name", "method", "base", "symmetry", "sex")
+SIDE = "{s}"
+_NAME_RE = re.compile(r"^[A-Za-z0-9_.'{}\-]+$")
+_META_RE = re.compile(r"^#\s*([A-Za-z][A-Za-z0-9_\- ]*?)\s*:\s*(.*?)\s*$")
+
+
+class ParameterFileError(ValueError):
+    """A parameter-set file is unreadable or invalid.
+
+    Attributes ``path``, ``line`` (1-based, or None), ``column`` (or None) and ``problem``
+    locate the first problem found; ``str(err)`` reads ``file:line: column 'c': problem``.
+    """
+
+    def __init__(self, path, line: int | None, column: str | None, problem: str):
+        self.path = str(path)
+        self.line = line
+        self.column = column
+        self.problem = problem
+        where = self.path + (f":{line}" if line is not None else "")
+        col = f" column '{column}':" if column else ""
+        super().__init__(f"{where}:{col} {problem}")
+
+
+@dataclass(frozen=True, eq=False)
+class ParameterSet:
+    """One loaded, validated parameter set (immutable).
+
+    ``measurements`` has one row per measurement after side expansion (``ex_{s}`` becomes an
+    ``_l`` row and an ``_r`` row), indexed by the expanded name, with columns
+    ``base_name, side, type, landmark1, landmark2, landmark3, landmark4, axis, axis_sign,
+    unit, mean, sd, helper, source, description, line``. For ``ratio`` rows landmark1 and
+    landmark2 hold the numerator and denominator measurement names. ``helper`` rows (no mean
+    and sd) are building blocks for ratios and are not reported. ``axis_sign`` is -1 on the
+    mirrored (right) copy of a bilateral row measured along x.
+    """
+
+    name: str
+    path: Path | None
+    meta: Mapping[str, str]
+    method: str
+    base: str | None
+    symmetry: str
+    measurements: pd.DataFrame = field(repr=False)
+
+    @property
+    def parameters(self) -> pd.DataFrame:
+        """The reported rows (helpers left out)."""
+        return self.measurements[~self.measurements["helper"]]
+
+    @property
+    def landmarks(self) -> tuple[str, ...]:
+        """Landmark names the set refers to, in first-use order."""
+        m = self.measurements
+        out: dict[str, None] = {}
+        for col in ("landmark1", "landmark2", "landmark3", "landmark4"):
+            for t, v in zip(m["type"], m[col]):
+                if t != "ratio" and isinstance(v, str) and v:
+                    out[v] = None
+        return tuple(out)
+
+    population = property(lambda self: self.meta.get("population", ""))
+    sex = property(lambda self: self.meta.get("sex", ""))
+    age = property(lambda self: self.meta.get("age", ""))
+    source = property(lambda self: self.meta.get("source", ""))
+    citation = property(lambda self: self.meta.get("citation", ""))
+
+    def __len__(self) -> int:
+        return int((~self.measurements["helper"]).sum())
+
+    def __repr__(self) -> str:
+        return (f"ParameterSet({self.name!r}, {len(self)} parameters, method={self.method!r}, "
+                f"path={str(self.path) if self.path else None!r})")
+
+
+# ----------------------------------------------------------------------------- shipped sets
+def list_parameter_sets() -> list[str]:
+    """Names of the shipped parameter sets (the ``*.csv`` files in ``params_dir()``)."""
+    d = params_dir()
+    return sorted(p.stem for p in d.glob("*.csv")) if d.is_dir() else []
+
+
+def parameter_set_path(name: str) -> Path:
+    """Path of a shipped set by name; ``ParameterFileError`` if there is none."""
+    p = params_dir() / f"{name}.csv"
+    if not p.is_file():
+        raise ParameterFileError(name, None, None,
+                                 "no such shipped parameter set (available: "
+                                 + ", ".join(list_parameter_sets()) + ")")
+    return p
+
+
+def _resolve(path_or_name) -> Path:
+    if isinstance(path_or_name, Path):
+        return path_or_name
+    s = str(path_or_name)
+    if "/" not in s and "\\" not in s and not s.lower().endswith(".csv"):
+        p = params_dir() / f"{s}.csv"
+        if p.is_file():
+            return p
+        if not Path(s).exists():
+            return parameter_set_path(s)  # raises with the list of shipped sets
+    return Path(s)
+
+
+def load_parameter_set(path_or_name, known_landmarks: Iterable[str] | None = None
+                       ) -> ParameterSet:
+    """Load a set by shipped name (``"3dfn-european-female"``) or by file path.
+
+    ``known_landmarks``: the landmark names a model has (an iterable of names, or a
+    DataFrame/Series whose index holds them); default ``LANDMARK_NAMES``. Every landmark a
+    row names must be among them.
+    """
+    path = _resolve(path_or_name)
+    if known_landmarks is None:
+        known = frozenset(LANDMARK_NAMES)
+    elif hasattr(known_landmarks, "index") and not isinstance(known_landmarks, (list, tuple)):
+        known = frozenset(map(str, known_landmarks.index))
+    else:
+        known = frozenset(map(str, known_landmarks))
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise ParameterFileError(path, None, None, f"cannot read file: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = raw[:e.start].count(b"\n") + 1
+        raise ParameterFileError(path, line, None, "not UTF-8 text") from None
+    return _Parser(path, text, known).parse()
+
+
+def load_parameter_sets(spec, known_landmarks: Iterable[str] | None = None
+                        ) -> list[ParameterSet]:
+    """A name, a path, a ``ParameterSet`` or a list of these -> list of ``ParameterSet``."""
+    if spec is None:
+        return []
+    items = [spec] if isinstance(spec, (str, Path, ParameterSet)) else list(spec)
+    out = []
+    for it in items:
+        out.append(it if isinstance(it, ParameterSet)
+                   else load_parameter_set(it, known_landmarks))
+    return out
+
+
+# ----------------------------------------------------------------------------- parser
+class _Parser:
+    def __init__(self, path: Path, text: str, known: frozenset):
+        self.path = path
+        self.text = text
+        self.known = known
+
+    def err(self, line, column, problem):
+        return ParameterFileError(self.path, line, column, problem)
+
+    # -- file structure ----------------------------------------------------------
+    def parse(self) -> ParameterSet:
+        lines = self.text.splitlines()
+        meta: dict[str, str] = {}
+        meta_line: dict[str, int] = {}
+        header = None
+        rows: list[tuple[int, list[str]]] = []
+        delim = ","
+        for no, raw in enumerate(lines, start=1):
+            s = raw.strip()
+            if not s:
+                continue
+            if s.startswith("#"):
+                if header is None:
+                    m = _META_RE.match(s)
+                    if m:
+                        key = m.group(1).strip().lower().replace(" ", "_").replace("-", "_")
+                        val = m.group(2)
+                        if key in meta:
+                            if key in SINGLE_META:
+                                raise self.err(no, None, f"metadata '{key}' given twice "
+                                                         f"(first on line {meta_line[key]})")
+                            meta[key] = meta[key] + "\n" + val
+                        else:
+                            meta[key], meta_line[key] = val, no
+                continue
+            if header is None:
+                if "," not in s and ";" in s:
+                    delim = ";"
+                header = (no, [c.strip().lower() for c in next(csv.reader([raw], delimiter=delim))])
+                continue
+            cells = next(csv.reader([raw], delimiter=delim))
+            rows.append((no, [c.strip() for c in cells]))
+        if header is None:
+            raise self.err(None, None, "no header row (expected columns: "
+                           + ", ".join(REQUIRED_COLUMNS) + ", …)")
+        cols = self._check_header(*header)
+        for key in REQUIRED_META:
+            if not meta.get(key, "").strip():
+                raise self.err(None, None, f"missing metadata line '# {key}: …'")
+        method = meta["method"].strip().lower()
+        if method not in METHODS:
+            raise self.err(meta_line["method"], None,
+                           f"method must be one of {', '.join(METHODS)}, not {method!r}")
+        symmetry = meta.get("symmetry", "none").strip().lower() or "none"
+        if symmetry not in SYMMETRIES:
+            raise self.err(meta_line.get("symmetry"), None,
+                           f"symmetry must be one of {', '.join(SYMMETRIES)}, not {symmetry!r}")
+        base = meta.get("base", "").strip() or None
+        if method == "exact" and base:
+            raise self.err(meta_line["base"], None, "'base' is only used with method: ratio")
+        if method == "ratio" and not base:
+            raise self.err(meta_line["method"], None,
+                           "method: ratio needs a '# base: <measurement name>' line")
+        if not rows:
+            raise self.err(header[0], None, "no measurement rows after the header")
+        records = []
+        for no, cells in rows:
+            records.extend(self._row(no, cells, cols, header[1]))
+        self._check_names(records)
+        self._check_refs(records, method, base, meta_line)
+        df = pd.DataFrame.from_records(records).set_index("name")
+        df.index.name = "name"
+        if method == "ratio":
+            normalised = df["type"].isin(LENGTH_TYPES) & (df.index != base)
+            bad = normalised & ~df["unit"].isin(["ratio", ""])
+            if bad.any():
+                r = df[bad].iloc[0]
+                raise self.err(int(r["line"]), "unit",
+                               f"with method: ratio, length rows are in units of the base "
+                               f"'{base}': unit must be 'ratio' or empty, not {r['unit']!r}")
+            df.loc[normalised, "unit"] = "ratio"
+        df.loc[df["unit"] == "", "unit"] = df.loc[df["unit"] == "", "type"].map(UNIT_OF_TYPE)
+        name = meta["name"].strip()
+        return ParameterSet(name=name, path=self.path, meta=MappingProxyType(dict(meta)),
+                            method=method, base=base, symmetry=symmetry, measurements=df)
+
+    def _check_header(self, no: int, names: list[str]) -> dict[str, int]:
+        cols: dict[str, int] = {}
+        for i, c in enumerate(names):
+            if not c:
+                raise self.err(no, None, f"header cell {i + 1} is empty")
+            if c in cols:
+                raise self.err(no, c, "column appears twice in the header")
+            if c not in REQUIRED_COLUMNS and c not in OPTIONAL_COLUMNS:
+                raise self.err(no, c, "unknown column (known: "
+                               + ", ".join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS) + ")")
+            cols[c] = i
+        for c in REQUIRED_COLUMNS:
+            if c not in cols:
+                raise self.err(no, c, "required column is missing from the header")
+        return cols
+
+    # -- one row -------------------------------------------------------------------
+    def _row(self, no: int, cells: list[str], cols: dict[str, int], header: list[str]):
+        if len(cells) > len(header) and any(cells[len(header):]):
+            raise self.err(no, None, f"{len(cells)} cells but the header has {len(header)}")
+
+        def cell(c):
+            i = cols.get(c)
+            return cells[i] if i is not None and i < len(cells) else ""
+
+        name = cell("name")
+        if not name:
+            raise self.err(no, "name", "empty")
+        if not _NAME_RE.match(name) or (SIDE not in name and ("{" in name or "}" in name)):
+            raise self.err(no, "name", f"{name!r}: use letters, digits, _ . - ' and {SIDE}")
+        typ = cell("type").lower()
+        if typ not in MEASUREMENT_TYPES:
+            raise self.err(no, "type", f"{typ!r} is not a measurement type (one of "
+                           + ", ".join(MEASUREMENT_TYPES) + ")")
+        l1, l2, l3, l4 = (cell(c) for c in ("landmark1", "landmark2", "landmark3", "landmark4"))
+        for c, v in (("landmark1", l1), ("landmark2", l2)):
+            if not v:
+                raise self.err(no, c, "empty" + (" (ratio rows name a measurement here)"
+                                                  if typ == "ratio" else ""))
+        if typ == "angle":
+            if not l3:
+                raise self.err(no, "landmark3", "an angle needs landmark3 (at-vertex: "
+                               "landmark2 is the vertex; with landmark4: ray 1→2 against 3→4)")
+        elif l3 or l4:
+            raise self.err(no, "landmark3" if l3 else "landmark4",
+                           f"only angle rows use landmark3/landmark4, not {typ}")
+        axis = cell("axis").lower()
+        if typ in ("axial", "incline") and not axis:
+            raise self.err(no, "axis", f"{typ} needs an axis (x, y or z)")
+        if typ in ("shortest", "tangential", "ratio") and axis:
+            raise self.err(no, "axis", f"{typ} takes no axis (got {axis!r})")
+        if axis:
+            try:
+                parse_axis(axis)
+            except ValueError:
+                raise self.err(no, "axis", f"{axis!r}: must be x, y or z (or -x, -y, -z)") \
+                    from None
+            if typ == "angle" and axis.startswith(("-", "+")):
+                axis = axis[1:]
+        unit = cell("unit").lower()
+        expected = UNIT_OF_TYPE[typ]
+        if unit and unit != expected and not (unit == "ratio" and typ in LENGTH_TYPES):
+            raise self.err(no, "unit", f"{typ} is measured in {expected}, not {unit!r}")
+        mean, sd = self._num(no, "mean", cell("mean")), self._num(no, "sd", cell("sd"))
+        mean2, sd2 = self._num(no, "mean2", cell("mean2")), self._num(no, "sd2", cell("sd2"))
+        helper = mean is None and sd is None
+        if mean is None and sd is not None:
+            raise self.err(no, "mean", "empty while sd is given")
+        if sd is None and mean is not None:
+            raise self.err(no, "sd", "empty while mean is given")
+        for c, v in (("sd", sd), ("sd2", sd2)):
+            if v is not None and v <= 0:
+                raise self.err(no, c, f"standard deviation must be > 0, got {v:g}")
+        if (mean2 is None) != (sd2 is None):
+            raise self.err(no, "sd2" if sd2 is None else "mean2",
+                           "mean2 and sd2 go together: give both or neither")
+        if helper and mean2 is not None:
+            raise self.err(no, "mean2", "given while mean and sd are empty")
+        for c, v in (("mean", mean), ("mean2", mean2)):
+            if v is None:
+                continue
+            if typ in ANGLE_TYPES and not 0 <= v <= 180:
+                raise self.err(no, c, f"an angle's mean must be within 0–180 degrees, got {v:g}")
+            if typ in ("shortest", "tangential") and v < 0:
+                raise self.err(no, c, f"a {typ} distance cannot be negative, got {v:g}")
+        bilateral = any(SIDE in v for v in (name, l1, l2, l3, l4))
+        if mean2 is not None and not bilateral:
+            raise self.err(no, "mean2", "mean2/sd2 are the right side of a bilateral row "
+                           f"(one whose landmarks use {SIDE}); this row is not bilateral")
+        base = dict(base_name=name, type=typ, axis=axis, unit=unit, helper=helper,
+                    source=cell("source"), description=cell("description") or cell("notes"),
+                    line=no)
+        out = []
+        sides = (("l", mean, sd, 1.0), ("r", mean if mean2 is None else mean2,
+                                        sd if sd2 is None else sd2, -1.0)) if bilateral \
+            else (("", mean, sd, 1.0),)
+        for side, m, s, mirror in sides:
+            rec = dict(base)
+            rec["name"] = (name.replace(SIDE, side) if SIDE in name
+                           else (f"{name}_{side}" if side else name))
+            rec["side"] = side
+            for key, v in (("landmark1", l1), ("landmark2", l2), ("landmark3", l3),
+                           ("landmark4", l4)):
+                rec[key] = v.replace(SIDE, side) if side else v
+            rec["mean"] = math.nan if m is None else m
+            rec["sd"] = math.nan if s is None else s
+            # The right copy of a bilateral row is measured mirrored (x -> -x), so the row's
+            # numbers, written as on the character's left side, apply to both sides.
+            rec["axis_sign"] = mirror if (axis.lstrip("+-") == "x" and typ in ("axial", "incline")) \
+                else 1.0
+            if typ != "ratio":
+                for key in ("landmark1", "landmark2", "landmark3", "landmark4"):
+                    v = rec[key]
+                    if v and v not in self.known:
+                        hint = ""
+                        if v.endswith(("_l", "_r")) or v + "_l" in self.known:
+                            hint = f" (bilateral landmarks take _l/_r or {SIDE})"
+                        raise self.err(no, key, f"unknown landmark {v!r}{hint}")
+                if rec["landmark1"] == rec["landmark2"] and typ != "angle":
+                    raise self.err(no, "landmark2", "same landmark as landmark1")
+            out.append(rec)
+        return out
+
+    def _num(self, no: int, column: str, text: str):
+        if text == "" or text.lower() in ("none", "na", "n/a"):
+            return None
+        try:
+            v = float(text)
+        except ValueError:
+            raise self.err(no, column, f"{text!r} is not a number") from None
+        if not math.isfinite(v):
+            raise self.err(no, column, f"{text!r} is not a finite number")
+        return v
+
+    # -- whole-file checks ---------------------------------------------------------
+    def _check_names(self, records):
+        seen: dict[str, int] = {}
+        for r in records:
+            if r["name"] in seen:
+                raise self.err(r["line"], "name", f"duplicate measurement name {r['name']!r} "
+                                                  f"(first on line {seen[r['name']]})")
+            seen[r["name"]] = r["line"]
+
+    def _check_refs(self, records, method, base, meta_line):
+        by_name = {r["name"]: r for r in records}
+        used: set[str] = set()
+        for r in records:
+            if r["type"] != "ratio":
+                continue
+            for key in ("landmark1", "landmark2"):
+                ref = r[key]
+                t = by_name.get(ref)
+                if t is None:
+                    raise self.err(r["line"], key, f"ratio refers to unknown measurement {ref!r}")
+                if t["type"] == "ratio":
+                    raise self.err(r["line"], key,
+                                   f"ratio refers to {ref!r}, itself a ratio (refer to "
+                                   "the measurements it divides instead)")
+                used.add(ref)
+            if r["landmark1"] == r["landmark2"]:
+                raise self.err(r["line"], "landmark2", "numerator and denominator are the same")
+        if method == "ratio":
+            t = by_name.get(base)
+            if t is None:
+                raise self.err(meta_line["base"], None,
+                               f"base {base!r} is not a measurement of this file")
+            if t["type"] not in LENGTH_TYPES:
+                raise self.err(meta_line["base"], None,
+                               f"base {base!r} must be a length (shortest, axial or "
+                               f"tangential), not {t['type']}")
+            used.add(base)
+        for r in records:
+            if r["helper"] and r["name"] not in used:
+                raise self.err(r["line"], "mean", "mean and sd are empty, and no ratio (or "
+                                                  "base) uses this measurement")
