@@ -13,6 +13,7 @@ import io
 import re
 
 import numpy as np
+import scipy.sparse as sp
 
 N_BODY = 13380
 
@@ -40,6 +41,10 @@ class Geometry:
         # the outer skin: not the inside of the mouth, not the eye sockets
         self.outer = (self.masks["inside_mouth"] < 0.5) & ~near_eye
         self.head = self.v[:, 1] > self.joints["neck02"][1]
+        e = self.mesh.edges_unique
+        self.adjacency = sp.csr_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]],
+                                                              np.r_[e[:, 1], e[:, 0]])),
+                                       shape=(N_BODY, N_BODY))
         self.fissure = self._visible_eyeball(v, faces_body, eye_faces)
 
     def _visible_eyeball(self, v, faces_body, eye_faces):
@@ -205,35 +210,50 @@ def _lips(g):
     return g.masks["lips"] >= 0.5
 
 
-def _mouth_y(g):
-    lips = _lips(g) & g.midline
-    return 0.5 * (g.v[lips, 1].min() + g.v[lips, 1].max())
+@landmark("ls", "m", "labiale superius: midpoint of the upper vermilion line",
+          "highest midline lips-mask vertex")
+def _ls(g, L):
+    return g.pick(_lips(g) & g.midline, g.v[:, 1], "ls")
 
 
-@landmark("sts", "m", "stomion superius: lowest midline point of the upper lip vermilion",
-          "lowest midline lips-mask vertex above the mouth's mid-height")
+@landmark("li", "m", "labiale inferius: midpoint of the lower vermilion line",
+          "lowest midline lips-mask vertex")
+def _li(g, L):
+    return g.pick(_lips(g) & g.midline, -g.v[:, 1], "li")
+
+
+@landmark("sts", "m", "stomion superius: lowest point of the upper lip vermilion",
+          "walking down the midline edges from labiale superius, the last vertex still facing "
+          "forward (normal z > 0.3) before the lip turns under into the mouth")
 def _sts(g, L):
-    y = _mouth_y(g)
-    return g.pick(_lips(g) & g.midline & (g.v[:, 1] > y), -g.v[:, 1], "sts")
+    return _walk_midline(g, L["ls"], -1)
 
 
-@landmark("sti", "m", "stomion inferius: highest midline point of the lower lip vermilion",
-          "highest midline lips-mask vertex below the mouth's mid-height")
+@landmark("sti", "m", "stomion inferius: highest point of the lower lip vermilion",
+          "walking up the midline edges from labiale inferius, the last vertex still facing "
+          "forward (normal z > 0.3)")
 def _sti(g, L):
-    y = _mouth_y(g)
-    return g.pick(_lips(g) & g.midline & (g.v[:, 1] < y), g.v[:, 1], "sti")
+    return _walk_midline(g, L["li"], +1)
+
+
+def _walk_midline(g, start: int, direction: int) -> int:
+    """Follow midline edge neighbours up (+1) or down (-1) while the surface faces forward."""
+    current = start
+    while True:
+        nb = [j for j in g.adjacency[current].indices
+              if g.midline[j] and direction * (g.v[j, 1] - g.v[current, 1]) > 0]
+        if not nb:
+            return int(current)
+        nxt = min(nb, key=lambda j: abs(g.v[j, 1] - g.v[current, 1]))
+        if g.normals[nxt, 2] <= 0.3:
+            return int(current)
+        current = nxt
 
 
 @landmark("sto", "m", "stomion: midpoint of the closed mouth's labial fissure",
           "the more anterior of stomion superius and inferius")
 def _sto(g, L):
     return L["sts"] if g.v[L["sts"], 2] >= g.v[L["sti"], 2] else L["sti"]
-
-
-@landmark("ls", "m", "labiale superius: midpoint of the upper vermilion line",
-          "highest midline lips-mask vertex")
-def _ls(g, L):
-    return g.pick(_lips(g) & g.midline, g.v[:, 1], "ls")
 
 
 @landmark("sn", "m", "subnasale: junction of the columella and the upper lip",
@@ -248,12 +268,6 @@ def _sn(g, L):
 def _c(g, L):
     mid = 0.5 * (g.v[L["prn"]] + g.v[L["sn"]])
     return g.nearest(_front_profile(g), mid, "c'")
-
-
-@landmark("li", "m", "labiale inferius: midpoint of the lower vermilion line",
-          "lowest midline lips-mask vertex")
-def _li(g, L):
-    return g.pick(_lips(g) & g.midline, -g.v[:, 1], "li")
 
 
 @landmark("pg", "m", "pogonion: most anterior midpoint of the chin",

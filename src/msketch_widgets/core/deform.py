@@ -1,0 +1,252 @@
+"""The deformation chain: landmarks -> harness control points -> mesh (DESIGN.md, data flow).
+
+    CP  = C0 + A·(L − L0) + D        landmark clusters with falloff along each curve
+    CP' = sculpt(CP)                 volume spheres push control points out
+    V   = V0 + W·(CP' − C0)          wire deformers (Singh & Fiume 1998), one sparse matrix
+
+Everything linear is precomputed at load: A (n_cp × n_landmarks, dense, small) and W
+(N × n_cp, sparse). Eyeballs move rigidly with their inner canthus (``en``) and scale about
+their centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes ride on
+the upper-lid curve.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from .harness import Harness
+
+EPS_MM = 0.05            # keeps the inverse-distance blend finite on a curve
+SAMPLES_PER_MM = 1.0     # curve sampling for closest-point binding
+EYE_PARTS = {"l": "eye_l", "r": "eye_r"}
+# rigid helper parts: part -> landmarks whose mean displacement they follow
+HELPER_ANCHORS = {"teeth_upper": ("sn",), "teeth_lower": ("pg", "gn", "me"),
+                  "tongue": ("pg", "gn", "me")}
+LASH_CURVES = {"eyelashes_l": "eye_upper_l", "eyelashes_r": "eye_upper_r"}
+# sculpt spheres: name -> (curve features or names pushed, margin mm below the rest minimum)
+SKULL_MARGIN_MM = 12.0
+TEETH_MARGIN_MM = 1.0
+
+
+def smootherstep(x: np.ndarray) -> np.ndarray:
+    """C2 ramp from 0 (x ≤ 0) to 1 (x ≥ 1)."""
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * x * (x * (6 * x - 15) + 10)
+
+
+def wire_falloff(d: np.ndarray, dropoff: float) -> np.ndarray:
+    """Falloff with distance from a wire: 1 on it, 0 at ``dropoff`` and beyond (C1)."""
+    s = np.clip(d / dropoff, 0.0, 1.0)
+    return (1 - s * s) ** 2
+
+
+def cluster_weights(u: np.ndarray, marks: np.ndarray, closed: bool) -> np.ndarray:
+    """(len(u), len(marks)) falloff of each landmark along its curve.
+
+    Each weight is 1 at its landmark's parameter and falls smoothly to 0 at the neighbouring
+    landmarks (or the curve's ends, or halfway round a loop with one landmark), so the other
+    landmarks stay put and neighbouring weights sum to 1 between them.
+    """
+    m = len(marks)
+    out = np.zeros((len(u), m))
+    for j, uj in enumerate(marks):
+        if closed:
+            prev = marks[j - 1] - (1.0 if j == 0 else 0.0) if m > 1 else uj - 0.5
+            nxt = marks[(j + 1) % m] + (1.0 if j == m - 1 else 0.0) if m > 1 else uj + 0.5
+            for shift in (-1.0, 0.0, 1.0):
+                x = u + shift
+                out[:, j] = np.maximum(out[:, j], _hat(x, prev, uj, nxt))
+        else:
+            prev = marks[j - 1] if j > 0 else 0.0
+            nxt = marks[j + 1] if j < m - 1 else 1.0
+            out[:, j] = _hat(u, prev, uj, nxt)
+    return out
+
+
+def _hat(x, lo, mid, hi):
+    up = np.where(x <= mid, smootherstep((x - lo) / (mid - lo)) if mid > lo else 1.0, 0.0)
+    down = np.where(x > mid, 1 - smootherstep((x - mid) / (hi - mid)) if hi > mid else 0.0,
+                    0.0)
+    inside = (x >= lo) & (x <= hi)
+    return np.where(inside, up + down, 0.0)
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A sculpt sphere: control points ``cp`` stay at least ``radius`` from its centre.
+    The centre follows the landmark ``anchor`` (None: fixed) and scales with ``eye``."""
+
+    centre: np.ndarray
+    radius: float
+    cp: np.ndarray
+    anchor: str | None
+    eye: str | None = None
+
+
+class Deformer:
+    """Precomputed operators of one prototype's deformation chain."""
+
+    def __init__(self, proto, harness: Harness):
+        self.proto = proto
+        self.harness = harness
+        self.names = list(proto.landmarks.index)
+        self.index = {n: i for i, n in enumerate(self.names)}
+        self.L0 = proto.vertices[proto.landmarks["vertex"].to_numpy()].copy()
+        self.C0 = harness.control
+        self.V0 = proto.vertices
+        self.A = self._cluster_matrix()
+        self.W = self._wire_matrix()
+        self.helpers = self._helper_matrix()
+        self.eye_centre0, self.eye_radius0 = {}, {}
+        for side, part in EYE_PARTS.items():
+            c, r = _fit_sphere(proto.vertices[proto.groups[part]])
+            self.eye_centre0[side], self.eye_radius0[side] = c, r
+        self.spheres = self._spheres()
+        for a in (self.L0, self.A):
+            a.setflags(write=False)
+
+    # ---- precomputation ---------------------------------------------------------------
+    def _cluster_matrix(self) -> np.ndarray:
+        """(n_cp, n_landmarks): control-point displacement per unit landmark displacement."""
+        A = np.zeros((len(self.C0), len(self.names)))
+        for c in self.harness.curves:
+            if not c.landmarks:
+                continue
+            n_s = 400
+            u = np.r_[np.linspace(0, 1, n_s, endpoint=not c.closed), c.landmark_u]
+            weight = np.r_[np.ones(n_s), np.full(len(c.landmark_u), 1e4)]
+            B = c.basis(u).toarray()
+            phi = cluster_weights(u, c.landmark_u, c.closed)
+            lhs = B.T @ (weight[:, None] * B) + 1e-6 * np.eye(B.shape[1])
+            sol = np.linalg.solve(lhs, B.T @ (weight[:, None] * phi))
+            cols = [self.index[m] for m in c.landmarks]
+            A[np.ix_(c.cp, cols)] += sol
+        return A
+
+    def _wire_vertices(self) -> np.ndarray:
+        g = self.proto.groups
+        return np.concatenate([g["body"]])
+
+    def _wire_matrix(self) -> sp.csr_matrix:
+        """(N, n_cp) sparse wire-deformer weights, inverse-distance blended across curves."""
+        n = len(self.V0)
+        bound = self._wire_vertices()
+        tree = cKDTree(self.V0[bound])
+        rows, cols, vals = [], [], []
+        sum_w = np.zeros(n)
+        keep_prob = np.ones(n)  # Π(1 − f): the envelope is 1 − this
+        for c in self.harness.curves:
+            length = np.linalg.norm(np.diff(c.evaluate(np.linspace(0, 1, 200)), axis=0),
+                                    axis=1).sum()
+            n_s = max(200, int(length * SAMPLES_PER_MM))
+            u = np.linspace(0, 1, n_s, endpoint=not c.closed)
+            pts = c.evaluate(u)
+            near = np.unique(np.concatenate(tree.query_ball_point(pts, c.dropoff)))
+            if not len(near):
+                continue
+            verts = bound[near.astype(int)]
+            d, k = cKDTree(pts).query(self.V0[verts])
+            inside = d < c.dropoff
+            verts, d, k = verts[inside], d[inside], k[inside]
+            f = wire_falloff(d, c.dropoff)
+            w = f / (d + EPS_MM) ** 2
+            basis = c.basis(u[k]).tocoo()
+            rows.append(verts[basis.row])
+            cols.append(c.cp[basis.col])
+            vals.append(w[basis.row] * basis.data)
+            np.add.at(sum_w, verts, w)
+            np.multiply.at(keep_prob, verts, 1 - f)
+        rows, cols, vals = map(np.concatenate, (rows, cols, vals))
+        envelope = 1 - keep_prob
+        scale = np.divide(envelope, sum_w, out=np.zeros(n), where=sum_w > 0)
+        W = sp.csr_matrix((vals * scale[rows], (rows, cols)), shape=(n, len(self.C0)))
+        W.sum_duplicates()
+        return W + self._lash_matrix()
+
+    def _lash_matrix(self) -> sp.csr_matrix:
+        """Eyelash vertices follow the nearest point of their upper-lid curve exactly."""
+        n = len(self.V0)
+        rows, cols, vals = [], [], []
+        for part, curve in LASH_CURVES.items():
+            c = self.harness[curve]
+            u = np.linspace(0, 1, 400)
+            verts = self.proto.groups[part]
+            _, k = cKDTree(c.evaluate(u)).query(self.V0[verts])
+            b = c.basis(u[k]).tocoo()
+            rows.append(verts[b.row]), cols.append(c.cp[b.col]), vals.append(b.data)
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                      np.concatenate(cols))),
+                             shape=(n, len(self.C0)))
+
+    def _helper_matrix(self) -> sp.csr_matrix:
+        """(N, n_landmarks): rigid helper parts follow the mean of their anchor landmarks."""
+        rows, cols, vals = [], [], []
+        for part, anchors in HELPER_ANCHORS.items():
+            for v in self.proto.groups[part]:
+                for a in anchors:
+                    rows.append(v), cols.append(self.index[a]), vals.append(1 / len(anchors))
+        return sp.csr_matrix((vals, (rows, cols)), shape=(len(self.V0), len(self.names)))
+
+    def _spheres(self) -> list:
+        h, out = self.harness, []
+        for side in ("l", "r"):
+            cp = np.concatenate([h[f"{k}_{side}"].cp for k in
+                                 ("eye_upper", "eye_lower", "eye_crease")])
+            c = self.eye_centre0[side]
+            r = np.linalg.norm(self.C0[cp] - c, axis=1).min()
+            out.append(Sphere(c, float(r), cp, f"en_{side}", side))
+        teeth = np.concatenate([self.proto.groups["teeth_upper"], self.proto.groups["teeth_lower"]])
+        c, _ = _fit_sphere(self.V0[teeth])
+        cp = np.concatenate([k.cp for k in h.curves if k.feature == "lips"])
+        r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - TEETH_MARGIN_MM
+        out.append(Sphere(c, float(r), cp, None))
+        head = self.V0[self.proto.groups["body"]]
+        eye_y = self.eye_centre0["l"][1]
+        skull = head[head[:, 1] > eye_y + 20]
+        c, _ = _fit_sphere(skull)
+        cp = np.concatenate([h[n].cp for n in ("profile", "head_back", "skull")])
+        cp = cp[self.C0[cp, 1] > eye_y + 20]
+        r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - SKULL_MARGIN_MM
+        out.append(Sphere(c, float(r), cp, None))
+        return out
+
+    # ---- evaluation -----------------------------------------------------------------------
+    def control_points(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
+        """(n_cp, 3) deformed control points from landmarks L, offsets D and eye scales."""
+        cp = self.C0 + self.A @ (L - self.L0) + D
+        for s in self.spheres:
+            centre, radius = s.centre, s.radius
+            if s.anchor is not None:
+                centre = centre + (L[self.index[s.anchor]] - self.L0[self.index[s.anchor]])
+            if s.eye is not None:
+                radius = radius * eye_scale["lr".index(s.eye)]
+            rel = cp[s.cp] - centre
+            dist = np.linalg.norm(rel, axis=1)
+            inside = dist < radius
+            if inside.any():
+                cp[s.cp[inside]] = centre + rel[inside] * (radius / np.maximum(dist[inside],
+                                                                               1e-9))[:, None]
+        return cp
+
+    def vertices(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
+        """(N, 3) deformed mesh vertices, mm."""
+        cp = self.control_points(L, D, eye_scale)
+        dL = L - self.L0
+        v = self.V0 + self.W @ (cp - self.C0) + self.helpers @ dL
+        for side, part in EYE_PARTS.items():
+            idx = self.proto.groups[part]
+            c0 = self.eye_centre0[side]
+            shift = dL[self.index[f"en_{side}"]]
+            v[idx] = c0 + shift + eye_scale["lr".index(side)] * (self.V0[idx] - c0)
+        return v
+
+
+def _fit_sphere(points: np.ndarray):
+    """Least-squares sphere through (n, 3) points -> centre (3,), radius (mm)."""
+    a = np.c_[2 * points, np.ones(len(points))]
+    sol = np.linalg.lstsq(a, (points ** 2).sum(axis=1), rcond=None)[0]
+    c = sol[:3]
+    return c, float(np.sqrt(sol[3] + c @ c))

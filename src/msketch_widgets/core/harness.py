@@ -1,0 +1,337 @@
+"""The Gesture Sketch Harness: cubic B-spline curves along the prototype's silhouettes.
+
+The harness is defined by a table (``prototype/harness.csv``: name, feature, view, closed,
+dropoff, n_control, path) and built at load: each curve's path is traced along the mesh
+between its waypoints (shortest edge paths, ``scipy.sparse.csgraph``) or cut as a mesh
+cross-section (``trimesh``), then a cubic B-spline with ``n_control`` control points is fitted
+to it by least squares (``scipy.interpolate.BSpline`` design matrices), passing through its
+landmarks. Bilateral curves are built on the left and mirrored, so their control points are
+exact mirror twins.
+"""
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.interpolate import BSpline
+from scipy.sparse.csgraph import dijkstra
+
+from .paths import prototype_dir
+
+DEGREE = 3
+FEATURES = ("eye", "brow", "nose", "lips", "face", "ear", "body", "joint")
+VIEWS = ("front", "back", "left", "right", "top", "bottom")
+COLUMNS = ("name", "feature", "view", "closed", "dropoff", "n_control", "path")
+MIRROR = np.array([-1.0, 1.0, 1.0])
+
+
+class HarnessTableError(ValueError):
+    """The harness table has a bad row; the message names the file, line and column."""
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One harness curve.
+
+    control : (n, 3) float64 rest control points, mm.
+    cp : (n,) int global control-point indices (rows of ``Harness.control``).
+    landmarks : names bound to the curve, in order along it; ``landmark_u`` their parameters.
+    side : "l", "r" or "m"; ``twin`` the mirrored curve's name (itself on the midline).
+    """
+
+    name: str
+    feature: str
+    view: str
+    closed: bool
+    dropoff: float
+    control: np.ndarray
+    cp: np.ndarray
+    landmarks: tuple
+    landmark_u: np.ndarray
+    side: str
+    twin: str
+
+    def basis(self, u) -> sp.csr_matrix:
+        """(len(u), n_control) B-spline basis at parameters u in [0, 1]."""
+        return spline_basis(np.asarray(u, float), len(self.control), self.closed)
+
+    def evaluate(self, u, control: np.ndarray | None = None) -> np.ndarray:
+        """(len(u), 3) points on the curve (rest control points unless given)."""
+        c = self.control if control is None else control
+        return self.basis(u) @ c
+
+
+@dataclass(frozen=True)
+class Harness:
+    """All curves of a prototype, their control points stacked in one (n_cp, 3) array."""
+
+    curves: tuple
+    control: np.ndarray
+    cp_twin: np.ndarray
+
+    def __getitem__(self, name: str) -> Curve:
+        return self.by_name[name]
+
+    @property
+    def by_name(self) -> dict:
+        return {c.name: c for c in self.curves}
+
+    def curves_of(self, landmark: str) -> list:
+        return [c for c in self.curves if landmark in c.landmarks]
+
+    def polylines(self, control: np.ndarray | None = None, samples: int = 64) -> dict:
+        """name -> (samples, 3) points along each curve, for drawing."""
+        c = self.control if control is None else control
+        u = np.linspace(0, 1, samples)
+        return {k.name: k.evaluate(u, c[k.cp]) for k in self.curves}
+
+
+def _knots(n_control: int, closed: bool) -> np.ndarray:
+    if closed:  # uniform periodic knots; columns are wrapped modulo n_control
+        return np.arange(-DEGREE, n_control + DEGREE + 1, dtype=float) / n_control
+    inner = np.linspace(0, 1, n_control - DEGREE + 1)
+    return np.r_[np.zeros(DEGREE), inner, np.ones(DEGREE)]
+
+
+def spline_basis(u: np.ndarray, n_control: int, closed: bool) -> sp.csr_matrix:
+    """(len(u), n_control) cubic B-spline design matrix (clamped, or periodic when closed)."""
+    t = _knots(n_control, closed)
+    if closed:
+        m = BSpline.design_matrix(np.mod(u, 1.0), t, DEGREE, extrapolate="periodic")
+        m = m.tocoo()
+        return sp.csr_matrix((m.data, (m.row, m.col % n_control)), shape=(len(u), n_control))
+    return BSpline.design_matrix(np.clip(u, 0, 1), t, DEGREE).tocsr()
+
+
+def read_table(path: Path) -> list[dict]:
+    """Parse harness.csv (comment lines start with #) into row dicts, checked."""
+    text = path.read_text()
+    lines = [(i + 1, line) for i, line in enumerate(text.splitlines())
+             if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise HarnessTableError(f"{path}: no rows")
+    header_line, header = lines[0]
+    cols = next(csv.reader([header]))
+    missing = [c for c in COLUMNS if c not in cols]
+    if missing:
+        raise HarnessTableError(f"{path}, line {header_line}: missing column(s) {missing}")
+    rows, seen = [], set()
+    for number, line in lines[1:]:
+        values = next(csv.reader(io.StringIO(line)))
+        row = dict(zip(cols, values))
+        where = f"{path}, line {number}"
+        if row["name"] in seen:
+            raise HarnessTableError(f"{where}, column name: duplicate curve {row['name']!r}")
+        seen.add(row["name"])
+        if row["feature"] not in FEATURES:
+            raise HarnessTableError(f"{where}, column feature: {row['feature']!r} not in {FEATURES}")
+        if row["view"] not in VIEWS:
+            raise HarnessTableError(f"{where}, column view: {row['view']!r} not in {VIEWS}")
+        if row["closed"] not in ("yes", "no"):
+            raise HarnessTableError(f"{where}, column closed: write yes or no")
+        try:
+            row["dropoff"] = float(row["dropoff"])
+            row["n_control"] = int(row["n_control"])
+        except ValueError as exc:
+            raise HarnessTableError(f"{where}: dropoff and n_control must be numbers ({exc})")
+        if row["dropoff"] <= 0 or row["n_control"] < DEGREE + 2:
+            raise HarnessTableError(f"{where}: dropoff must be > 0 and n_control ≥ {DEGREE + 2}")
+        row["closed"] = row["closed"] == "yes"
+        row["path"] = row["path"].split()
+        row["line"] = where
+        rows.append(row)
+    return rows
+
+
+class _MeshPaths:
+    """Shortest paths along the body's edges."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        e = np.vstack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+        e = np.unique(np.sort(e, axis=1), axis=0)
+        length = np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1)
+        n = len(vertices)
+        self.graph = sp.csr_matrix((np.r_[length, length], (np.r_[e[:, 0], e[:, 1]],
+                                                            np.r_[e[:, 1], e[:, 0]])), (n, n))
+
+    def path(self, a: int, b: int, vertices: np.ndarray) -> list[int]:
+        # a search radius of a few straight-line distances keeps Dijkstra local
+        limit = 3.0 * np.linalg.norm(vertices[a] - vertices[b]) + 80.0
+        _, pred = dijkstra(self.graph, indices=a, return_predecessors=True, limit=limit)
+        out = [b]
+        while out[-1] != a:
+            out.append(int(pred[out[-1]]))
+            if out[-1] < 0:
+                raise ValueError(f"no path along the mesh from vertex {a} to {b}")
+        return out[::-1]
+
+
+def _section(mesh, origin: np.ndarray, normal: np.ndarray, where: str) -> np.ndarray:
+    """(n, 3) ordered closed polyline of the cross-section loop nearest ``origin``."""
+    section = mesh.section(plane_origin=origin, plane_normal=normal)
+    if section is None:
+        raise HarnessTableError(f"{where}: the section plane misses the mesh")
+    loops = [d for d in section.discrete if len(d) > 3]
+    if not loops:
+        raise HarnessTableError(f"{where}: the section has no closed loop")
+    best = min(loops, key=lambda d: np.linalg.norm(d - origin, axis=1).min()
+               + 0.5 * np.linalg.norm(d.mean(axis=0) - origin))
+    return best[:-1] if np.allclose(best[0], best[-1]) else best
+
+
+def _bone_direction(joints, name: str) -> np.ndarray:
+    xyz = joints[["x", "y", "z"]]
+    children = joints.index[joints["parent"] == name]
+    if len(children) == 1:
+        d = xyz.loc[children[0]].to_numpy(float) - xyz.loc[name].to_numpy(float)
+    else:
+        d = xyz.loc[name].to_numpy(float) - xyz.loc[joints.loc[name, "parent"]].to_numpy(float)
+    return d / np.linalg.norm(d)
+
+
+def _fit(points: np.ndarray, anchors: np.ndarray, n_control: int, closed: bool):
+    """Least-squares cubic B-spline through a polyline; ``anchors`` (indices into points)
+    are matched almost exactly. Returns (control (n,3), chord parameter of each point)."""
+    seg = np.linalg.norm(np.diff(np.vstack([points, points[:1]]) if closed else points,
+                                 axis=0), axis=1)
+    u = np.r_[0, np.cumsum(seg)] / seg.sum()
+    u = u[:len(points)]
+    b = spline_basis(u, n_control, closed)
+    w = np.ones(len(points))
+    w[anchors] = 1e4
+    # light smoothing on the second differences of the control polygon keeps edge-path zigzags
+    # and sparse stretches from bending the spline
+    if closed:
+        d2 = sp.csr_matrix(_periodic_d2(n_control))
+    else:
+        d2 = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n_control - 2, n_control))
+    lhs = (b.T @ sp.diags(w) @ b + 1e-2 * d2.T @ d2).toarray()
+    control = np.linalg.solve(lhs, b.T @ (w[:, None] * points))
+    return control, u
+
+
+def _periodic_d2(n: int) -> np.ndarray:
+    """(n, n) second differences of a closed control polygon."""
+    return -2 * np.eye(n) + np.roll(np.eye(n), 1, 1) + np.roll(np.eye(n), -1, 1)
+
+
+def _mirror_name(name: str) -> str:
+    return name[:-2] + "_r" if name.endswith("_l") else name
+
+
+def build_harness(proto, table: Path | None = None) -> Harness:
+    """Trace and fit every curve of ``table`` (default: the shipped harness.csv) on ``proto``."""
+    table = Path(table) if table is not None else harness_table_path()
+    rows = read_table(table)
+    body_n = len(proto.groups["body"])
+    v = proto.vertices[:body_n]
+    lm = proto.landmarks["vertex"]
+    paths = _MeshPaths(v, proto.body_faces)
+    curves, controls, cp_twin, start = [], [], [], 0
+    for row in rows:
+        sides = ("l", "r") if "{s}" in row["name"] else ("m",)
+        left = None
+        for side in sides:
+            name = row["name"].replace("{s}", side)
+            tokens = [t.replace("{s}", "l") for t in row["path"]]  # built on the left
+            if side == "r":
+                control = left[0] * MIRROR
+                marks = tuple(_mirror_name(m) for m in left[1])
+                marks_u = left[2]
+            else:
+                control, marks, marks_u = _trace_and_fit(row, tokens, v, lm, paths, proto)
+                left = (control, marks, marks_u)
+            n = len(control)
+            cp = np.arange(start, start + n)
+            start += n
+            twin = row["name"].replace("{s}", {"l": "r", "r": "l"}.get(side, "m"))
+            curves.append(Curve(name, row["feature"], row["view"], row["closed"],
+                                row["dropoff"], control, cp, marks, np.asarray(marks_u),
+                                side, twin))
+            controls.append(control)
+    control = np.vstack(controls)
+    by_name = {c.name: c for c in curves}
+    twin_of = np.empty(len(control), int)
+    for c in curves:
+        t = by_name[c.twin]
+        twin_of[c.cp] = t.cp if c.side != "m" else c.cp
+    for c in curves:  # midline curves: the twin of each control point is itself
+        c.control.setflags(write=False)
+    control.setflags(write=False)
+    return Harness(tuple(curves), control, twin_of)
+
+
+def _trace_and_fit(row, tokens, v, lm, paths, proto):
+    where = row["line"]
+    if tokens[0].startswith("section:"):
+        target = tokens[0][len("section:"):]
+        if target.startswith("y@"):
+            origin = v[_vertex(target[2:], lm, where)]
+            normal = np.array([0.0, 1.0, 0.0])
+        else:
+            if target not in proto.joints.index:
+                raise HarnessTableError(f"{where}, column path: unknown joint {target!r}")
+            origin = proto.joints.loc[target, ["x", "y", "z"]].to_numpy(float)
+            normal = _bone_direction(proto.joints, target)
+        points = _section(proto.body_trimesh(), origin, normal, where)
+        marks = [t for t in tokens[1:]]
+        mark_vertices = [_vertex(t, lm, where) for t in marks]
+        anchors = []
+        for m, vi in zip(marks, mark_vertices):  # insert each landmark into the loop
+            k = int(np.argmin(np.linalg.norm(points - v[vi], axis=1)))
+            points = np.insert(points, k + 1, v[vi], axis=0)
+            anchors = [a + (a > k) for a in anchors] + [k + 1]
+        anchors = np.array(anchors, int)
+        if row["closed"] is False:
+            raise HarnessTableError(f"{where}: a section curve must be closed")
+    else:
+        waypoints = [_vertex(t, lm, where) for t in tokens]
+        marks = [t for t in tokens if not t.startswith("#")]
+        chain = waypoints + ([waypoints[0]] if row["closed"] else [])
+        vertex_path, anchor_pos = [chain[0]], [0]
+        for a, b in zip(chain, chain[1:]):
+            vertex_path += paths.path(a, b, v)[1:]
+            anchor_pos.append(len(vertex_path) - 1)
+        if row["closed"]:
+            vertex_path, anchor_pos = vertex_path[:-1], anchor_pos[:-1]
+        points = v[vertex_path]
+        anchors = np.array([anchor_pos[i] for i, t in enumerate(tokens) if not t.startswith("#")]
+                           + [anchor_pos[i] for i, t in enumerate(tokens) if t.startswith("#")],
+                           int)
+    if len(points) < DEGREE + 2:
+        raise HarnessTableError(f"{where}: the traced path is too short ({len(points)} points)")
+    control, u = _fit(points, anchors, row["n_control"], row["closed"])
+    mark_u = u[anchors[:len(marks)]]
+    order = np.argsort(mark_u, kind="stable")
+    return control, tuple(marks[i] for i in order), mark_u[order]
+
+
+def _vertex(token: str, lm, where: str) -> int:
+    if token.startswith("#"):
+        try:
+            return int(token[1:])
+        except ValueError:
+            raise HarnessTableError(f"{where}, column path: bad vertex {token!r}") from None
+    if token not in lm.index:
+        raise HarnessTableError(f"{where}, column path: unknown landmark {token!r}")
+    return int(lm[token])
+
+
+def harness_table_path() -> Path:
+    """The shipped harness table (beside the prototype assets' folder)."""
+    assets = prototype_dir()
+    for candidate in (assets / "harness.csv", assets.parent / "harness.csv"):
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"harness.csv not found near {assets}")
+
+
+@lru_cache(maxsize=4)
+def shipped_harness(proto) -> Harness:
+    """The shipped harness built on ``proto`` (cached per prototype)."""
+    return build_harness(proto)
