@@ -42,7 +42,7 @@ def parse_axis(axis) -> tuple[int, float]:
     if isinstance(axis, str):
         s = axis.strip().lower()
         sign = 1.0
-        if s[:1] in "+-":
+        if s and s[0] in "+-":
             sign = -1.0 if s[0] == "-" else 1.0
             s = s[1:]
         if s in AXES:
