@@ -395,21 +395,24 @@ def _al(g, L):
 
 
 @landmark("ac", "b", "alar curvature point: deepest point of the alar crease",
-          "most posterior outer vertex within 8 mm of alare, not medial to it (x ≥ al_x − 1)")
+          "most posterior outer vertex within 8 mm of alare and no more lateral than it "
+          "(al_x − 4 ≤ x ≤ al_x + 0.5)")
 def _ac(g, L):
     a = g.v[L["al"]]
-    near = g.outer & (np.linalg.norm(g.v - a, axis=1) < 8) & (g.v[:, 0] >= a[0] - 1)
+    near = g.outer & (np.linalg.norm(g.v - a, axis=1) < 8) & (g.v[:, 0] >= a[0] - 4) & \
+        (g.v[:, 0] <= a[0] + 0.5)
     return g.pick(near, -g.v[:, 2], "ac")
 
 
-@landmark("sbal", "b", "subalare: lowest point of the alar base, where it meets the lip",
-          "lowest outer vertex within 4 mm (x, z) of the alar curvature point and above subnasale "
-          "height − 4 mm")
+@landmark("sbal", "b", "subalare: lower limit of the alar base, where it meets the lip",
+          "lowest outer vertex not facing up (normal y ≤ 0.15: still the nose base, not the "
+          "lip) with 0.4–0.9 of alare's x, from 4 mm below to 6 mm above subnasale")
 def _sbal(g, L):
-    a = g.v[L["ac"]]
-    near = g.outer & (np.hypot(g.v[:, 0] - a[0], g.v[:, 2] - a[2]) < 4) & \
-        (g.v[:, 1] < a[1]) & (g.v[:, 1] > g.v[L["sn"], 1] - 4)
-    return g.pick(near, -g.v[:, 1], "sbal")
+    al, sn = g.v[L["al"]], g.v[L["sn"]]
+    band = g.outer & (g.normals[:, 1] <= 0.15) & (g.v[:, 0] > 0.4 * al[0]) & \
+        (g.v[:, 0] < 0.9 * al[0]) & (g.v[:, 1] > sn[1] - 4) & (g.v[:, 1] < sn[1] + 6) & \
+        (g.v[:, 2] > sn[2] - 15)
+    return g.pick(band, -g.v[:, 1], "sbal")
 
 
 @landmark("or", "b", "orbitale: lowest point on the lower margin of the orbit",
@@ -450,10 +453,11 @@ def _cheek(g, L):
 
 
 @landmark("ft", "b", "frontotemporale: most medial point on the temporal crest of the forehead",
-          "most lateral front-facing (normal z > 0.7) outer vertex at glabella height + 15 mm (±3)")
+          "most lateral forward-facing (normal z > 0.5) outer vertex at glabella height + 15 mm "
+          "(±3), where the forehead turns into the temple")
 def _ft(g, L):
     y = g.v[L["g"], 1] + 15
-    band = g.outer & (np.abs(g.v[:, 1] - y) < 3) & (g.normals[:, 2] > 0.7) & (g.v[:, 0] > 0)
+    band = g.outer & (np.abs(g.v[:, 1] - y) < 3) & (g.normals[:, 2] > 0.5) & (g.v[:, 0] > 0)
     return g.pick(band, g.v[:, 0], "ft")
 
 
@@ -495,11 +499,12 @@ def _crotch(g, L):
 
 
 @landmark("acromion", "b", "acromion: lateral tip of the shoulder's acromial process",
-          "highest vertex within 25 mm (in x and z) of the upperarm01 (shoulder) joint")
+          "vertex within 70 mm of the upperarm01 (shoulder) joint farthest along (1, 2, 0)/√5 "
+          "from it: the top outer corner of the shoulder")
 def _acromion(g, L):
     j = g.joints["upperarm01.L"]
-    near = (np.hypot(g.v[:, 0] - j[0], g.v[:, 2] - j[2]) < 25) & (g.v[:, 0] > 0)
-    return g.pick(near, g.v[:, 1], "acromion")
+    near = (np.linalg.norm(g.v - j, axis=1) < 70) & (g.v[:, 0] > 0)
+    return g.pick(near, (g.v - j) @ np.array([1.0, 2.0, 0.0]), "acromion")
 
 
 @landmark("radiale", "b", "radiale: top of the head of the radius, at the elbow",

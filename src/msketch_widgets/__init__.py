@@ -16,6 +16,9 @@ from .core.measure import SurfaceGeodesic
 from .core.report import (LandmarkMesh, Reporter, landmark_limits, parameter_limits, report,
                           style_report, violations)
 
+from .core.model import EditError, Model, SessionError, State
+from .core.harness import Harness, HarnessTableError
+
 __version__ = "0.1.0"
 
 # Public name -> module that defines it, imported on first attribute access.
@@ -27,7 +30,8 @@ __all__ = ["PROTOTYPE_NAMES", "Prototype", "PrototypeAssetError", "load_prototyp
            "LANDMARK_NAMES", "ParameterFileError", "ParameterSet", "list_parameter_sets",
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
            "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
-           "violations", "__version__", *_LAZY]
+           "violations", "Model", "State", "EditError", "SessionError", "Harness",
+           "HarnessTableError", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):
