@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 from .harness import Harness
 
 EPS_MM = 0.05            # keeps the inverse-distance blend finite on a curve
+IDW_POWER = 1.0          # inverse-distance exponent of the blend between wires
 SAMPLES_PER_MM = 1.0     # curve sampling for closest-point binding
 EYE_PARTS = {"l": "eye_l", "r": "eye_r"}
 # rigid helper parts: part -> landmarks whose mean displacement they follow
@@ -51,6 +52,8 @@ def cluster_weights(u: np.ndarray, marks: np.ndarray, closed: bool) -> np.ndarra
     landmarks stay put and neighbouring weights sum to 1 between them.
     """
     m = len(marks)
+    if not closed:
+        u, marks = np.clip(u, 0.0, 1.0), np.clip(marks, 0.0, 1.0)
     out = np.zeros((len(u), m))
     for j, uj in enumerate(marks):
         if closed:
@@ -82,6 +85,7 @@ class Sphere:
     centre: np.ndarray
     radius: float
     cp: np.ndarray
+    landmarks: np.ndarray
     anchor: str | None
     eye: str | None = None
 
@@ -152,7 +156,7 @@ class Deformer:
             inside = d < c.dropoff
             verts, d, k = verts[inside], d[inside], k[inside]
             f = wire_falloff(d, c.dropoff)
-            w = f / (d + EPS_MM) ** 2
+            w = f / (d + EPS_MM) ** IDW_POWER
             basis = c.basis(u[k]).tocoo()
             rows.append(verts[basis.row])
             cols.append(c.cp[basis.col])
@@ -197,12 +201,12 @@ class Deformer:
                                  ("eye_upper", "eye_lower", "eye_crease")])
             c = self.eye_centre0[side]
             r = np.linalg.norm(self.C0[cp] - c, axis=1).min()
-            out.append(Sphere(c, float(r), cp, f"en_{side}", side))
+            out.append(Sphere(c, float(r), cp, self._landmarks_on(cp), f"en_{side}", side))
         teeth = np.concatenate([self.proto.groups["teeth_upper"], self.proto.groups["teeth_lower"]])
         c, _ = _fit_sphere(self.V0[teeth])
         cp = np.concatenate([k.cp for k in h.curves if k.feature == "lips"])
         r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - TEETH_MARGIN_MM
-        out.append(Sphere(c, float(r), cp, None))
+        out.append(Sphere(c, float(r), cp, self._landmarks_on(cp), None))
         head = self.V0[self.proto.groups["body"]]
         eye_y = self.eye_centre0["l"][1]
         skull = head[head[:, 1] > eye_y + 20]
@@ -210,25 +214,43 @@ class Deformer:
         cp = np.concatenate([h[n].cp for n in ("profile", "head_back", "skull")])
         cp = cp[self.C0[cp, 1] > eye_y + 20]
         r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - SKULL_MARGIN_MM
-        out.append(Sphere(c, float(r), cp, None))
+        lm = self._landmarks_on(cp)
+        out.append(Sphere(c, float(r), cp, lm[self.L0[lm, 1] > eye_y + 20], None))
         return out
+
+    def _landmarks_on(self, cp: np.ndarray) -> np.ndarray:
+        """Indices of the landmarks bound to the curves owning control points ``cp``."""
+        owned = set(cp.tolist())
+        names = {m for c in self.harness.curves if owned & set(c.cp.tolist())
+                 for m in c.landmarks}
+        return np.array(sorted(self.index[m] for m in names), int)
+
+    def _sphere_now(self, s: Sphere, L: np.ndarray, eye_scale: np.ndarray):
+        centre, radius = s.centre, s.radius
+        if s.anchor is not None:
+            a = self.index[s.anchor]
+            centre = centre + (L[a] - self.L0[a])
+        if s.eye is not None:
+            radius = radius * eye_scale["lr".index(s.eye)]
+        return centre, radius
+
+    def constrain_landmarks(self, L: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
+        """(n_lm, 3) landmarks pushed out of the sculpt spheres of their curves, so a
+        landmark never asks for a shape the volume forbids."""
+        L = L.copy()
+        for s in self.spheres:
+            centre, radius = self._sphere_now(s, L, eye_scale)
+            idx = s.landmarks[[self.names[i] != s.anchor for i in s.landmarks]]
+            _push_out(L, idx, centre, radius)
+        return L
 
     # ---- evaluation -----------------------------------------------------------------------
     def control_points(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
         """(n_cp, 3) deformed control points from landmarks L, offsets D and eye scales."""
         cp = self.C0 + self.A @ (L - self.L0) + D
         for s in self.spheres:
-            centre, radius = s.centre, s.radius
-            if s.anchor is not None:
-                centre = centre + (L[self.index[s.anchor]] - self.L0[self.index[s.anchor]])
-            if s.eye is not None:
-                radius = radius * eye_scale["lr".index(s.eye)]
-            rel = cp[s.cp] - centre
-            dist = np.linalg.norm(rel, axis=1)
-            inside = dist < radius
-            if inside.any():
-                cp[s.cp[inside]] = centre + rel[inside] * (radius / np.maximum(dist[inside],
-                                                                               1e-9))[:, None]
+            centre, radius = self._sphere_now(s, L, eye_scale)
+            _push_out(cp, s.cp, centre, radius)
         return cp
 
     def vertices(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
@@ -242,6 +264,16 @@ class Deformer:
             shift = dL[self.index[f"en_{side}"]]
             v[idx] = c0 + shift + eye_scale["lr".index(side)] * (self.V0[idx] - c0)
         return v
+
+
+def _push_out(points: np.ndarray, idx: np.ndarray, centre: np.ndarray, radius: float) -> None:
+    """Move ``points[idx]`` that lie inside the sphere radially onto its surface (in place)."""
+    rel = points[idx] - centre
+    dist = np.linalg.norm(rel, axis=1)
+    inside = dist < radius
+    if inside.any():
+        points[idx[inside]] = centre + rel[inside] * (radius / np.maximum(dist[inside],
+                                                                          1e-9))[:, None]
 
 
 def _fit_sphere(points: np.ndarray):

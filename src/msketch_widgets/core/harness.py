@@ -199,8 +199,7 @@ def _fit(points: np.ndarray, anchors: np.ndarray, n_control: int, closed: bool):
     are matched almost exactly. Returns (control (n,3), chord parameter of each point)."""
     seg = np.linalg.norm(np.diff(np.vstack([points, points[:1]]) if closed else points,
                                  axis=0), axis=1)
-    u = np.r_[0, np.cumsum(seg)] / seg.sum()
-    u = u[:len(points)]
+    u = np.clip(np.r_[0, np.cumsum(seg)] / seg.sum(), 0.0, 1.0)[:len(points)]
     b = spline_basis(u, n_control, closed)
     w = np.ones(len(points))
     w[anchors] = 1e4

@@ -228,7 +228,7 @@ class Model:
                 n = np.linalg.norm(rel)
                 if n > 0:
                     L[c] = centre + rel * (rest * scale / n)
-        return replace(state, landmarks=L)
+        return replace(state, landmarks=self.deformer.constrain_landmarks(L, state.eye_scale))
 
     def _eye_centre(self, L: np.ndarray, side: str) -> np.ndarray:
         en = self._index[f"en_{side}"]

@@ -26,11 +26,17 @@ exactly along its axis. That gives
 * the thesis's per-axis box: for each axis the range the coordinate may take with the other
   two coordinates held (unbounded along axes the measurement does not depend on).
 
-Per landmark, the boxes are intersected; ``inside`` says whether the landmark is in the box;
-``move`` is the smallest displacement that satisfies all its linearised limits together
-(Dykstra's projection onto the intersection of the slabs), given as ``direction`` (unit
-vector) and ``distance`` (mm), with ``feasible = False`` when the limits contradict each
-other. Each landmark's move assumes the other landmarks stay where they are.
+Per landmark: ``inside`` is True when all its parameters are within limits; ``target`` is
+the nearest position satisfying all its linearised limits together (Dykstra's projection
+onto the intersection of the slabs; the landmark itself when inside), reached by ``move``
+= ``direction`` (unit vector) × ``distance`` (mm); ``feasible = False`` when the limits
+contradict each other. The landmark's box (``x_min … z_max``) is the intersection, over its
+parameters, of the per-axis limits taken through the target: each coordinate's allowed range
+with the other two held at the target. So the target is always in the box (when feasible),
+the box is never emptied by limits that only couple axes, and the arrow landmark → target
+ends in it. (Per-axis limits taken through the current position, the thesis's boxes, are in
+``parameter_limits``; intersected, they can be empty although the slabs overlap.) Each
+landmark's move assumes the other landmarks stay where they are.
 
 ``parameter_limits`` also returns, per row, the exact non-linear ``region`` for a view to
 draw (dicts; coordinates in mm, angles in degrees):
@@ -49,13 +55,14 @@ draw (dicts; coordinates in mm, angles in degrees):
 from __future__ import annotations
 
 from collections import OrderedDict
+from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
 from . import measure as M
-from .params import ParameterSet, load_parameter_sets
+from .params import ParameterSet, _resolve, load_parameter_set, load_parameter_sets
 
 REPORT_COLUMNS = ("parameter", "set", "side", "type", "landmark1", "landmark2", "landmark3",
                   "landmark4", "axis", "unit", "value", "mean", "sd", "min", "max",
@@ -67,14 +74,27 @@ _CLAMP_LENGTH, _CLAMP_ANGLE, _CLAMP_NONE = 0, 1, 2
 
 
 # ----------------------------------------------------------------------------- inputs
+_NAMES_OF_INDEX: dict = {}
+
+
 def _positions(landmarks, names=None) -> tuple[np.ndarray, tuple[str, ...]]:
     """DataFrame (x, y, z by name) or (n, 3) array + names -> (array, names)."""
     if isinstance(landmarks, pd.DataFrame):
-        cols = [c for c in ("x", "y", "z") if c in landmarks.columns]
-        if len(cols) != 3:
+        cols = landmarks.columns
+        if len(cols) == 3 and cols[0] == "x" and cols[1] == "y" and cols[2] == "z":
+            arr = landmarks.to_numpy(dtype=float)
+        elif all(c in cols for c in ("x", "y", "z")):
+            arr = np.column_stack([landmarks[c].to_numpy(dtype=float) for c in ("x", "y", "z")])
+        else:
             raise ValueError("landmark DataFrame needs columns x, y, z (mm), indexed by name")
-        return (np.ascontiguousarray(landmarks[["x", "y", "z"]].to_numpy(dtype=float)),
-                tuple(map(str, landmarks.index)))
+        idx = landmarks.index
+        hit = _NAMES_OF_INDEX.get(id(idx))
+        if hit is None or hit[0] is not idx:     # an Index is immutable: cache its names
+            hit = (idx, tuple(map(str, idx)))
+            if len(_NAMES_OF_INDEX) > 64:
+                _NAMES_OF_INDEX.clear()
+            _NAMES_OF_INDEX[id(idx)] = hit
+        return np.ascontiguousarray(arr), hit[1]
     arr = np.ascontiguousarray(np.asarray(landmarks, dtype=float))
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError("landmark positions must be an (n, 3) array or a DataFrame x, y, z")
@@ -336,7 +356,7 @@ class Reporter:
             if lm is None:
                 raise ValueError("tangential measurements need mesh=(vertices, faces, "
                                  "landmark_vertices) or a LandmarkMesh")
-            out[g] = [lm.geodesic.distance(lm.vertex(x), lm.vertex(y)) for x, y in zip(n1, n2)]
+            out[g] = lm.geodesic.distances([lm.vertex(x) for x in n1], [lm.vertex(y) for y in n2])
         return out
 
     def values(self, positions, mesh=None) -> np.ndarray:
@@ -423,10 +443,16 @@ class Reporter:
                 grads[int(gi)] = [(self._lm[n1[k_]], -t0), (self._lm[n2[k_]], t1)]
         return {gi: _merge(lst) for gi, lst in grads.items()}
 
-    def limits(self, positions, k: float = 1.0, mesh=None, *, iterations: int = 200
+    def limits(self, positions, k: float = 1.0, mesh=None, *, iterations: int = 100,
+               only: Iterable[str] | None = None
                ) -> tuple[pd.DataFrame, pd.DataFrame]:
-        """(per parameter-and-landmark limits, per landmark limits) DataFrames."""
+        """(per parameter-and-landmark limits, per landmark limits) DataFrames.
+
+        ``only``: landmark names to compute the limits of (default: every landmark a reported
+        parameter uses); ``iterations``: cap on Dykstra sweeps for the move.
+        """
         P = self._check(positions)
+        wanted = None if only is None else {self._lm[n] for n in only if n in self._lm}
         meas = self.measurements(P, mesh)
         final = self._final(meas)
         base_g = self._base_gradients(P, mesh)
@@ -449,6 +475,8 @@ class Reporter:
             else:
                 grads = base_g.get(gi, [])
             for li, gv in grads:
+                if wanted is not None and li not in wanted:
+                    continue
                 if gi in ratio_of:
                     n_id, d_id = ratio_of[gi]
                     if li in in_num and li in in_den:
@@ -591,22 +619,33 @@ def _per_landmark(pp: pd.DataFrame, P: np.ndarray, names, iterations: int) -> pd
     if pp.empty:
         return pd.DataFrame(columns=cols, index=pd.Index([], name="landmark"))
     order = list(dict.fromkeys(pp["landmark"]))
+    pos = {n: i for i, n in enumerate(order)}
     li_of = {n: i for i, n in enumerate(names)}
-    grp = pp.groupby("landmark", sort=False)
-    box_lo = grp[["x_min", "y_min", "z_min"]].max().loc[order].to_numpy()
-    box_hi = grp[["x_max", "y_max", "z_max"]].min().loc[order].to_numpy()
-    n_par = grp.size().loc[order].to_numpy()
-    n_bad = (~pp["ok"]).groupby(pp["landmark"], sort=False).sum().loc[order].to_numpy()
+    lid_all = pp["landmark"].map(pos).to_numpy()
+    n_par = np.bincount(lid_all, minlength=len(order))
+    n_bad = np.bincount(lid_all, weights=~pp["ok"].to_numpy(bool), minlength=len(order))
     X = P[[li_of[n] for n in order]]
-    tol = 1e-9 * (1.0 + np.abs(X))
-    inside = np.all((X >= box_lo - tol) & (X <= box_hi + tol), axis=1) & (n_bad == 0)
     # Dykstra's projection onto the linearised slabs of each landmark, all landmarks at once
     valid = pp["gradient"].to_numpy() > 1e-12
-    sub = pp[valid]
-    lid = sub["landmark"].map({n: i for i, n in enumerate(order)}).to_numpy()
-    nrm = sub[["normal_x", "normal_y", "normal_z"]].to_numpy()
-    slo, shi = sub["slab_lo"].to_numpy(), sub["slab_hi"].to_numpy()
+    lid = lid_all[valid]
+    nrm = pp.loc[valid, ["normal_x", "normal_y", "normal_z"]].to_numpy(float)
+    slo = pp.loc[valid, "slab_lo"].to_numpy(float)
+    shi = pp.loc[valid, "slab_hi"].to_numpy(float)
     target, feasible = _dykstra(X, lid, nrm, slo, shi, iterations)
+    # the box: per axis, the values that coordinate may take with the other two held at the
+    # target (at the landmark itself when it is inside), intersected over its parameters
+    box_lo = np.full((len(order), 3), -np.inf)
+    box_hi = np.full((len(order), 3), np.inf)
+    T = target[lid]
+    sT = np.einsum("ij,ij->i", nrm, T)
+    for i in range(3):
+        ni = nrm[:, i]
+        use = np.abs(ni) > 1e-6
+        rest = sT[use] - ni[use] * T[use, i]
+        a = (slo[use] - rest) / ni[use]
+        b = (shi[use] - rest) / ni[use]
+        np.maximum.at(box_lo[:, i], lid[use], np.minimum(a, b))
+        np.minimum.at(box_hi[:, i], lid[use], np.maximum(a, b))
     move = target - X
     dist = np.linalg.norm(move, axis=1)
     direction = np.divide(move, dist[:, None], out=np.zeros_like(move),
@@ -614,9 +653,9 @@ def _per_landmark(pp: pd.DataFrame, P: np.ndarray, names, iterations: int) -> pd
     data = np.column_stack([X, box_lo[:, 0], box_hi[:, 0], box_lo[:, 1], box_hi[:, 1],
                             box_lo[:, 2], box_hi[:, 2]])
     df = pd.DataFrame(data, columns=["x", "y", "z", *_BOX], index=pd.Index(order, name="landmark"))
-    df["inside"] = inside
+    df["inside"] = n_bad == 0
     df["n_parameters"] = n_par
-    df["n_violated"] = n_bad
+    df["n_violated"] = n_bad.astype(int)
     df["feasible"] = feasible
     df[["move_x", "move_y", "move_z"]] = move
     df["distance"] = dist
@@ -646,12 +685,21 @@ def _dykstra(X, lid, nrm, lo, hi, iterations: int, tol: float = 1e-7):
     lid, nrm, lo, hi = lid[keep], nrm[keep], lo[keep], hi[keep]
     order = np.argsort(lid, kind="stable")
     lid, nrm, lo, hi = lid[order], nrm[order], lo[order], hi[order]
-    first = np.searchsorted(lid, lid, side="left")
-    rank = np.arange(len(lid)) - first
-    groups = [np.flatnonzero(rank == r) for r in range(int(rank.max()) + 1)]
     incr = np.zeros_like(nrm)
+    live = np.ones(len(lid), dtype=bool)      # slabs of landmarks still moving
+
+    def rank_groups(mask):
+        idx = np.flatnonzero(mask)
+        if not len(idx):
+            return []
+        l = lid[idx]
+        rank = np.arange(len(idx)) - np.searchsorted(l, l, side="left")
+        return [idx[rank == r] for r in range(int(rank.max()) + 1)]
+
+    groups = rank_groups(live)
     for it in range(max(int(iterations), 1)):
-        before = x.copy() if it % 5 == 4 else None
+        check = it % 5 == 4
+        before = x.copy() if check else None
         for sel in groups:
             li = lid[sel]
             y = x[li] + incr[sel]
@@ -660,8 +708,14 @@ def _dykstra(X, lid, nrm, lo, hi, iterations: int, tol: float = 1e-7):
             proj = y + (np.minimum(np.maximum(sv, lo[sel]), hi[sel]) - sv)[:, None] * n
             incr[sel] = y - proj
             x[li] = proj
-        if before is not None and np.max(np.abs(x - before)) < tol:
-            break
+        if check:
+            moving = np.max(np.abs(x - before), axis=1) >= tol
+            still = live & moving[lid]
+            if not still.any():
+                break
+            if still.sum() < live.sum():
+                live = still
+                groups = rank_groups(live)
     s = np.einsum("ij,ij->i", nrm, x[lid])
     scale = 1e-6 * (1.0 + np.abs(s))
     bad = (s < lo - scale) | (s > hi + scale)
@@ -671,11 +725,29 @@ def _dykstra(X, lid, nrm, lo, hi, iterations: int, tol: float = 1e-7):
 
 # ----------------------------------------------------------------------------- functions
 _CACHE: "OrderedDict[tuple, Reporter]" = OrderedDict()
+_LOADED: dict = {}
+
+
+def _load_cached(spec) -> ParameterSet:
+    """Load a set by name or path once; reloaded when the file changes (mtime, size)."""
+    path = _resolve(spec)
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    except OSError:
+        return load_parameter_set(spec)   # raises the loader's error
+    hit = _LOADED.get(key[0])
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    s = load_parameter_set(path)
+    _LOADED[key[0]] = (key, s)
+    return s
 
 
 def reporter(sets, landmark_names: Sequence[str], *, missing: str = "raise") -> Reporter:
     """A cached ``Reporter`` for these sets (by identity) and landmark names."""
-    sets = tuple(load_parameter_sets(sets))
+    items = [sets] if isinstance(sets, (str, Path, ParameterSet)) else list(sets)
+    sets = tuple(s if isinstance(s, ParameterSet) else _load_cached(s) for s in items)
     key = (tuple(id(s) for s in sets), tuple(landmark_names), missing)
     hit = _CACHE.get(key)
     if hit is not None and all(a is b for a, b in zip(hit.sets, sets)):
@@ -711,17 +783,20 @@ def violations(report_df: pd.DataFrame) -> pd.DataFrame:
 
 
 def parameter_limits(landmarks, sets, k: float = 1.0, *, names=None, mesh=None,
-                     missing: str = "raise") -> pd.DataFrame:
+                     missing: str = "raise", only=None) -> pd.DataFrame:
     """Per parameter and each of its landmarks: the linear limits and the exact region."""
     P, nm = _positions(landmarks, names)
-    return reporter(sets, nm, missing=missing).limits(P, k, mesh)[0]
+    return reporter(sets, nm, missing=missing).limits(P, k, mesh, only=only)[0]
 
 
 def landmark_limits(landmarks, sets, k: float = 1.0, *, names=None, mesh=None,
-                    missing: str = "raise") -> pd.DataFrame:
-    """Per landmark: the intersection box, inside or not, and the move that fixes it."""
+                    missing: str = "raise", only=None) -> pd.DataFrame:
+    """Per landmark: the intersection box, inside or not, and the move that fixes it.
+
+    ``only``: the landmark names wanted (default all landmarks of reported parameters).
+    """
     P, nm = _positions(landmarks, names)
-    return reporter(sets, nm, missing=missing).limits(P, k, mesh)[1]
+    return reporter(sets, nm, missing=missing).limits(P, k, mesh, only=only)[1]
 
 
 def style_report(report_df: pd.DataFrame, *, sort: bool = True, precision: int = 2):

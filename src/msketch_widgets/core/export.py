@@ -1,0 +1,136 @@
+"""Exports of a Model: the mesh (OBJ, GLB via trimesh), the report (CSV), the session (JSON).
+
+Plain trimesh / pandas; no widget library. Each function writes one file and returns its path.
+Problems (a folder that does not exist, no permission) raise ``ExportError`` with the path.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+# Part colours used in the GLB (RGBA 0-255); the body colour can be chosen per export.
+PART_RGBA = {
+    "body": (217, 164, 136, 255),
+    "eye_l": (240, 240, 235, 255), "eye_r": (240, 240, 235, 255),
+    "teeth_upper": (243, 239, 226, 255), "teeth_lower": (243, 239, 226, 255),
+    "tongue": (184, 95, 102, 255),
+    "eyelashes_l": (43, 29, 23, 255), "eyelashes_r": (43, 29, 23, 255),
+}
+
+
+class ExportError(OSError):
+    """An export could not be written; the message names the file and the reason."""
+
+
+def _hex_rgba(color) -> tuple:
+    if isinstance(color, str):
+        h = color.lstrip("#")
+        return tuple(int(h[i:i + 2], 16) for i in (0, 2, 4)) + (255,)
+    return tuple(int(c) for c in color)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _atomic_write(path: Path, write) -> Path:
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ExportError(f"cannot write {path}: folder {path.parent} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    except OSError as exc:
+        raise ExportError(f"cannot write {path}: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise ExportError(f"cannot write {path}: {exc.strerror or exc}") from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _parts(model):
+    proto = model.prototype
+    faces = np.asarray(proto.faces)
+    groups = {k: np.asarray(v, dtype=np.int64) for k, v in dict(proto.face_groups).items()}
+    return faces, groups
+
+
+def export_obj(model, path) -> Path:
+    """The current mesh as Wavefront OBJ (mm): shared vertices with normals, a group per part."""
+    v = np.asarray(model.vertices, dtype=float)
+    faces, groups = _parts(model)
+    n = _vertex_normals(v, faces)
+    lines = [f"# msketch_widgets export: {model.prototype.name}, mm, +Y up, +Z front\n"]
+    lines.append("".join(f"v {a:.4f} {b:.4f} {c:.4f}\n" for a, b, c in v.tolist()))
+    lines.append("".join(f"vn {a:.4f} {b:.4f} {c:.4f}\n" for a, b, c in n.tolist()))
+    for name, rows in groups.items():
+        if len(rows):
+            lines.append(f"g {name}\n")
+            f1 = faces[rows] + 1
+            lines.append("".join(f"f {a}//{a} {b}//{b} {c}//{c}\n" for a, b, c in f1.tolist()))
+    text = "".join(lines)
+    return _atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def _vertex_normals(v, faces) -> np.ndarray:
+    fn = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+    n = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(n, faces[:, k], fn)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.tile([0.0, 1.0, 0.0], (len(v), 1)), where=length > 0)
+
+
+def export_glb(model, path, body_color=None) -> Path:
+    """The current mesh as binary glTF (metres, as glTF expects; a coloured mesh per part)."""
+    import trimesh
+
+    v = np.asarray(model.vertices) / 1000.0
+    faces, groups = _parts(model)
+    scene = trimesh.Scene()
+    for name, rows in groups.items():
+        if not len(rows):
+            continue
+        tri = faces[rows]
+        used = np.unique(tri)
+        remap = np.full(len(v), -1)
+        remap[used] = np.arange(len(used))
+        rgba = PART_RGBA.get(name, PART_RGBA["body"])
+        if name == "body" and body_color is not None:
+            rgba = _hex_rgba(body_color)
+        material = trimesh.visual.material.PBRMaterial(baseColorFactor=rgba, roughnessFactor=0.7,
+                                                       metallicFactor=0.0)
+        mesh = trimesh.Trimesh(v[used], remap[tri], process=False,
+                               visual=trimesh.visual.TextureVisuals(material=material))
+        scene.add_geometry(mesh, geom_name=name, node_name=name)
+    data = scene.export(file_type="glb")
+    return _atomic_write(path, lambda f: f.write(data))
+
+
+def export_report_csv(model, path) -> Path:
+    """The current report (all columns) as CSV."""
+    text = model.report().to_csv(index=False)
+    return _atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def save_session(model, path) -> Path:
+    """The session (replayable list of operations) as JSON."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ExportError(f"cannot write {path}: folder {path.parent} does not exist")
+    try:
+        return model.save_session(path)
+    except OSError as exc:
+        raise ExportError(f"cannot write {path}: {exc.strerror or exc}") from None
