@@ -398,3 +398,35 @@ def test_shipped_sets_on_the_prototype():
     ok = lm["inside"]
     assert (lm.loc[ok, "distance"] == 0).all()
     assert (lm.loc[~ok, "distance"] > 0).all()
+    f = lm[lm["feasible"]]
+    for ax in "xyz":
+        t = f[f"target_{ax}"]
+        assert ((f[f"{ax}_min"] <= t + 1e-6) & (t <= f[f"{ax}_max"] + 1e-6)).all()
+
+
+def test_landmark_box_contains_the_target_even_when_limits_couple_axes(tmp_path):
+    # q is 5 from anchors at x = ±3 (q at (0, 4, 0)); both want it 6±0.2 away. Moving in x
+    # alone helps one and hurts the other, so the thesis's per-axis boxes through q
+    # conflict in x; the fix is to move up in y.
+    rows = "d1,p,q,shortest,,mm,6,0.2,s,,\nd2,r,q,shortest,,mm,6,0.2,s,,\n"
+    L, s = _two(tmp_path, rows, a=(-3, 0, 0), b=(0, 4, 0), extra={"r": (3.0, 0.0, 0.0)})
+    per = parameter_limits(L, s)
+    q_rows = per[per["landmark"] == "q"]
+    assert q_rows["x_min"].max() > q_rows["x_max"].min()      # through q: empty in x
+    lm = landmark_limits(L, s).loc["q"]
+    assert lm["feasible"] and not lm["inside"]
+    tgt = lm[["target_x", "target_y", "target_z"]].to_numpy(float)
+    assert tgt[0] == pytest.approx(0.0, abs=1e-9) and tgt[1] > 4.0
+    assert lm["direction_y"] == pytest.approx(1.0)
+    for i, ax in enumerate("xyz"):
+        assert lm[f"{ax}_min"] - 1e-9 <= tgt[i] <= lm[f"{ax}_max"] + 1e-9
+    # linearised (tangent planes of both spheres): y with 3² + y² = 5.8²
+    assert np.hypot(3.0, tgt[1]) == pytest.approx(5.8, rel=0.01)
+
+
+def test_limits_for_chosen_landmarks_only():
+    L = positions()
+    full = landmark_limits(L, "3dfn-european-female")
+    one = landmark_limits(L, "3dfn-european-female", only=["prn", "sn"])
+    assert list(one.index) == ["sn", "prn"] or set(one.index) == {"sn", "prn"}
+    pd.testing.assert_frame_equal(one.loc[["prn"]], full.loc[["prn"]], check_dtype=False)
