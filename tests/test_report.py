@@ -208,6 +208,19 @@ def test_tangential_uses_the_mesh_geodesic(tmp_path):
         pytest.approx(10 * math.sqrt(5))
     with pytest.raises(ValueError, match="mesh"):
         report(L, s)
+    # vertex indices as an array in landmark order; fresh but equal arrays each call reuse
+    # the cached solver (no rebuild), new vertex positions re-solve
+    rep = Reporter([s], names)
+    r1 = rep.report(L.to_numpy(), mesh=(V.copy(), F.copy(), np.array([0, 7, 3])))
+    cached = rep._mesh_cache["mesh"][1]
+    r2 = rep.report(L.to_numpy(), mesh=(V.copy(), F.copy(), [0, 7, 3]))
+    assert rep._mesh_cache["mesh"][1] is cached
+    pd.testing.assert_frame_equal(r1, r2)
+    r3 = rep.report(L.to_numpy(), mesh=(V2, F.copy(), np.array([0, 7, 3])))
+    assert rep._mesh_cache["mesh"][1] is cached
+    assert r3.set_index("parameter").loc["arc", "value"] == pytest.approx(math.sqrt(800.0))
+    with pytest.raises(ValueError, match="one vertex per landmark"):
+        Reporter([s], names).report(L.to_numpy(), mesh=(V, F, [0, 7]))
     lim = parameter_limits(L, s, mesh=mesh)
     row = lim[(lim["parameter"] == "arc") & (lim["landmark"] == "b")].iloc[0]
     assert row["region"]["kind"] == "geodesic_shell" and row["region"]["centre_vertex"] == 0

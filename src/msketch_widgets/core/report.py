@@ -109,22 +109,23 @@ def _positions(landmarks, names=None) -> tuple[np.ndarray, tuple[str, ...]]:
 class LandmarkMesh:
     """A triangle mesh, its geodesic solver and the vertex of each landmark.
 
-    ``landmark_vertices``: mapping name -> vertex index, a Series, or a DataFrame with a
-    ``vertex`` column (e.g. ``Prototype.landmarks``). ``update(vertices)`` swaps in deformed
-    vertex positions (same topology) and drops cached geodesics.
+    ``landmark_vertices``: mapping name -> vertex index, a Series, a DataFrame with a
+    ``vertex`` column (e.g. ``Prototype.landmarks``), or a sequence of vertex indices in the
+    order of ``names``. ``update(vertices)`` swaps in deformed vertex positions (same
+    topology) and drops cached geodesics.
     """
 
-    def __init__(self, vertices, faces, landmark_vertices, *, local: bool = True):
+    def __init__(self, vertices, faces, landmark_vertices, *, names=None, local: bool = True):
         self.geodesic = M.SurfaceGeodesic(vertices, faces, local=local)
-        if isinstance(landmark_vertices, pd.DataFrame):
-            landmark_vertices = landmark_vertices["vertex"]
-        if isinstance(landmark_vertices, pd.Series):
-            landmark_vertices = landmark_vertices.to_dict()
-        self.landmark_vertices = {str(k): int(v) for k, v in dict(landmark_vertices).items()}
+        self.landmark_vertices = _vertex_map(landmark_vertices, names)
 
     @property
     def vertices(self) -> np.ndarray:
         return self.geodesic.vertices
+
+    @property
+    def faces(self) -> np.ndarray:
+        return self.geodesic.faces
 
     def update(self, vertices) -> None:
         if not self.geodesic.same_geometry(vertices):
@@ -138,7 +139,33 @@ class LandmarkMesh:
                            "distance)") from None
 
 
-def _as_mesh(mesh, cache: dict) -> LandmarkMesh | None:
+def _vertex_map(lv, names) -> dict[str, int]:
+    if isinstance(lv, pd.DataFrame):
+        lv = lv["vertex"]
+    if isinstance(lv, pd.Series):
+        lv = lv.to_dict()
+    if isinstance(lv, Mapping):
+        return {str(k): int(v) for k, v in lv.items()}
+    arr = np.asarray(lv).ravel()
+    if names is None or len(names) != len(arr):
+        raise ValueError("landmark_vertices as a sequence needs one vertex per landmark name "
+                         f"({0 if names is None else len(names)} names, {len(arr)} vertices)")
+    return {str(n): int(v) for n, v in zip(names, arr)}
+
+
+def _same(a, b) -> bool:
+    if a is b:
+        return True
+    if isinstance(a, (Mapping, pd.Series, pd.DataFrame)) or isinstance(b, (Mapping, pd.Series,
+                                                                           pd.DataFrame)):
+        return False
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and np.array_equal(a, b)
+
+
+def _as_mesh(mesh, cache: dict, names=None) -> LandmarkMesh | None:
+    """A LandmarkMesh for ``mesh``; a tuple/dict with the same faces and landmark vertices as
+    last time (by identity or by value) reuses the cached one, updated to the new vertices."""
     if mesh is None or isinstance(mesh, LandmarkMesh):
         return mesh
     if isinstance(mesh, Mapping):
@@ -146,11 +173,12 @@ def _as_mesh(mesh, cache: dict) -> LandmarkMesh | None:
     else:
         v, f, lv = mesh
     hit = cache.get("mesh")
-    if hit is not None and hit[0] is f and hit[2] is lv:
+    if hit is not None and _same(hit[0], f) and _same(hit[2], lv):
         hit[1].update(v)       # same topology and landmark table: reuse, re-solve if moved
         return hit[1]
-    lm = LandmarkMesh(v, f, lv)
-    cache["mesh"] = (f, lm, lv)
+    lm = LandmarkMesh(v, f, lv, names=names)
+    keep_lv = lv if isinstance(lv, (Mapping, pd.Series, pd.DataFrame)) else np.array(lv)
+    cache["mesh"] = (np.array(f), lm, keep_lv)
     return lm
 
 
@@ -352,7 +380,7 @@ class Reporter:
             out[g] = M._angle(u, v)
         g, n1, n2 = self._tan
         if len(g):
-            lm = _as_mesh(mesh, self._mesh_cache)
+            lm = _as_mesh(mesh, self._mesh_cache, self.landmark_names)
             if lm is None:
                 raise ValueError("tangential measurements need mesh=(vertices, faces, "
                                  "landmark_vertices) or a LandmarkMesh")
@@ -437,7 +465,7 @@ class Reporter:
                                   (int(va[k_]), gv[k_]), (int(vb[k_]), -gv[k_])]
         g, n1, n2 = self._tan
         if len(g):
-            lm = _as_mesh(mesh, self._mesh_cache)
+            lm = _as_mesh(mesh, self._mesh_cache, self.landmark_names)
             for k_, gi in enumerate(g):
                 t0, t1 = lm.geodesic.end_tangents(lm.vertex(n1[k_]), lm.vertex(n2[k_]))
                 grads[int(gi)] = [(self._lm[n1[k_]], -t0), (self._lm[n2[k_]], t1)]
@@ -458,7 +486,7 @@ class Reporter:
         base_g = self._base_gradients(P, mesh)
         lo_all, hi_all = self.limits_of(k)
         ratio_of = {int(p): (int(n), int(d)) for p, n, d in zip(*self._ratio)}
-        lm_mesh = _as_mesh(mesh, self._mesh_cache) if self.has_tangential else None
+        lm_mesh = _as_mesh(mesh, self._mesh_cache, self.landmark_names) if self.has_tangential else None
         rows = []
         for r_i, gi in enumerate(self._rep):
             gi = int(gi)
