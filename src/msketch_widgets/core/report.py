@@ -357,6 +357,14 @@ class Reporter:
                              f"got {P.shape}")
         return P
 
+    def _angle_rays(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The two rays of each angle row, projected onto its plane (normal 0: unprojected)."""
+        _, ua, ub, va, vb, n = self._ang
+        u = P[ua] - P[ub]
+        v = P[va] - P[vb]
+        return (u - np.einsum("ij,ij->i", u, n)[:, None] * n,
+                v - np.einsum("ij,ij->i", v, n)[:, None] * n)
+
     def measurements(self, positions, mesh=None) -> np.ndarray:
         """Values of every compiled measurement (helpers too), before ratios."""
         P = self._check(positions)
@@ -371,13 +379,9 @@ class Reporter:
         g, a, b, e = self._inc
         if len(g):
             out[g] = M._angle(P[b] - P[a], e)
-        g, ua, ub, va, vb, n = self._ang
+        g = self._ang[0]
         if len(g):
-            u = P[ua] - P[ub]
-            v = P[va] - P[vb]
-            u = u - np.einsum("ij,ij->i", u, n)[:, None] * n
-            v = v - np.einsum("ij,ij->i", v, n)[:, None] * n
-            out[g] = M._angle(u, v)
+            out[g] = M._angle(*self._angle_rays(P))
         g, n1, n2 = self._tan
         if len(g):
             lm = _as_mesh(mesh, self._mesh_cache, self.landmark_names)
@@ -453,11 +457,7 @@ class Reporter:
                 grads[int(gi)] = [(int(a[k_]), ga[k_]), (int(b[k_]), gb[k_])]
         g, ua, ub, va, vb, n = self._ang
         if len(g):
-            u = P[ua] - P[ub]
-            v = P[va] - P[vb]
-            u = u - np.einsum("ij,ij->i", u, n)[:, None] * n
-            v = v - np.einsum("ij,ij->i", v, n)[:, None] * n
-            gu, gv = M._angle_grad(u, v)
+            gu, gv = M._angle_grad(*self._angle_rays(P))
             gu = gu - np.einsum("ij,ij->i", gu, n)[:, None] * n
             gv = gv - np.einsum("ij,ij->i", gv, n)[:, None] * n
             for k_, gi in enumerate(g):
