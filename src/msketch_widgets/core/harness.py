@@ -269,14 +269,19 @@ def _trace_and_fit(row, tokens, v, lm, paths, proto):
     where = row["line"]
     if tokens[0].startswith("section:"):
         target = tokens[0][len("section:"):]
-        if target.startswith("y@"):
-            origin = v[_vertex(target[2:], lm, where)]
+        joint, _, through = target.partition("@")
+        if joint == "y":
             normal = np.array([0.0, 1.0, 0.0])
+        elif joint in proto.joints.index:
+            normal = _bone_direction(proto.joints, joint)
         else:
-            if target not in proto.joints.index:
-                raise HarnessTableError(f"{where}, column path: unknown joint {target!r}")
-            origin = proto.joints.loc[target, ["x", "y", "z"]].to_numpy(float)
-            normal = _bone_direction(proto.joints, target)
+            raise HarnessTableError(f"{where}, column path: unknown joint {joint!r}")
+        if through:
+            origin = v[_vertex(through, lm, where)]
+        elif joint != "y":
+            origin = proto.joints.loc[joint, ["x", "y", "z"]].to_numpy(float)
+        else:
+            raise HarnessTableError(f"{where}, column path: section:y needs @<landmark>")
         points = _section(proto.body_trimesh(), origin, normal, where)
         marks = [t for t in tokens[1:]]
         mark_vertices = [_vertex(t, lm, where) for t in marks]
@@ -292,13 +297,13 @@ def _trace_and_fit(row, tokens, v, lm, paths, proto):
         waypoints = [_vertex(t, lm, where) for t in tokens]
         marks = [t for t in tokens if not t.startswith("#")]
         chain = waypoints + ([waypoints[0]] if row["closed"] else [])
-        vertex_path, anchor_pos = [chain[0]], [0]
+        pieces, anchor_pos = [v[chain[:1]]], [0]
         for a, b in zip(chain, chain[1:]):
-            vertex_path += paths.path(a, b, v)[1:]
-            anchor_pos.append(len(vertex_path) - 1)
+            pieces.append(_surface_segment(paths, v, a, b)[1:])
+            anchor_pos.append(sum(len(q) for q in pieces) - 1)
+        points = np.vstack(pieces)
         if row["closed"]:
-            vertex_path, anchor_pos = vertex_path[:-1], anchor_pos[:-1]
-        points = v[vertex_path]
+            points, anchor_pos = points[:-1], anchor_pos[:-1]
         anchors = np.array([anchor_pos[i] for i, t in enumerate(tokens) if not t.startswith("#")]
                            + [anchor_pos[i] for i, t in enumerate(tokens) if t.startswith("#")],
                            int)
@@ -308,6 +313,22 @@ def _trace_and_fit(row, tokens, v, lm, paths, proto):
     mark_u = u[anchors[:len(marks)]]
     order = np.argsort(mark_u, kind="stable")
     return control, tuple(marks[i] for i in order), mark_u[order]
+
+
+DETOUR = 2.5  # an edge path this many times longer than the gap is a detour
+
+
+def _surface_segment(paths, v: np.ndarray, a: int, b: int) -> np.ndarray:
+    """(n, 3) points from vertex a to b: the shortest edge path along the body, or, where the
+    mesh offers only a detour (e.g. across the closed lips, whose two sides meet only at the
+    mouth corners), the straight segment sampled every millimetre."""
+    gap = np.linalg.norm(v[a] - v[b])
+    path = paths.path(a, b, v) if gap > 0 else [a]
+    length = np.linalg.norm(np.diff(v[path], axis=0), axis=1).sum()
+    if length <= DETOUR * gap + 1.0:
+        return v[path]
+    n = max(2, int(np.ceil(gap)) + 1)
+    return v[a] + np.linspace(0, 1, n)[:, None] * (v[b] - v[a])
 
 
 def _vertex(token: str, lm, where: str) -> int:
