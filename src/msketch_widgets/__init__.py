@@ -18,6 +18,7 @@ from .core.report import (LandmarkMesh, Reporter, landmark_limits, parameter_lim
 
 from .core.model import EditError, Model, SessionError, State
 from .core.harness import Harness, HarnessTableError
+from .core.sketch import SketchError, SketchTool
 
 __version__ = "0.1.0"
 
@@ -31,7 +32,7 @@ __all__ = ["PROTOTYPE_NAMES", "Prototype", "PrototypeAssetError", "load_prototyp
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
            "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
            "violations", "Model", "State", "EditError", "SessionError", "Harness",
-           "HarnessTableError", "__version__", *_LAZY]
+           "HarnessTableError", "SketchTool", "SketchError", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):

@@ -268,10 +268,11 @@ class Model:
                       "targets": {n: p.tolist() for n, p in pts.items()}})
 
     def edit(self, landmarks: dict | None = None, offsets: np.ndarray | None = None,
-             curves: tuple = ()) -> None:
+             curves: tuple = (), inputs: dict | None = None) -> None:
         """One undo step moving landmarks and setting control-point offsets (the sketch tool's
         edit). ``offsets`` (n_cp, 3) mm replaces the offsets of the control points of
-        ``curves`` (and of their twins when symmetric)."""
+        ``curves`` (and of their twins when symmetric). ``inputs`` (JSON-able) is recorded
+        with the operation (e.g. the sketch tool's strokes); replay uses the results."""
         pts = {}
         for name, xyz in (landmarks or {}).items():
             self._landmark_index(name)
@@ -294,7 +295,8 @@ class Model:
         self._commit(replace(state, offsets=D),
                      {"op": "edit", "targets": {n: p.tolist() for n, p in pts.items()},
                       "curves": list(curves),
-                      "offsets": {c: D[self.harness[c].cp].tolist() for c in curves}})
+                      "offsets": {c: D[self.harness[c].cp].tolist() for c in curves},
+                      **({"inputs": inputs} if inputs is not None else {})})
 
     def scale_eye(self, side: str, scale: float) -> None:
         """Scale an eye (eyeball, fissure and crease) about its centre; 1 = as built."""

@@ -1,0 +1,95 @@
+"""Benchmark: one highlight + sketch of a 200-point stroke, including the deform and the report.
+
+Run: ``python benchmarks/bench_sketch.py [--prototype female] [--repeat 60]``. Prints median
+times (ms) of
+
+* the full step: ``tool.highlight`` (3 points through se, prn, sn in the left view) +
+  ``tool.sketch`` (a 200-point longer-nose stroke) + ``model.vertices`` + ``model.report()``
+  (target: ≤ 10 ms), each repeat undone so every repeat starts from the same state;
+* its parts: highlight alone, the fit alone (``tool.preview``: no model edit), the
+  deformation (one ``Deformer.vertices``) and the report;
+* a same-run baseline: one ``model.vertices`` recompute, and the ratio step / baseline.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+import msketch_widgets as msk  # noqa: E402
+from msketch_widgets.core import views  # noqa: E402
+
+
+def median_ms(fn, repeat: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) * 1e3
+
+
+def nose_stroke(model, n: int = 200, seed: int = 0) -> np.ndarray:
+    """A longer-nose stroke from se to sn: the current profile pushed forward at the tip."""
+    c = model.harness["profile"]
+    u_of = dict(zip(c.landmarks, c.landmark_u))
+    u = np.linspace(u_of["se"], u_of["sn"], n)
+    pts = c.evaluate(u, model.control_points[c.cp])
+    bump = np.exp(-((u - u_of["prn"]) / 0.03) ** 2)
+    pts[:, 2] += 6.0 * bump
+    pts += np.random.default_rng(seed).normal(0, 0.15, pts.shape)
+    return pts
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--prototype", default="female")
+    ap.add_argument("--repeat", type=int, default=60)
+    args = ap.parse_args()
+    model = msk.Model(args.prototype)
+    tool = msk.SketchTool(model, view="left")
+    through = model.landmarks.loc[["se", "prn", "sn"]].to_numpy()
+    stroke = nose_stroke(model)
+
+    def step():
+        tool.highlight(through)
+        tool.sketch(stroke)
+        model.vertices
+        model.report()
+        model.undo()
+
+    def highlight():
+        tool.highlight(through)
+
+    def fit():
+        tool.preview(stroke)
+
+    def deform():
+        s = model.state
+        model.deformer.vertices(s.landmarks, s.offsets, s.eye_scale)
+
+    tool.highlight(through)
+    t_step = median_ms(step, args.repeat)
+    t_high = median_ms(highlight, args.repeat)
+    t_fit = median_ms(fit, args.repeat)
+    t_def = median_ms(deform, args.repeat)
+    t_rep = median_ms(model.report, args.repeat)
+    print(f"prototype {args.prototype}, stroke {len(stroke)} points, "
+          f"selection {tool.selected} on {tool.curve!r}")
+    print(f"highlight + sketch + deform + report: {t_step:7.2f} ms median  (target ≤ 10 ms)")
+    print(f"  highlight alone                   : {t_high:7.2f} ms")
+    print(f"  fit alone (preview, no edit)      : {t_fit:7.2f} ms")
+    print(f"  deform (one model.vertices)       : {t_def:7.2f} ms   <- baseline")
+    print(f"  report                            : {t_rep:7.2f} ms")
+    print(f"ratio step / baseline: {t_step / t_def:.1f}×")
+
+
+if __name__ == "__main__":
+    main()
