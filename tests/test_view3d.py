@@ -110,11 +110,13 @@ def test_set_vertices_replaces_the_shape(proto):
     w = msk.prototype_view(proto)
     moved = proto.vertices * 1.1
     geometry = w.meshes["body"].geometry
-    before = geometry.attributes
+    before = dict(geometry.attributes)
     w.set_vertices(moved)
-    assert geometry.attributes is not before
+    # pythreejs's page side refuses to swap a shown geometry's attribute objects ("Cannot
+    # reassign buffer geometry attribute"), so the update replaces the arrays in place
+    assert all(geometry.attributes[k] is before[k] for k in before)
     assert np.allclose(geometry.attributes["position"].array, moved.astype(np.float32))
-    assert geometry.attributes["index"] is before["index"]
+    assert not np.allclose(geometry.attributes["normal"].array, 0)
     with pytest.raises(ValueError, match="shape"):
         w.set_vertices(moved[:10])
 

@@ -25,6 +25,7 @@ __version__ = "0.1.0"
 # Public name -> module that defines it, imported on first attribute access.
 _LAZY = {
     "prototype_view": "msketch_widgets.widgets.view3d",
+    "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
 }
 
 __all__ = ["PROTOTYPE_NAMES", "Prototype", "PrototypeAssetError", "load_prototype",

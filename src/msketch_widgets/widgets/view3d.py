@@ -112,16 +112,17 @@ def frame_view(vertices: np.ndarray, view: str, aspect: float, margin: float = F
     return center, hh * aspect, hh, max(sz, 1e-6)
 
 
-def eye_colors(vertices: np.ndarray, index: np.ndarray, forward=(0.0, 0.0, 1.0)) -> np.ndarray:
+def eye_colors(vertices: np.ndarray, index: np.ndarray, forward=(0.0, 0.0, 1.0),
+               iris=_IRIS) -> np.ndarray:
     """Sclera / iris / pupil RGB for the vertices ``index`` of one eyeball (by angle from
-    the eye's centre to the gaze direction ``forward``)."""
+    the eye's centre to the gaze direction ``forward``); ``iris`` is an RGB triple (0-1)."""
     p = np.asarray(vertices, dtype=np.float64)[index]
     d = p - p.mean(axis=0)
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
     cos = d @ np.asarray(forward, dtype=np.float64)
     out = np.empty((len(index), 3))
     out[:] = _SCLERA
-    out[cos > np.cos(np.radians(30))] = _IRIS
+    out[cos > np.cos(np.radians(30))] = iris
     out[cos > np.cos(np.radians(16))] = _PUPIL
     return out
 
@@ -182,6 +183,9 @@ class PrototypeView(widgets.Box):
         self._materials = {}
         position, normal = self._vertex_attributes(vertices)
         color = self._color_attribute(vertices)
+        # one position / normal / colour attribute shared by every part; updates replace
+        # their arrays (pythreejs cannot swap a geometry's attribute objects once shown)
+        self._position, self._normal, self._color = position, normal, color
         for name, tri in self._parts.items():
             style = dict(PART_STYLE.get(name, PART_STYLE["body"]))
             attrs = {"position": position, "normal": normal,
@@ -245,13 +249,11 @@ class PrototypeView(widgets.Box):
         if v.shape != self._vertices.shape:
             raise ValueError(f"vertices must have shape {self._vertices.shape}, not {v.shape}")
         self._vertices = v
-        position, normal = self._vertex_attributes(v)
-        color = self._color_attribute(v)
-        for name, geometry in self._geometries.items():
-            attrs = dict(geometry.attributes, position=position, normal=normal)
-            if "color" in attrs and color is not None:
-                attrs["color"] = color
-            geometry.attributes = attrs  # replace the whole dict so the update syncs
+        self._position.array = np.ascontiguousarray(v, np.float32)
+        self._normal.array = np.ascontiguousarray(vertex_normals(v, self._faces), np.float32)
+        if self._color is not None:
+            color = self._color_attribute(v)
+            self._color.array = color.array
 
     # -- camera ---------------------------------------------------------------------------
     def set_view(self, view: str) -> None:

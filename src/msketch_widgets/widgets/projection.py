@@ -1,0 +1,176 @@
+"""Camera maths for the pen layer: world mm <-> pen-layer pixels, in plain numpy.
+
+The 3D view shows the figure inside a group translated by ``-centre`` (so the orbit target,
+the scene origin, is the centre of what is framed). A ``Camera`` holds what the page's camera
+holds: position and orientation (scene coordinates), and the projection (orthographic
+frustum with zoom, or perspective field of view with zoom), plus the viewport size in pixels.
+
+``to_canvas`` maps world points to pixels (x right, y down; the pen layer's coordinates).
+``from_canvas`` maps pixels back to world points in a plane: for canonical views that is the
+view plane through the centre; for any other camera (orbited, perspective) the nearest
+canonical plane, as the thesis does for strokes drawn in perspective.
+
+No widget library is imported here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Canonical views: camera direction (from the centre towards the camera) and screen up.
+# The same table as view3d's (+Y up, +Z front, +X the character's left).
+CANONICAL = {
+    "front": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+    "back": ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
+    "left": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    "right": ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    "top": ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),
+    "bottom": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
+}
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    """3x3 rotation matrix of a unit quaternion (x, y, z, w) (three.js order)."""
+    x, y, z, w = (float(c) for c in q)
+    n = np.sqrt(x * x + y * y + z * z + w * w) or 1.0
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@dataclass
+class Camera:
+    """A snapshot of the view's camera. ``kind`` is "orthographic" or "perspective"."""
+
+    kind: str
+    position: np.ndarray          # scene coordinates (mm)
+    quaternion: tuple             # (x, y, z, w)
+    width: int                    # viewport, px
+    height: int
+    centre: np.ndarray            # world point at the scene origin (mm)
+    left: float = -1.0            # orthographic frustum (mm, before zoom)
+    right: float = 1.0
+    top: float = 1.0
+    bottom: float = -1.0
+    fov: float = 30.0             # perspective vertical field of view, degrees
+    zoom: float = 1.0
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return quaternion_matrix(self.quaternion)
+
+    @property
+    def back(self) -> np.ndarray:
+        """Unit vector from the scene towards the camera (the camera's local +Z)."""
+        return self.rotation[:, 2]
+
+    def _ortho_extent(self):
+        cx, cy = (self.left + self.right) / 2, (self.top + self.bottom) / 2
+        dx = (self.right - self.left) / (2 * self.zoom)
+        dy = (self.top - self.bottom) / (2 * self.zoom)
+        return cx - dx, cx + dx, cy + dy, cy - dy
+
+    def mm_per_pixel(self, at=None) -> float:
+        """Size of one pixel in mm (at the scene origin, or at the world point ``at``)."""
+        if self.kind == "orthographic":
+            l, r, _, _ = self._ortho_extent()
+            return (r - l) / self.width
+        p = self.centre if at is None else np.asarray(at, float)
+        depth = -(self.rotation.T @ (p - self.centre - self.position))[2]
+        f = self.zoom / np.tan(np.radians(self.fov) / 2)
+        return float(2 * max(depth, 1e-6) / (f * self.height))
+
+    def to_canvas(self, points) -> np.ndarray:
+        """(n, 3) world mm -> (n, 2) pixels (x right, y down) on the pen layer."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        if p.shape[-1] != 3:
+            raise ValueError(f"points must be (n, 3) world mm, got shape {p.shape}")
+        cam = (p - self.centre - self.position) @ self.rotation  # rows: R^T (s - position)
+        if self.kind == "orthographic":
+            l, r, t, b = self._ortho_extent()
+            u = (cam[:, 0] - l) / (r - l) * self.width
+            v = (t - cam[:, 1]) / (t - b) * self.height
+        else:
+            f = self.zoom / np.tan(np.radians(self.fov) / 2)
+            aspect = self.width / self.height
+            depth = np.where(np.abs(cam[:, 2]) < 1e-9, -1e-9, cam[:, 2])
+            ndc_x = f / aspect * cam[:, 0] / -depth
+            ndc_y = f * cam[:, 1] / -depth
+            u = (ndc_x + 1) / 2 * self.width
+            v = (1 - ndc_y) / 2 * self.height
+        return np.column_stack([u, v])
+
+    def rays(self, pixels) -> tuple[np.ndarray, np.ndarray]:
+        """(origins, unit directions) in world mm of the view rays through ``pixels``."""
+        px = np.atleast_2d(np.asarray(pixels, dtype=float))[:, :2]
+        R = self.rotation
+        if self.kind == "orthographic":
+            l, r, t, b = self._ortho_extent()
+            xc = l + px[:, 0] / self.width * (r - l)
+            yc = t - px[:, 1] / self.height * (t - b)
+            local = np.column_stack([xc, yc, np.zeros(len(px))])
+            origins = self.position + local @ R.T + self.centre
+            dirs = np.broadcast_to(-R[:, 2], origins.shape).copy()
+        else:
+            f = self.zoom / np.tan(np.radians(self.fov) / 2)
+            aspect = self.width / self.height
+            ndc_x = px[:, 0] / self.width * 2 - 1
+            ndc_y = 1 - px[:, 1] / self.height * 2
+            local = np.column_stack([ndc_x * aspect / f, ndc_y / f, -np.ones(len(px))])
+            dirs = local @ R.T
+            dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+            origins = np.broadcast_to(self.position + self.centre, dirs.shape).copy()
+        return origins, dirs
+
+    def nearest_view(self) -> str:
+        """The canonical view whose camera direction is closest to this camera's."""
+        b = self.back
+        return max(CANONICAL, key=lambda v: float(np.dot(CANONICAL[v][0], b)))
+
+    def from_canvas(self, pixels, view: str | None = None, through=None) -> np.ndarray:
+        """(n, 2) pixels -> (n, 3) world mm on the plane of canonical ``view`` (default: the
+        nearest) through ``through`` (default: the centre)."""
+        view = view or self.nearest_view()
+        normal = np.asarray(CANONICAL[view][0])
+        q = self.centre if through is None else np.asarray(through, float)
+        origins, dirs = self.rays(pixels)
+        denom = dirs @ normal
+        denom = np.where(np.abs(denom) < 1e-9, 1e-9, denom)
+        t = ((q - origins) @ normal) / denom
+        return origins + dirs * t[:, None]
+
+
+def look_quaternion(back, up=(0.0, 1.0, 0.0)) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a camera whose local +Z is ``back`` (pointing from the
+    target to the camera) and whose screen up is as close to ``up`` as possible."""
+    b = np.asarray(back, float)
+    b = b / np.linalg.norm(b)
+    u = np.asarray(up, float)
+    r = np.cross(u, b)
+    if np.linalg.norm(r) < 1e-9:
+        r = np.cross([0.0, 0.0, 1.0] if abs(b[2]) < 0.9 else [1.0, 0.0, 0.0], b)
+    r /= np.linalg.norm(r)
+    u = np.cross(b, r)
+    m = np.column_stack([r, u, b])
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = np.sqrt(tr + 1.0) * 2
+        w, x = s / 4, (m[2, 1] - m[1, 2]) / s
+        y, z = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        w, x = (m[2, 1] - m[1, 2]) / s, s / 4
+        y, z = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        w, x = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
+        y, z = s / 4, (m[1, 2] + m[2, 1]) / s
+    else:
+        s = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
+        y, z = (m[1, 2] + m[2, 1]) / s, s / 4
+    return float(x), float(y), float(z), float(w)
