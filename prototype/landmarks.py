@@ -309,10 +309,10 @@ def _op(g, L):
 
 
 @landmark("tr", "m", "trichion: midpoint of the hairline",
-          "frontal midline vertex nearest the height one third of the way from glabella to vertex "
-          "(hm08 has no hairline; this is the conventional position)")
+          "frontal midline vertex nearest the height 60 % of the way from glabella up to vertex "
+          "(hm08 has no hairline; a typical adult hairline height)")
 def _tr(g, L):
-    y = g.v[L["g"], 1] + (g.v[L["v"], 1] - g.v[L["g"], 1]) / 3
+    y = g.v[L["g"], 1] + 0.6 * (g.v[L["v"], 1] - g.v[L["g"], 1])
     return g.pick(_front_profile(g), -np.abs(g.v[:, 1] - y), "tr")
 
 

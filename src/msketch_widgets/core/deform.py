@@ -27,7 +27,7 @@ EYE_PARTS = {"l": "eye_l", "r": "eye_r"}
 HELPER_ANCHORS = {"teeth_upper": ("sn",), "teeth_lower": ("pg", "gn", "me"),
                   "tongue": ("pg", "gn", "me")}
 LASH_CURVES = {"eyelashes_l": "eye_upper_l", "eyelashes_r": "eye_upper_r"}
-# sculpt spheres: name -> (curve features or names pushed, margin mm below the rest minimum)
+# sculpt sphere radii: the nearest rest control point's distance minus these margins
 SKULL_MARGIN_MM = 12.0
 TEETH_MARGIN_MM = 1.0
 
@@ -79,9 +79,11 @@ def _hat(x, lo, mid, hi):
 
 @dataclass(frozen=True)
 class Sphere:
-    """A sculpt sphere: control points ``cp`` stay at least ``radius`` from its centre.
-    The centre follows the landmark ``anchor`` (None: fixed) and scales with ``eye``."""
+    """A sculpt sphere: control points ``cp`` (and the landmarks of their curves) stay at least
+    ``radius`` mm from its centre. The centre follows the landmark ``anchor`` (None: fixed);
+    an eye sphere (``eye`` = "l"/"r") scales with that eye."""
 
+    name: str
     centre: np.ndarray
     radius: float
     cp: np.ndarray
@@ -130,14 +132,10 @@ class Deformer:
             A[np.ix_(c.cp, cols)] += sol
         return A
 
-    def _wire_vertices(self) -> np.ndarray:
-        g = self.proto.groups
-        return np.concatenate([g["body"]])
-
     def _wire_matrix(self) -> sp.csr_matrix:
         """(N, n_cp) sparse wire-deformer weights, inverse-distance blended across curves."""
         n = len(self.V0)
-        bound = self._wire_vertices()
+        bound = self.proto.groups["body"]  # helpers: eyes, teeth, tongue, lashes, below
         tree = cKDTree(self.V0[bound])
         rows, cols, vals = [], [], []
         sum_w = np.zeros(n)
@@ -201,12 +199,13 @@ class Deformer:
                                  ("eye_upper", "eye_lower", "eye_crease")])
             c = self.eye_centre0[side]
             r = np.linalg.norm(self.C0[cp] - c, axis=1).min()
-            out.append(Sphere(c, float(r), cp, self._landmarks_on(cp), f"en_{side}", side))
+            out.append(Sphere(f"eye_{side}", c, float(r), cp, self._landmarks_on(cp),
+                              f"en_{side}", side))
         teeth = np.concatenate([self.proto.groups["teeth_upper"], self.proto.groups["teeth_lower"]])
         c, _ = _fit_sphere(self.V0[teeth])
         cp = np.concatenate([k.cp for k in h.curves if k.feature == "lips"])
         r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - TEETH_MARGIN_MM
-        out.append(Sphere(c, float(r), cp, self._landmarks_on(cp), None))
+        out.append(Sphere("teeth", c, float(r), cp, self._landmarks_on(cp), None))
         head = self.V0[self.proto.groups["body"]]
         eye_y = self.eye_centre0["l"][1]
         skull = head[head[:, 1] > eye_y + 20]
@@ -215,7 +214,7 @@ class Deformer:
         cp = cp[self.C0[cp, 1] > eye_y + 20]
         r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - SKULL_MARGIN_MM
         lm = self._landmarks_on(cp)
-        out.append(Sphere(c, float(r), cp, lm[self.L0[lm, 1] > eye_y + 20], None))
+        out.append(Sphere("skull", c, float(r), cp, lm[self.L0[lm, 1] > eye_y + 20], None))
         return out
 
     def _landmarks_on(self, cp: np.ndarray) -> np.ndarray:
