@@ -77,6 +77,8 @@ def main():
     v, f = proto.vertices, proto.faces
     fig, axes = plt.subplots(1, len(args.views), figsize=(6 * len(args.views), 8))
     axes = np.atleast_1d(axes)
+    if args.region == "head":  # draw the head alone, so the bottom view is not hidden
+        f = f[(v[f][:, :, 1] > proto.stature - 260).all(axis=1)]
     for ax, view in zip(axes, args.views):
         box = None
         if args.region == "head":
@@ -87,8 +89,13 @@ def main():
         if args.landmarks and len(proto.landmarks):
             lm = v[proto.landmarks["vertex"].to_numpy()]
             p2, depth = project(lm, view)
+            if args.region == "head":
+                keep = lm[:, 1] > proto.stature - 260
+                p2, names = p2[keep], proto.landmarks.index[keep]
+            else:
+                names = proto.landmarks.index
             ax.scatter(p2[:, 0], p2[:, 1], s=8, c="tab:green", zorder=5)
-            for name, (x, y) in zip(proto.landmarks.index, p2):
+            for name, (x, y) in zip(names, p2):
                 ax.annotate(name, (x, y), fontsize=5, color="navy", zorder=6)
         ax.set_title(view)
     fig.tight_layout()
