@@ -15,6 +15,8 @@ import re
 import numpy as np
 import scipy.sparse as sp
 
+from msketch_widgets.core.geometry import fit_sphere
+
 N_BODY = 13380
 
 
@@ -92,14 +94,6 @@ class Geometry:
 
     def nearest(self, mask: np.ndarray, point, what: str) -> int:
         return self.pick(mask, -np.linalg.norm(self.v - np.asarray(point), axis=1), what)
-
-
-def fit_sphere(points: np.ndarray):
-    """Least-squares sphere through (n,3) points -> centre (3,), radius."""
-    a = np.c_[2 * points, np.ones(len(points))]
-    sol = np.linalg.lstsq(a, (points ** 2).sum(axis=1), rcond=None)[0]
-    centre = sol[:3]
-    return centre, float(np.sqrt(sol[3] + centre @ centre))
 
 
 def load_mask(blob: bytes) -> np.ndarray:

@@ -15,21 +15,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-# view -> (right axis, up axis, toward-camera axis) as signed unit vectors in world xyz
-VIEW_AXES = {
-    "front": ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
-    "back": ((-1, 0, 0), (0, 1, 0), (0, 0, -1)),
-    "left": ((0, 0, -1), (0, 1, 0), (1, 0, 0)),
-    "right": ((0, 0, 1), (0, 1, 0), (-1, 0, 0)),
-    "top": ((1, 0, 0), (0, 0, -1), (0, 1, 0)),
-    "bottom": ((1, 0, 0), (0, 0, 1), (0, -1, 0)),
-}
+from msketch_widgets.core.views import to_view, view_basis  # noqa: E402
 
 
 def project(points, view):
     """(n,3) world mm -> (n,2) view-plane mm and (n,) depth toward the camera."""
-    r, u, d = (np.array(a, float) for a in VIEW_AXES[view])
-    return np.c_[points @ r, points @ u], points @ d
+    uvd = to_view(points, view)
+    return uvd[:, :2], uvd[:, 2]
 
 
 def draw(ax, vertices, faces, view, colors=None, box=None):
@@ -40,8 +32,7 @@ def draw(ax, vertices, faces, view, colors=None, box=None):
     n = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
                  vertices[faces[:, 2]] - vertices[faces[:, 0]])
     n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-12
-    _, _, d = (np.array(a, float) for a in VIEW_AXES[view])
-    facing = n @ d
+    facing = n @ view_basis(view)[2]
     keep = facing > 0
     if box is not None:
         (x0, x1), (y0, y1) = box

@@ -17,6 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from .geometry import fit_sphere
 from .harness import Harness
 
 EPS_MM = 0.05            # keeps the inverse-distance blend finite on a curve
@@ -108,7 +109,7 @@ class Deformer:
         self.helpers = self._helper_matrix()
         self.eye_centre0, self.eye_radius0 = {}, {}
         for side, part in EYE_PARTS.items():
-            c, r = _fit_sphere(proto.vertices[proto.groups[part]])
+            c, r = fit_sphere(proto.vertices[proto.groups[part]])
             self.eye_centre0[side], self.eye_radius0[side] = c, r
         self.spheres = self._spheres()
         for a in (self.L0, self.A):
@@ -202,14 +203,14 @@ class Deformer:
             out.append(Sphere(f"eye_{side}", c, float(r), cp, self._landmarks_on(cp),
                               f"en_{side}", side))
         teeth = np.concatenate([self.proto.groups["teeth_upper"], self.proto.groups["teeth_lower"]])
-        c, _ = _fit_sphere(self.V0[teeth])
+        c, _ = fit_sphere(self.V0[teeth])
         cp = np.concatenate([k.cp for k in h.curves if k.feature == "lips"])
         r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - TEETH_MARGIN_MM
         out.append(Sphere("teeth", c, float(r), cp, self._landmarks_on(cp), None))
         head = self.V0[self.proto.groups["body"]]
         eye_y = self.eye_centre0["l"][1]
         skull = head[head[:, 1] > eye_y + 20]
-        c, _ = _fit_sphere(skull)
+        c, _ = fit_sphere(skull)
         cp = np.concatenate([h[n].cp for n in ("profile", "head_back", "skull")])
         cp = cp[self.C0[cp, 1] > eye_y + 20]
         r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - SKULL_MARGIN_MM
@@ -273,11 +274,3 @@ def _push_out(points: np.ndarray, idx: np.ndarray, centre: np.ndarray, radius: f
     if inside.any():
         points[idx[inside]] = centre + rel[inside] * (radius / np.maximum(dist[inside],
                                                                           1e-9))[:, None]
-
-
-def _fit_sphere(points: np.ndarray):
-    """Least-squares sphere through (n, 3) points -> centre (3,), radius (mm)."""
-    a = np.c_[2 * points, np.ones(len(points))]
-    sol = np.linalg.lstsq(a, (points ** 2).sum(axis=1), rcond=None)[0]
-    c = sol[:3]
-    return c, float(np.sqrt(sol[3] + c @ c))
