@@ -47,9 +47,12 @@ from . import views as V
 from .deform import smootherstep
 
 MAX_POINTS = 100_000
+PIN_WEIGHT = 10.0  # per landmark, against 1 per stroke sample (~16 per knot span)
+REG = 1e-3
 PHASES = ("highlight", "sketch")
 # weights of the landmark-mapping error (thesis §6.3.1: distance is the most important)
 W_DISTANCE, W_POSITION, W_TYPE, W_AXIS = 1.0, 0.6, 0.25, 0.25
+W_SKIP = 0.6  # leaving an identifiable landmark unmapped (when no stroke point fits it)
 
 
 class SketchError(ValueError):
@@ -509,7 +512,7 @@ class SketchTool:
         # which inner landmarks are identifiable: at a bend or extremum of the current curve
         # (the others, e.g. in-between landmarks on a smooth stretch, keep their relative
         # position between their neighbours — thesis §7.8's skipped-landmark problem)
-        _, _, cur_feats, _ = _analyse(cur)
+        _, _, cur_feats, _ = _analyse(cur, denoise=False)
         cur_inner = [f for f in cur_feats if f.kind in ("max", "min")]
         near = max(2.5, 0.06 * sc[-1])
         ident, kind_c, axis_c = [], {}, {}
@@ -533,7 +536,8 @@ class SketchTool:
         s_map = np.full(k, np.nan)
         s_map[0], s_map[-1] = 0.0, s[-1]
         for j, i in zip(ident, choice):
-            s_map[j] = s[i]
+            if i >= 0:
+                s_map[j] = s[i]
         known = np.flatnonzero(np.isfinite(s_map))
         s_map = np.interp(rel_curve, rel_curve[known], s_map[known])  # passive landmarks
         s_map = np.maximum.accumulate(s_map)
@@ -591,13 +595,33 @@ def _neighbours(model, view: str) -> list:
 
 
 # ---- stroke analysis (module functions: pure numerics) ---------------------------------------
-def _analyse(uv: np.ndarray):
-    """Resample by arc length, smooth, and find the identifiable points.
+def _analyse(uv: np.ndarray, denoise: bool = True):
+    """Resample by arc length, smooth, and find the identifiable points (``denoise=False``
+    for polylines without jitter, e.g. a curve of the harness).
 
     Returns (smoothed (m, 2), arc length (m,), features, spacing h)."""
-    length = _arclength(uv)[-1]
+    # jitter inflates the arc length of the raw polyline: measure it after a first light
+    # smoothing (a window of ~1 % of the points), then resample uniformly on that
+    pre = uv
+    if denoise:
+        # the true length is estimated from a decimated copy (jitter averages out); each pass
+        # smooths over ~1.5 % of it (≥ 1 mm) and re-measures, until the length settles
+        k = max(1, len(uv) // 40)
+        true_len = _arclength(np.vstack([uv[::k], uv[-1:]]))[-1]
+        for _ in range(3):
+            raw_len = _arclength(pre)[-1]
+            m0 = int(np.clip(np.ceil(raw_len / 0.25), 64, 2000)) + 1
+            pre, _ = _resample(pre, m0)
+            w_true = float(np.clip(0.015 * true_len, 1.0, 6.0))
+            pre = _savgol(pre, _odd_window(w_true * m0 / max(true_len, 1e-9), 1.0, m0))
+            pre[0], pre[-1] = uv[0], uv[-1]
+            new_len = _arclength(pre)[-1]
+            if new_len < 1.03 * true_len or new_len > 0.98 * raw_len:
+                break
+            true_len = min(true_len, new_len) if new_len > true_len else true_len
+    length = _arclength(pre)[-1]
     m = int(np.clip(np.ceil(length / 0.4), 64, 1200)) + 1
-    pts, s = _resample(uv, m)
+    pts, s = _resample(pre, m)
     h = s[1] - s[0]
     # light smoothing for the geometry (fidelity), heavier for finding extrema (no slips)
     w_geo = _odd_window(float(np.clip(0.02 * length, 1.2, 8.0)), h, m)
@@ -644,7 +668,8 @@ def _analyse(uv: np.ndarray):
 
 def _assign(P, rel_curve, kind_c, axis_c, inner, smooth, s) -> list[int]:
     """Order-preserving one-to-one map of the inner landmarks P[1:-1] onto the inner features,
-    minimising the weighted error (dynamic programming). Returns stroke indices."""
+    minimising the weighted error (dynamic programming). Returns stroke indices (-1: the
+    landmark fits no feature and is placed by its relative position)."""
     k = len(P)
     if k <= 2:
         return []
@@ -660,26 +685,37 @@ def _assign(P, rel_curve, kind_c, axis_c, inner, smooth, s) -> list[int]:
                        + W_POSITION * np.abs(rel_f - rel_curve[j])
                        + W_TYPE * (kinds != kind_c[j]) + W_AXIS * (axes != axis_c[j]))
         cost[j - 1][~np.isfinite(cost[j - 1])] = np.inf
+    # best[j, i]: least cost of landmarks < j using only features < i; a landmark may also be
+    # left unassigned (W_SKIP; it then keeps its relative place between its neighbours)
     n_j, n_f = cost.shape
-    acc = np.full((n_j, n_f), np.inf)
-    back = np.zeros((n_j, n_f), int)
-    acc[0] = cost[0]
-    for j in range(1, n_j):
-        best = np.minimum.accumulate(acc[j - 1])
-        arg = np.zeros(n_f, int)
-        run = 0
-        for i in range(n_f):  # argmin of acc[j-1][:i] for each i
-            if acc[j - 1][i] < acc[j - 1][run]:
-                run = i
-            arg[i] = run
-        acc[j, 1:] = best[:-1] + cost[j, 1:]
-        back[j, 1:] = arg[:-1]
-    i = int(np.argmin(acc[-1]))
-    out = [i]
-    for j in range(n_j - 1, 0, -1):
-        i = int(back[j, i])
-        out.append(i)
-    return [int(F[i]) for i in out[::-1]]
+    best = np.full((n_j + 1, n_f + 1), np.inf)
+    best[0] = 0.0
+    how = np.full((n_j + 1, n_f + 1, 2), -1, int)  # (previous i, feature or -1 for skip)
+    for j in range(n_j):
+        for i in range(n_f + 1):
+            if i and best[j + 1, i - 1] < best[j + 1, i]:  # leave feature i-1 unused
+                best[j + 1, i], how[j + 1, i] = best[j + 1, i - 1], (-2, -2)
+            base = best[j, i]
+            if not np.isfinite(base):
+                continue
+            if base + W_SKIP < best[j + 1, i]:
+                best[j + 1, i], how[j + 1, i] = base + W_SKIP, (i, -1)
+            for f in range(i, n_f):
+                c = base + cost[j, f]
+                if c < best[j + 1, f + 1]:
+                    best[j + 1, f + 1], how[j + 1, f + 1] = c, (i, f)
+        for i in range(1, n_f + 1):  # propagate "unused" once more after assignments
+            if best[j + 1, i - 1] < best[j + 1, i]:
+                best[j + 1, i], how[j + 1, i] = best[j + 1, i - 1], (-2, -2)
+    out = []
+    i = n_f
+    for j in range(n_j, 0, -1):
+        while how[j, i, 0] == -2:
+            i -= 1
+        prev, f = how[j, i]
+        out.append(int(F[f]) if f >= 0 else -1)
+        i = prev
+    return out[::-1]
 
 
 def _unwrap(u: np.ndarray) -> np.ndarray:
@@ -696,60 +732,58 @@ def _unwrap(u: np.ndarray) -> np.ndarray:
 def _fit_curve(curve, cp_plane: np.ndarray, u_units: np.ndarray, s_mapped: np.ndarray,
                smooth: np.ndarray, s: np.ndarray) -> np.ndarray:
     """(n_control, 2) in-plane control-point change that puts the curve's section
-    [u_units[0], u_units[-1]] on the stroke: piece j of the curve (between landmarks j and
-    j+1) is matched by arc length to the stroke between its mapped points; the landmarks'
-    parameters go exactly to their points; the rest of the curve is held (tapered near the
-    section so the curve can turn into the stroke)."""
+    [u_units[0], u_units[-1]] on the stroke.
+
+    Piece j of the curve (between landmarks j and j+1) is first matched by arc length to the
+    stroke between its mapped points (thesis §6.3.2); the landmarks' parameters go exactly to
+    their points; the rest of the curve is held where the landmark move put it, with a taper
+    near the section so the curve can turn into the stroke. The landmarks' parameters are
+    pulled to their points with a moderate weight (PIN_WEIGHT): pinning them exactly makes a
+    coarse curve overshoot between them (the landmarks themselves move exactly)."""
     n = len(cp_plane)
     lo_u, hi_u = min(u_units[0], u_units[-1]), max(u_units[0], u_units[-1])
     span = 1.0 / max(n - 3, 1)
-    rows_u, rows_t, rows_w = [], [], []
     pieces = [np.linspace(u_units[j], u_units[j + 1],
                           max(12, int(abs(u_units[j + 1] - u_units[j]) / span * 16)))
               for j in range(len(u_units) - 1)]
     cur_all = _eval(curve, np.concatenate(pieces), cp_plane)
-    start = 0
+    targets, start = [], 0
     for j, uq in enumerate(pieces):
         cur = cur_all[start:start + len(uq)]
         start += len(uq)
         f = _arclength(cur)
         f = f / f[-1] if f[-1] > 0 else np.linspace(0, 1, len(uq))
         st = s_mapped[j] + f * (s_mapped[j + 1] - s_mapped[j])
-        rows_u.append(uq)
-        rows_t.append(np.c_[np.interp(st, s, smooth[:, 0]), np.interp(st, s, smooth[:, 1])])
-        rows_w.append(np.ones(len(uq)))
-    # landmark parameters: exactly on their mapped points
+        targets.append(np.c_[np.interp(st, s, smooth[:, 0]), np.interp(st, s, smooth[:, 1])])
     marks = np.c_[np.interp(s_mapped, s, smooth[:, 0]), np.interp(s_mapped, s, smooth[:, 1])]
-    rows_u.append(u_units)
-    rows_t.append(marks)
-    rows_w.append(np.full(len(u_units), 1e4))
     # the rest of the curve stays where the landmark move put it
     if curve.closed:
         rest = np.linspace(hi_u, lo_u + 1.0, max(64, int((1 - (hi_u - lo_u)) / span * 8)))
-        dist = np.minimum(rest - hi_u, lo_u + 1.0 - rest)
+        dist = np.minimum(rest - hi_u, lo_u + 1.0 - rest)[1:-1]
         uo = rest[1:-1]
-        dist = dist[1:-1]
     else:
         uo = np.linspace(0, 1, 401)
-        out = (uo < lo_u) | (uo > hi_u)
-        uo = uo[out]
+        uo = uo[(uo < lo_u) | (uo > hi_u)]
         dist = np.where(uo < lo_u, lo_u - uo, uo - hi_u)
-    if len(uo):
-        rows_u.append(uo)
-        rows_t.append(_eval(curve, uo, cp_plane))
-        rows_w.append(0.02 + 0.98 * smootherstep(dist / (1.5 * span)))
-    u_all = np.concatenate(rows_u)
-    t_all = np.concatenate(rows_t)
-    w_all = np.concatenate(rows_w)
-    B = curve.basis(np.mod(u_all, 1.0) if curve.closed else u_all).toarray()
-    resid = t_all - B @ cp_plane
+    fixed_u = np.r_[u_units, uo]
+    fixed_t = np.vstack([marks, _eval(curve, uo, cp_plane)]) if len(uo) else marks
+    fixed_w = np.r_[np.full(len(u_units), PIN_WEIGHT),
+                    0.02 + 0.98 * smootherstep(dist / (1.5 * span))]
     if curve.closed:
         d2 = -2 * np.eye(n) + np.roll(np.eye(n), 1, 1) + np.roll(np.eye(n), -1, 1)
     else:
         d2 = np.diff(np.eye(n), 2, axis=0)
-    BW = B.T * w_all
-    lhs = BW @ B + 1e-3 * d2.T @ d2 + 1e-9 * np.eye(n)
-    return np.linalg.solve(lhs, BW @ resid)
+    reg = REG * d2.T @ d2 + 1e-9 * np.eye(n)
+    T = np.vstack(targets)
+    B_in = _basis(curve, np.concatenate(pieces))
+    B_f = _basis(curve, fixed_u)
+    BW_f = B_f.T * fixed_w
+    lhs = B_in.T @ B_in + BW_f @ B_f + reg
+    return np.linalg.solve(lhs, B_in.T @ T + BW_f @ fixed_t) - cp_plane
+
+
+def _basis(curve, u) -> np.ndarray:
+    return curve.basis(np.mod(u, 1.0) if curve.closed else u).toarray()
 
 
 def _eval(curve, u, cp_plane):
@@ -757,9 +791,10 @@ def _eval(curve, u, cp_plane):
 
 
 def fit_errors(model, result: SketchResult, samples: int = 400) -> dict:
-    """Fidelity of a sketch on the model as it is now: the fitted curve section's distance to
-    the drawn (shifted) stroke in the plane (max, median, mm), and each landmark's distance
-    from its mapped point (mm)."""
+    """Fidelity of a sketch on the model as it is now, in the view plane (mm): the fitted curve
+    section's distance to the drawn (shifted) stroke (curve_max, curve_median), each
+    landmark's distance from its mapped point (landmarks, landmark_max) and the largest gap
+    between a landmark and the curve at its parameter (curve_landmark_max)."""
     view = result.view
     lm = {n: float(np.linalg.norm(V.project(model.landmark_position(n), view) - p))
           for n, p in result.mapped.items()}
@@ -778,5 +813,11 @@ def fit_errors(model, result: SketchResult, samples: int = 400) -> dict:
     pts = V.project(curve.evaluate(np.mod(uq, 1.0) if curve.closed else uq,
                                    model.control_points[curve.cp]), view)
     d = _polyline_distance(pts, result.stroke)
-    out.update(curve_max=float(d.max()), curve_median=float(np.median(d)))
+    uu = dict(zip(curve.landmarks, curve.landmark_u))
+    names = list(result.mapped)
+    on = curve.evaluate(np.array([uu[n] for n in names]), model.control_points[curve.cp])
+    gap = np.linalg.norm(V.project(on, view) - V.project(
+        np.array([model.landmark_position(n) for n in names]), view), axis=1)
+    out.update(curve_max=float(d.max()), curve_median=float(np.median(d)),
+               curve_landmark_max=float(gap.max()))
     return out
