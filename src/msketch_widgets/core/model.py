@@ -151,6 +151,9 @@ class Model:
         return self._reporter.sets
 
     def _mesh(self):
+        """The current body for tangential (surface) distances; None when no set has one."""
+        if not self._reporter.has_tangential:
+            return None
         body = self.prototype.groups["body"]
         return (self.vertices[body], self.prototype.body_faces,
                 self.prototype.landmarks["vertex"].to_numpy())
