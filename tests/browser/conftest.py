@@ -185,6 +185,23 @@ def lab_server(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def notebook_server(tmp_path_factory):
+    """Notebook 7 (``jupyter notebook``) on 127.0.0.1, app exposed for Run All."""
+    work = _workdir(tmp_path_factory, "nb7")
+    token, port = os.urandom(16).hex(), _free_port()
+    bindir = Path(sys.executable).parent
+    cmd = [str(bindir / "jupyter"), "notebook", "--no-browser", "--allow-root",
+           "--expose-app-in-browser", "--ip=127.0.0.1", f"--port={port}",
+           f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={work / 'notebooks'}",
+           "--ServerApp.port_retries=0"]
+    server = _start("notebook", cmd, "api/status", work, token, port, _isolated_env(work))
+    try:
+        yield server
+    finally:
+        _stop(server)
+
+
+@pytest.fixture(scope="module")
 def voila_server(tmp_path_factory):
     work = _workdir(tmp_path_factory, "voila")
     token, port = os.urandom(16).hex(), _free_port()

@@ -1,8 +1,12 @@
-"""notebooks/quickstart.ipynb in a real browser: JupyterLab (Run All) and Voila.
+"""notebooks/quickstart.ipynb (the sketch widget) in a real browser: JupyterLab, Notebook 7
+and Voila.
 
-Checks that the 3D view really draws the prototype: the WebGL canvas is read back as a
-screenshot and its pixels are compared with the view's background colour. Screenshots go to
-test-artifacts/.
+JupyterLab: Run All, the 3D view draws the head, a highlight stroke through the profile
+landmarks and a sketch stroke drawn with pen-type pointer events (CDP) move the landmarks as
+drawn and change the report (checked in the kernel), Undo restores both, Orbit lets drags
+through to the 3D controls. Notebook 7 and Voila: the widget shows and the pen reaches the
+sketch tool. The WebGL canvas is read back as a screenshot and its pixels compared with the
+view's background colour. Screenshots go to test-artifacts/.
 """
 from __future__ import annotations
 
@@ -15,9 +19,14 @@ from PIL import Image
 
 from msketch_widgets.widgets.view3d import BACKGROUND
 
+from pen import (PEN_CANVAS, TIMING_JS, densify, ink_latencies, kernel_exec, kernel_json,
+                 pen_stroke, redraw_latency, reset_timing, timing)
+
 pytestmark = pytest.mark.browser
 
 CANVAS = ".msk-view3d-renderer canvas"
+WIDGET = ".msk-sketch-widget"
+SIZE = (480, 560)
 BG_RGB = np.array([int(BACKGROUND[i:i + 2], 16) for i in (1, 3, 5)])
 
 # All code cells of the open notebook executed, kernel idle.
@@ -85,17 +94,57 @@ def _wait_for_figure(locator, path, timeout=60.0) -> tuple[bytes, dict]:
         time.sleep(0.5)
 
 
-def _assert_shows_prototype(stats: dict, where: str) -> None:
-    """The front view of a standing ~1.6 m figure, framed whole by the orthographic camera."""
+def _assert_shows_head(stats: dict, where: str) -> None:
+    """The widget's default view: the head, framed whole, skin-coloured, centred."""
     w, h = stats["size"]  # element screenshots may gain a row from sub-pixel layout
-    assert abs(w - 480) <= 2 and abs(h - 640) <= 2, f"{where}: canvas is {w}x{h}, expected 480x640"
-    assert 0.06 < stats["fraction"] < 0.6, (
-        f"{where}: figure covers {stats['fraction']:.1%} of the 3D view (expected 6-60%): {stats}")
-    assert 0.85 < stats["height_span"] <= 0.99, f"{where}: figure not framed top to bottom: {stats}"
-    assert stats["height_span"] > stats["width_span"], f"{where}: figure not upright: {stats}"
-    assert abs(stats["center_x"] - 0.5) < 0.04 and abs(stats["center_y"] - 0.5) < 0.04, (
-        f"{where}: figure not centred: {stats}")
+    assert abs(w - SIZE[0]) <= 2 and abs(h - SIZE[1]) <= 2, (
+        f"{where}: canvas is {w}x{h}, expected {SIZE[0]}x{SIZE[1]}")
+    assert 0.15 < stats["fraction"] < 0.9, (
+        f"{where}: figure covers {stats['fraction']:.1%} of the 3D view (expected 15-90%): {stats}")
+    assert abs(stats["center_x"] - 0.5) < 0.08, f"{where}: head not centred: {stats}"
     assert stats["skin_fraction_of_figure"] > 0.5, f"{where}: figure is not skin-coloured: {stats}"
+
+
+def _run_all(page, server, artifacts, prefix, nb_path):
+    page.add_init_script(TIMING_JS)
+    page.goto(server.url(nb_path))
+    try:
+        page.wait_for_function(LAB_NOTEBOOK_READY_JS, timeout=120_000, polling=250)
+    except Exception:
+        page.screenshot(path=str(artifacts / f"{prefix}_not_ready.png"))
+        pytest.fail(_fail_message(page, server, "notebook did not open with an idle kernel"))
+    page.evaluate("() => window.jupyterapp.commands.execute('notebook:run-all-cells')")
+    try:
+        page.wait_for_function(LAB_NOTEBOOK_DONE_JS, timeout=180_000, polling=250)
+    except Exception:
+        page.screenshot(path=str(artifacts / f"{prefix}_run_all_timeout.png"))
+        pytest.fail(_fail_message(page, server, "Run All did not finish"))
+    errors = page.evaluate(LAB_ERRORS_JS)
+    assert not errors, f"notebook cells failed in {server.kind}: {errors}"
+    if server.kind == "lab":  # room for the report beside the view
+        page.evaluate("() => { const a = window.jupyterapp; if (a.shell.leftCollapsed === false)"
+                      " a.commands.execute('application:toggle-left-area'); }")
+
+
+def _wait_kernel(page, expr, timeout=30.0, what=""):
+    deadline = time.monotonic() + timeout
+    while True:
+        if kernel_json(page, expr):
+            return
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what or expr}")
+        time.sleep(0.2)
+
+
+def _blue_fraction(png: bytes) -> float:
+    """Share of pixels in the sketch ink's blue."""
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+    return float(((a[..., 2] > a[..., 0] + 90) & (a[..., 2] > 150)).mean())
+
+
+def _colour_fraction(png: bytes, rgb, tol=40) -> float:
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+    return float((np.abs(a - np.array(rgb)).max(axis=2) < tol).mean())
 
 
 def _fail_message(page, server, what: str) -> str:
@@ -103,49 +152,168 @@ def _fail_message(page, server, what: str) -> str:
     return f"{what}\n--- browser console ---\n{console}\n--- {server.kind} log ---\n{server.log_tail()}"
 
 
+SETUP = """
+import numpy as np
+_L0 = model.landmarks.copy()
+_R0 = model.report().set_index(["parameter", "set"])["value"]
+"""
+# The profile from the nose tip to the upper lip; the sketch keeps the nose tip (the anchor)
+# and draws the rest further forward and lower: 0 at prn growing to (y -3, z +6) mm at ls.
+SKETCH_SHIFT = (0.0, -3.0, 6.0)
+
+
 def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     t0 = time.monotonic()
-    page.goto(lab_server.url("lab/tree/quickstart.ipynb"))
-    try:
-        page.wait_for_function(LAB_NOTEBOOK_READY_JS, timeout=120_000, polling=250)
-    except Exception:
-        page.screenshot(path=str(artifacts / "lab_not_ready.png"))
-        pytest.fail(_fail_message(page, lab_server, "notebook did not open with an idle kernel"))
-    page.evaluate("() => window.jupyterapp.commands.execute('notebook:run-all-cells')")
-    try:
-        page.wait_for_function(LAB_NOTEBOOK_DONE_JS, timeout=180_000, polling=250)
-    except Exception:
-        page.screenshot(path=str(artifacts / "lab_run_all_timeout.png"))
-        pytest.fail(_fail_message(page, lab_server, "Run All did not finish"))
-    errors = page.evaluate(LAB_ERRORS_JS)
-    assert not errors, f"notebook cells failed in JupyterLab: {errors}"
-
+    _run_all(page, lab_server, artifacts, "lab", "lab/tree/quickstart.ipynb")
     canvas = page.locator(CANVAS)
     canvas.first.wait_for(state="visible", timeout=60_000)
     assert canvas.count() == 1, f"expected one 3D view, found {canvas.count()}"
-    png, stats = _wait_for_figure(canvas, artifacts / "lab_view3d_front.png")
-    _assert_shows_prototype(stats, "JupyterLab")
-    page.screenshot(path=str(artifacts / "lab_page.png"))
+    page.locator(WIDGET).scroll_into_view_if_needed()
+    png, stats = _wait_for_figure(canvas, artifacts / "lab_widget_front.png")
+    _assert_shows_head(stats, "JupyterLab")
+    # the pen layer lies exactly over the 3D view
+    pen_box, view_box = page.locator(PEN_CANVAS).bounding_box(), canvas.bounding_box()
+    assert all(abs(pen_box[k] - view_box[k]) < 1.0 for k in ("x", "y", "width", "height")), (
+        pen_box, view_box)
 
-    # OrbitControls: dragging across the view turns the figure, so its silhouette changes.
-    box = canvas.bounding_box()
+    kernel_exec(page, SETUP + "w.view = 'left'")
+    time.sleep(1.0)
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_left.png"))
+    box = page.locator(PEN_CANVAS).bounding_box()
+    cdp = page.context.new_cdp_session(page)
+
+    # -- highlight stroke through the profile landmarks (pixels from the kernel)
+    px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['prn', 'sn', 'ls']]"
+                           ".to_numpy()).tolist()")
+    x0, y0 = px[0]
+    top = page.evaluate("([x, y]) => document.elementFromPoint(x, y).className",
+                        [box["x"] + x0, box["y"] + y0])
+    assert "msk-pen" in top, f"the pen layer is not on top at the stroke start ({top!r})"
+    reset_timing(page)
+    pen_stroke(page, cdp, densify(px, 4.0), box)
+    _wait_kernel(page, "w.phase == 'sketch'", what="the highlight to select landmarks")
+    selected = kernel_json(page, "w.selected")
+    assert {"prn", "sn", "ls"} <= set(selected), selected
+    assert kernel_json(page, "model.can_undo") is False, "a highlight must not edit the model"
+    time.sleep(0.8)
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_selected.png"))
+    sel_png = canvas.screenshot()
+    assert _colour_fraction(sel_png, (255, 217, 0), 30) > 0.0003, "no yellow (selected) spheres"
+    highlight_ink = ink_latencies(timing(page))
+    mode = page.locator(".msk-mode [data-mode]").inner_text()
+    assert mode.startswith("Sketch"), mode
+
+    # -- sketch stroke: the new shape, drawn with the pen; ink shows while drawing
+    target_px = kernel_json(page, "w.to_canvas(_T).tolist()", setup=(
+        f"_names = w.selected\n_T = model.landmarks.loc[_names].to_numpy() + "
+        f"np.linspace(0, 1, len(_names))[:, None] * np.array({SKETCH_SHIFT})"))
+    before_png = canvas.screenshot()
+    blue_before = _blue_fraction(page.locator(PEN_CANVAS).screenshot())
+    reset_timing(page)
+    pts = densify(target_px, 4.0)
+    half = len(pts) // 2
+    cdp.send("Input.dispatchMouseEvent", {"type": "mousePressed", "x": box["x"] + pts[0][0],
+             "y": box["y"] + pts[0][1], "button": "left", "buttons": 1, "clickCount": 1,
+             "pointerType": "pen"})
+    for x, y in pts[1:half]:
+        time.sleep(0.016)
+        cdp.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": box["x"] + x,
+                 "y": box["y"] + y, "button": "left", "buttons": 1, "pointerType": "pen"})
+    time.sleep(0.6)
+    ink_png = page.locator(PEN_CANVAS).screenshot(path=str(artifacts / "lab_widget_ink.png"))
+    for x, y in pts[half:]:
+        time.sleep(0.016)
+        cdp.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": box["x"] + x,
+                 "y": box["y"] + y, "button": "left", "buttons": 1, "pointerType": "pen"})
+    cdp.send("Input.dispatchMouseEvent", {"type": "mouseReleased", "x": box["x"] + pts[-1][0],
+             "y": box["y"] + pts[-1][1], "button": "left", "buttons": 0, "pointerType": "pen"})
+    _wait_kernel(page, "model.can_undo and w.phase == 'highlight'",
+                 what="the sketch to edit the model")
+    blue = _blue_fraction(ink_png) - blue_before
+    assert blue > 0.0001, f"no ink on the pen layer while drawing (blue fraction {blue:.4%})"
+
+    # -- in Python: landmarks moved as drawn, the report changed
+    check = kernel_json(page, "_res", setup="""
+_new = model.landmarks.loc[_names].to_numpy()
+_err = np.linalg.norm((_new - _T)[:, 1:], axis=1)
+_R1 = model.report().set_index(["parameter", "set"])["value"]
+_res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_numpy(),
+        axis=1).tolist(), "x_kept": float(np.abs(_new[:, 0] - _L0.loc[_names].to_numpy()[:, 0]).max()),
+        "report_changed": float((_R1 - _R0).abs().max()), "status": w.status.value,
+        "timings": w.timings[-1]}
+""")
+    assert max(check["err"]) < 1.5, f"landmarks not where the stroke put them: {check}"
+    assert max(check["moved"]) > 5.0, f"landmarks did not move: {check}"
+    assert check["x_kept"] < 1e-6, f"the depth (x) coordinate changed in the left view: {check}"
+    assert check["report_changed"] > 0.5, f"the report did not change: {check}"
+    assert "Sketch applied" in check["status"], check["status"]
+    t = timing(page)
+    latency = redraw_latency(t)
+    assert latency is not None, f"no mesh redraw seen after pen-up: {t}"
+    ink = ink_latencies(t) + highlight_ink
+    deadline = time.monotonic() + 10
+    while True:   # the redrawn mesh shows the edit
+        after_png = canvas.screenshot(path=str(artifacts / "lab_widget_sketched.png"))
+        changed = float((_mask(before_png)[1] ^ _mask(after_png)[1]).mean())
+        if changed > 0.0005 or time.monotonic() > deadline:
+            break
+        time.sleep(0.3)
+    assert changed > 0.0005, f"the 3D view did not change after the sketch ({changed:.4%})"
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_after_sketch.png"))
+
+    # -- Undo (the button in the page) restores landmarks and report exactly
+    page.locator(WIDGET).get_by_role("button", name="Undo", exact=True).click()
+    _wait_kernel(page, "not model.can_undo", what="Undo")
+    restored = kernel_json(page, "[float(np.abs(model.landmarks.to_numpy() - "
+                                 "_L0.to_numpy()).max()), float((model.report().set_index("
+                                 "['parameter', 'set'])['value'] - _R0).abs().max())]")
+    assert restored == [0.0, 0.0], f"undo did not restore landmarks / report: {restored}"
+
+    # -- a report row click shows its limits; Orbit lets drags through to the 3D controls
+    page.locator(".msk-row").first.click()
+    _wait_kernel(page, "w._selected_row is not None and len(w.view3d.limits.children) > 0",
+                 what="limits of the clicked row")
+    time.sleep(0.8)
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_row_limits.png"))
+    page.locator(WIDGET).get_by_role("button", name="Orbit").click()
+    _wait_kernel(page, "w.orbit.value", what="orbit on")
+    time.sleep(0.3)
+    png = canvas.screenshot()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
     page.mouse.down()
     page.mouse.move(x + 160, y, steps=12)
     page.mouse.up()
     deadline, changed = time.monotonic() + 15, 0.0
-    _, before = _mask(png)
     while time.monotonic() < deadline:
-        after_png = canvas.screenshot(path=str(artifacts / "lab_view3d_orbited.png"))
-        _, after = _mask(after_png)
-        changed = float((before ^ after).mean())
+        after = canvas.screenshot(path=str(artifacts / "lab_widget_orbited.png"))
+        changed = float((_mask(png)[1] ^ _mask(after)[1]).mean())
         if changed > 0.01:
             break
         time.sleep(0.3)
-    assert changed > 0.01, f"dragging did not orbit the view (changed {changed:.2%} of pixels)"
-    print(f"JupyterLab: figure {stats['fraction']:.1%} of view, orbit changed {changed:.1%}, "
+    assert changed > 0.01, f"dragging in Orbit mode did not orbit ({changed:.2%} changed)"
+    assert not kernel_json(page, "model.can_undo"), "an orbit drag edited the model"
+    page.screenshot(path=str(artifacts / "lab_page.png"))
+    print(f"JupyterLab: pen-up -> redrawn mesh {latency:.0f} ms, ink median "
+          f"{np.median(ink) if ink else float('nan'):.0f} ms, kernel {check['timings']}, "
           f"{time.monotonic() - t0:.1f} s")
+
+
+def test_quickstart_in_notebook7(notebook_server, page, artifacts):
+    t0 = time.monotonic()
+    _run_all(page, notebook_server, artifacts, "nb7", "notebooks/quickstart.ipynb")
+    canvas = page.locator(CANVAS)
+    canvas.first.wait_for(state="visible", timeout=60_000)
+    page.locator(WIDGET).scroll_into_view_if_needed()
+    _, stats = _wait_for_figure(canvas, artifacts / "nb7_widget_front.png")
+    _assert_shows_head(stats, "Notebook 7")
+    box = page.locator(PEN_CANVAS).bounding_box()
+    px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']].to_numpy())"
+                           ".tolist()")
+    pen_stroke(page, page.context.new_cdp_session(page), densify(px, 4.0), box)
+    _wait_kernel(page, "w.phase == 'sketch'", what="the pen to reach the tool")
+    page.locator(WIDGET).screenshot(path=str(artifacts / "nb7_widget.png"))
+    print(f"Notebook 7: figure {stats['fraction']:.1%} of view, {time.monotonic() - t0:.1f} s")
 
 
 def test_quickstart_in_voila(voila_server, page, artifacts):
@@ -161,7 +329,33 @@ def test_quickstart_in_voila(voila_server, page, artifacts):
     for bad in ("Traceback", "Error displaying widget", "Failed to load model"):
         assert bad not in text, f"Voila page shows {bad!r}:\n{text[:2000]}"
     assert "stature" in text, "Voila page lacks the prototype summary printed by the notebook"
-    _, stats = _wait_for_figure(canvas, artifacts / "voila_view3d_front.png")
-    _assert_shows_prototype(stats, "Voila")
+    _, stats = _wait_for_figure(canvas, artifacts / "voila_widget_front.png")
+    _assert_shows_head(stats, "Voila")
+    # No kernel access from a Voila page: the same widget built here gives the pixels.
+    import msketch_widgets as msk
+    local = msk.ModelSketchWidget()
+    px = local.to_canvas(local.model.landmarks.loc[["n", "prn", "sn"]].to_numpy()).tolist()
+    box = page.locator(PEN_CANVAS).bounding_box()
+    pts = densify(px, 4.0)
+    pen_stroke(page, page.context.new_cdp_session(page), pts, box)
+    page.wait_for_function("() => !!document.querySelector(\".msk-mode [data-mode='sketch']\")",
+                           timeout=30_000)
+    # ink from a callback shows in Voila (nothing is drawn while the notebook executes)
+    cdp = page.context.new_cdp_session(page)
+    blue_before = _blue_fraction(page.locator(PEN_CANVAS).screenshot())
+    cdp.send("Input.dispatchMouseEvent", {"type": "mousePressed", "x": box["x"] + 240,
+             "y": box["y"] + 200, "button": "left", "buttons": 1, "clickCount": 1,
+             "pointerType": "pen"})
+    for i in range(1, 20):
+        time.sleep(0.016)
+        cdp.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": box["x"] + 240 + 3 * i,
+                 "y": box["y"] + 200 + 4 * i, "button": "left", "buttons": 1,
+                 "pointerType": "pen"})
+    time.sleep(0.8)
+    ink_png = page.locator(PEN_CANVAS).screenshot(path=str(artifacts / "voila_widget_ink.png"))
+    cdp.send("Input.dispatchMouseEvent", {"type": "mouseReleased", "x": box["x"] + 297,
+             "y": box["y"] + 276, "button": "left", "buttons": 0, "pointerType": "pen"})
+    blue = _blue_fraction(ink_png) - blue_before
+    assert blue > 0.0001, f"no ink drawn in Voila (blue fraction {blue:.4%})"
     page.screenshot(path=str(artifacts / "voila_page.png"), full_page=True)
     print(f"Voila: figure {stats['fraction']:.1%} of view, {time.monotonic() - t0:.1f} s")

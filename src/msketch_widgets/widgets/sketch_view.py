@@ -66,9 +66,15 @@ class SketchView(PrototypeView):
         self.ortho_camera = self.camera
         self.persp_camera = p3.PerspectiveCamera(
             fov=PERSPECTIVE_FOV, aspect=self.width / self.height, near=10.0, far=20000.0,
-            children=[p3.DirectionalLight(color="#ffffff", intensity=0.75, position=[0.35, 0.5, 1.0]),
-                      p3.DirectionalLight(color="#dfe6ff", intensity=0.2, position=[-0.6, -0.2, 0.4])])
+            children=[p3.DirectionalLight(color="#ffffff", intensity=0.6, position=[0.35, 0.5, 1.0]),
+                      p3.DirectionalLight(color="#dfe6ff", intensity=0.16, position=[-0.6, -0.2, 0.4])])
         self.scene.children = (*self.scene.children, self.persp_camera)
+        # a close-up of the face: softer light than the whole-figure view, so skin reads
+        for light in self.ortho_camera.children:
+            light.intensity *= 0.8
+        for obj in self.scene.children:
+            if isinstance(obj, p3.AmbientLight):
+                obj.intensity = 0.35
         self.set_skin(SKIN_TONES.get(skin, skin))
 
         # landmark spheres: one merged mesh

@@ -62,7 +62,7 @@ CSS = """
 .msk-status { font-size: 12px; min-height: 18px; }
 .msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; }
 """
-ROW_FMT = "{mark} {name:<27.27} {value:>7} {mean:>7} {z:>6}"
+ROW_FMT = "{mark} {name:<26.26} {value:>7} {mean:>7} {z:>6}"
 MAX_ROWS = 200
 
 
@@ -108,8 +108,11 @@ class ModelSketchWidget(W.VBox):
         self._build_controls()
         self._build_report_panel()
         left = W.VBox([self.toolbar, self.mode, self.stack, self.controls, self.exports],
-                      layout=W.Layout(width=f"{self.width + 8}px"))
-        body = W.HBox([left, self.report_panel], layout=W.Layout(align_items="flex-start"))
+                      layout=W.Layout(width=f"{self.width + 8}px",
+                                      min_width=f"{self.width + 8}px", flex="0 0 auto"))
+        self.report_panel.layout.flex = "0 0 auto"
+        body = W.HBox([left, self.report_panel], layout=W.Layout(align_items="flex-start",
+                                                                 flex_flow="row wrap"))
         super().__init__([W.HTML(f"<style>{CSS}</style>"), body, self.status], **kwargs)
         self.add_class("msk-sketch-widget")
 
@@ -285,12 +288,12 @@ class ModelSketchWidget(W.VBox):
         current = [current] if isinstance(current, str) else [str(c) for c in current]
         self.sets = W.SelectMultiple(options=sorted(set(sets) | set(current)), value=current,
                                      rows=4, description="Sets",
-                                     layout=W.Layout(width="400px"),
+                                     layout=W.Layout(width="396px"),
                                      style={"description_width": "40px"})
         self.sets.observe(self._guard(self._on_sets), "value")
         self.k_slider = W.FloatSlider(value=float(self.model.k), min=0.5, max=3.0, step=0.1,
                                       description="SD × k", continuous_update=False,
-                                      readout_format=".1f", layout=W.Layout(width="400px"),
+                                      readout_format=".1f", layout=W.Layout(width="396px"),
                                       style={"description_width": "54px"})
         self.k_slider.observe(self._guard(self._on_k), "value")
         self.report_summary = W.HTML()
@@ -300,12 +303,12 @@ class ModelSketchWidget(W.VBox):
         self._rows: list[W.Button] = []
         self._row_keys: list[tuple] = []
         self.report_rows = W.VBox(layout=W.Layout(max_height=f"{self.height - 40}px",
-                                                  overflow_y="auto", width="420px"))
+                                                  overflow_y="auto", width="410px"))
         self.report_rows.add_class("msk-report-rows")
         self.row_detail = W.HTML()
         self.report_panel = W.VBox([self.sets, self.k_slider, self.report_summary,
                                     self.report_head, self.report_rows, self.row_detail],
-                                   layout=W.Layout(width="430px"))
+                                   layout=W.Layout(width="416px"))
         self.report_panel.add_class("msk-report")
 
     # ================================================================== status
@@ -537,7 +540,7 @@ class ModelSketchWidget(W.VBox):
             f"<b>{len(rep)}</b> parameters, <b style='color:{'#b00020' if n_bad else '#1d6d1d'}'>"
             f"{n_bad}</b> out of limits (k = {self.model.k:.1f} SD)")
         while len(self._rows) < len(rep):
-            b = W.Button(layout=W.Layout(width="410px", height="24px", margin="0"))
+            b = W.Button(layout=W.Layout(width="396px", height="24px", margin="0"))
             b.add_class("msk-row")
             b.style.font_family = "monospace"
             b.style.font_size = "12px"
