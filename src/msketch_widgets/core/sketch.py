@@ -651,13 +651,23 @@ def _analyse(uv: np.ndarray, denoise: bool = True):
             for p in find_peaks(sign * feat_pts[:, a], prominence=prom)[0]:
                 found.setdefault(int(p), 0.0)
     keep = sorted(p for p in found if edge <= p <= m - 1 - edge)
-    merged: list[int] = []
-    for p in keep:  # one feature per bend: merge those closer than half the window
-        if merged and p - merged[-1] < max(w_feat, 4):
-            if found[p] > found[merged[-1]]:
-                merged[-1] = p
+    # one feature per bend: same-sign neighbours closer than 1.5 windows are one bend (noise
+    # splits a bend's curvature peak), placed at the |curvature|-weighted centre of the run
+    runs: list[list[int]] = []
+    for p in keep:
+        if runs and p - runs[-1][-1] < max(int(1.5 * w_feat), 4) \
+                and np.sign(kappa[p]) == np.sign(kappa[runs[-1][-1]]):
+            runs[-1].append(p)
+        else:
+            runs.append([p])
+    merged = []
+    for run in runs:
+        if len(run) == 1:
+            merged.append(run[0])
             continue
-        merged.append(p)
+        idx = np.arange(run[0], run[-1] + 1)
+        w = ak[idx] * (np.sign(kappa[idx]) == np.sign(kappa[run[0]]))
+        merged.append(int(round(float((idx * w).sum() / max(w.sum(), 1e-12)))))
     feats = [Feature(0, 0.0, "start", int(np.argmax(np.abs(normal[0])))) ]
     for p in merged:
         feats.append(Feature(p, float(s[p]), "max" if kappa[p] > 0 else "min",
