@@ -441,7 +441,7 @@ class Model:
             D = self.state.offsets.copy()
             for c, rows in op["offsets"].items():
                 D[self.harness[c].cp] = np.asarray(rows, float)
-            self.edit(op["targets"], D, tuple(op["curves"]))
+            self.edit(op["targets"], D, tuple(op["curves"]), inputs=op.get("inputs"))
         elif kind == "scale_eye":
             self.scale_eye(op["side"], op["scale"])
         elif kind == "set_symmetry":

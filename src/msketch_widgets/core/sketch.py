@@ -594,6 +594,22 @@ def _neighbours(model, view: str) -> list:
     return packed
 
 
+def rerun(model, inputs: dict):
+    """Re-run a recorded sketch (the ``inputs`` of a sketch ``edit`` operation) on ``model``
+    as it is now, without editing it: returns (landmark targets {name: (3,)}, offsets
+    (n_cp, 3)). On the same machine and package version this reproduces the recorded
+    operation bit for bit; sessions replay the recorded results, so they never depend on it."""
+    if not isinstance(inputs, dict) or inputs.get("tool") != "sketch":
+        raise SketchError("rerun: give the 'inputs' dict of a sketch operation")
+    opts = inputs.get("options", {})
+    tool = SketchTool(model, inputs["view"], **opts)
+    tool._selected, tool._curve = list(inputs["selected"]), inputs["curve"]
+    result, offsets = tool._solve(tool._plane_stroke(inputs["stroke"], "sketch"))
+    if offsets is None:
+        offsets = model.state.offsets.copy()
+    return result.targets, offsets
+
+
 # ---- stroke analysis (module functions: pure numerics) ---------------------------------------
 def _analyse(uv: np.ndarray, denoise: bool = True):
     """Resample by arc length, smooth, and find the identifiable points (``denoise=False``
