@@ -19,8 +19,8 @@ VIEW_CANVAS = ".msk-sketch-widget .msk-view3d-renderer canvas"
 
 TIMING_JS = r"""
 (() => {
-  const T = window.__msk = {up: [], down: [], moves: [], uploads: [], draws: [], ink: []};
-  const now = () => performance.now();
+  const T = window.__msk = {up: [], down: [], moves: [], uploads: [], draws: [], ink: [], ws: []};
+  const now = () => performance.timeOrigin + performance.now();  // epoch ms, like time.time()
   window.addEventListener('pointerdown', e => T.down.push(now()), true);
   window.addEventListener('pointerup', e => T.up.push(now()), true);
   window.addEventListener('pointermove', e => { if (e.buttons) T.moves.push(now()); }, true);
@@ -43,6 +43,17 @@ TIMING_JS = r"""
       return de.apply(this, arguments);
     };
   }
+  const WS = window.WebSocket;   // arrival of large kernel messages (binary buffers)
+  window.WebSocket = function (...args) {
+    const ws = new WS(...args);
+    ws.addEventListener('message', e => {
+      const n = e.data && (e.data.byteLength || e.data.size || e.data.length || 0);
+      if (n >= 100000) T.ws.push(now());
+    });
+    return ws;
+  };
+  window.WebSocket.prototype = WS.prototype;
+  Object.assign(window.WebSocket, {CONNECTING: 0, OPEN: 1, CLOSING: 2, CLOSED: 3});
   const st = CanvasRenderingContext2D.prototype.stroke;
   CanvasRenderingContext2D.prototype.stroke = function () {
     T.ink.push(now());
@@ -113,7 +124,7 @@ def timing(page) -> dict:
 
 def reset_timing(page) -> None:
     page.evaluate("() => { const T = window.__msk; for (const k of "
-                  "['up','down','moves','uploads','draws','ink']) T[k] = []; T._drawn = 0; }")
+                  "['up','down','moves','uploads','draws','ink','ws']) T[k] = []; T._drawn = 0; }")
 
 
 def redraw_latency(t: dict) -> float | None:

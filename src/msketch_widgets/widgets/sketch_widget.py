@@ -86,6 +86,8 @@ class ModelSketchWidget(W.VBox):
         self._selected_row: tuple | None = None
         self._syncing = False
         self._throttle = LatestWins(throttle, on_error=self._error)
+        # the rest of a redraw (landmarks, report, limits) waits one interval after the mesh
+        self._rest = LatestWins(throttle, on_error=self._error, leading=False)
         self.tool = None
 
         self.view3d = SketchView(self.model, view=view, width=width, height=height, focus=focus)
@@ -127,6 +129,7 @@ class ModelSketchWidget(W.VBox):
         self._new_tool()
         self.model.observe(self._on_model_change)
         self._redraw()
+        self._rest.flush()
         self._set_mode()
         self._info("Ready: drag the pen through landmarks, lift, then draw their new shape.")
 
@@ -208,6 +211,7 @@ class ModelSketchWidget(W.VBox):
     def flush(self) -> None:
         """Send a pending (throttled) redraw now."""
         self._throttle.flush()
+        self._rest.flush()
 
     # ================================================================== building
     def _build_toolbar(self, view):
@@ -378,6 +382,7 @@ class ModelSketchWidget(W.VBox):
         if x is not None and (x, y) != s[-1]:
             s.append((float(x), float(y)))
         t0 = time.perf_counter()
+        self._t_epoch = {"up": time.time()}
         phase = self.phase
         try:
             if len(s) < 2:
@@ -402,7 +407,8 @@ class ModelSketchWidget(W.VBox):
         self._throttle.flush()
         t2 = time.perf_counter()
         self.timings.append({"phase": phase, "tool_ms": 1e3 * (t1 - t0),
-                             "redraw_ms": 1e3 * (t2 - t1), "points": len(s)})
+                             "redraw_ms": 1e3 * (t2 - t1), "points": len(s),
+                             **{f"epoch_{k}": v for k, v in self._t_epoch.items()}})
         if phase == "highlight":
             self.canvas.clear()   # the selection now shows as yellow spheres
             names = self.selected
@@ -497,8 +503,15 @@ class ModelSketchWidget(W.VBox):
         self._throttle.submit(self._redraw)
 
     def _redraw(self):
-        """Mesh first (what the pen-up latency is about), then landmarks, report, the rest."""
+        """Mesh first (what the pen-up latency is about); the landmarks, report and limits
+        follow a moment later, so the page draws the new mesh before it works through them."""
+        t = time.time()
         self.view3d.set_vertices(self.model.vertices)
+        if getattr(self, "_t_epoch", None) is not None and "mesh_sent" not in self._t_epoch:
+            self._t_epoch.update(redraw=t, mesh_sent=time.time())
+        self._rest.submit(self._redraw_rest)
+
+    def _redraw_rest(self):
         rep = self.model.report()
         self._report = rep
         self._ok = O.landmark_status(rep, self.model.landmark_names)

@@ -3,7 +3,9 @@
 The browser draws about 20 mesh updates a second; Python can queue far more and build
 seconds of backlog. ``LatestWins`` runs the first request at once (no added latency for a
 single edit), then at most one run per ``interval`` seconds: requests arriving in between
-replace each other and only the newest runs when the interval has passed.
+replace each other and only the newest runs when the interval has passed. With
+``leading=False`` every request waits one interval (the newest then runs): used for the
+secondary part of a redraw, so that the page draws the mesh first.
 
 Timers use the running asyncio loop (the Jupyter kernel's). Without a running loop (plain
 scripts), requests run immediately: nothing is drawing, so nothing backs up.
@@ -15,8 +17,10 @@ import time
 
 
 class LatestWins:
-    def __init__(self, interval: float = 0.05, clock=time.monotonic, on_error=None):
+    def __init__(self, interval: float = 0.05, clock=time.monotonic, on_error=None,
+                 leading: bool = True):
         self.interval = float(interval)
+        self.leading = bool(leading)  # False: always wait one interval (a trailing update)
         self._clock = clock
         self._last = -float("inf")
         self._pending = None
@@ -40,7 +44,7 @@ class LatestWins:
         if self._handle is not None:
             return  # a timer is already set; it runs whatever is pending then
         loop = self._loop()
-        wait = self._last + self.interval - self._clock()
+        wait = (self._last + self.interval - self._clock()) if self.leading else self.interval
         if loop is None or wait <= 0:
             self._run()
         else:

@@ -1,0 +1,163 @@
+#!/usr/bin/env python
+"""Browser round trip of ModelSketchWidget, measured in the page: pen-up -> redrawn mesh, ink.
+
+    python benchmarks/bench_widget.py [--repeats 12] [--shots DIR]
+
+Starts JupyterLab on 127.0.0.1 (throw-away config, random token), opens a notebook holding
+only the widget (left view) in Debian's Chromium (software WebGL), and repeats: highlight
+stroke through prn-sn-ls, sketch stroke (pen-type CDP pointer events), undo. The page records
+(``tests/browser/pen.py``: TIMING_JS) the pointer-up, the mesh's buffer uploads and the first
+WebGL draw after them; the kernel records when the pen-up arrived and when the mesh was sent.
+Prints medians: pen-up -> redrawn mesh (target <= 150 ms), its parts, and the ink latency
+(pen move -> its line drawn on the pen layer).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import nbformat
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests" / "browser"))
+
+import conftest as C  # noqa: E402  (the browser tests' server helpers)
+import pen as P  # noqa: E402
+
+NOTEBOOK = """import msketch_widgets as msk, numpy as np
+model = msk.Model()
+w = msk.ModelSketchWidget(model, view="left")
+w"""
+
+
+def median(xs):
+    xs = [x for x in xs if x is not None]
+    return statistics.median(xs) if xs else float("nan")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=12)
+    ap.add_argument("--shots", default=str(REPO / "test-artifacts"))
+    a = ap.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="bench-widget-"))
+    (work / "notebooks").mkdir()
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(NOTEBOOK)]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, work / "notebooks" / "bench.ipynb")
+    token, port = os.urandom(16).hex(), C._free_port()
+    bindir = Path(sys.executable).parent
+    cmd = [str(bindir / "jupyter"), "lab", "--no-browser", "--allow-root",
+           "--expose-app-in-browser", "--ip=127.0.0.1", f"--port={port}",
+           f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={work / 'notebooks'}",
+           "--ServerApp.port_retries=0",
+           "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+           "--LabApp.news_url=None"]
+    server = C._start("lab", cmd, "api/status", work, token, port, C._isolated_env(work))
+    from playwright.sync_api import sync_playwright
+    from test_quickstart_browser import LAB_NOTEBOOK_DONE_JS, LAB_NOTEBOOK_READY_JS
+
+    rows = []
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=C.CHROMIUM, headless=True,
+                                         args=C.CHROMIUM_ARGS)
+            page = browser.new_context(viewport={"width": 1280, "height": 1000}).new_page()
+            page.set_default_timeout(60_000)
+            page.add_init_script(P.TIMING_JS)
+            page.goto(server.url("lab/tree/bench.ipynb"))
+            page.wait_for_function(LAB_NOTEBOOK_READY_JS, timeout=120_000, polling=250)
+            page.evaluate("() => window.jupyterapp.commands.execute('notebook:run-all-cells')")
+            page.wait_for_function(LAB_NOTEBOOK_DONE_JS, timeout=180_000, polling=250)
+            page.evaluate("() => { const a = window.jupyterapp; if (a.shell.leftCollapsed === "
+                          "false) a.commands.execute('application:toggle-left-area'); }")
+            page.locator(P.VIEW_CANVAS).wait_for(state="visible")
+            time.sleep(2.0)
+            page.locator(P.PEN_CANVAS).scroll_into_view_if_needed()
+            box = page.locator(P.PEN_CANVAS).bounding_box()
+            cdp = page.context.new_cdp_session(page)
+            hi = P.kernel_json(page, "w.to_canvas(model.landmarks.loc[['prn','sn','ls']]"
+                                     ".to_numpy()).tolist()")
+            for i in range(a.repeats):
+                box = page.locator(P.PEN_CANVAS).bounding_box()
+                P.reset_timing(page)
+                P.pen_stroke(page, cdp, P.densify(hi, 4.0), box)
+                deadline = time.monotonic() + 20
+                while not P.kernel_json(page, "w.phase == 'sketch'"):
+                    if time.monotonic() > deadline:
+                        raise RuntimeError(f"highlight not taken: "
+                                           f"{P.kernel_json(page, 'w.status.value')}")
+                    time.sleep(0.05)
+                ink_hi = P.ink_latencies(P.timing(page))
+                amount = 4.0 + (i % 3)
+                sk = P.kernel_json(page, "w.to_canvas(_T).tolist()", setup=(
+                    "_n = w.selected\n_T = model.landmarks.loc[_n].to_numpy() + "
+                    f"np.linspace(0, 1, len(_n))[:, None] * np.array([0, -2.0, {amount}])"))
+                time.sleep(0.3)
+                P.reset_timing(page)
+                P.pen_stroke(page, cdp, P.densify(sk, 4.0), box)
+                deadline = time.monotonic() + 20
+                while not P.kernel_json(page, "model.can_undo"):
+                    if time.monotonic() > deadline:
+                        raise RuntimeError(f"sketch not applied: "
+                                           f"{P.kernel_json(page, 'w.status.value')}")
+                    time.sleep(0.05)
+                time.sleep(0.6)   # let the page draw
+                t = P.timing(page)
+                k = P.kernel_json(page, "w.timings[-1]")
+                up = t["up"][-1] if t["up"] else None
+                lat = P.redraw_latency(t)
+                uploads = [u for u in t["uploads"] if up and u > up]
+                rows.append({
+                    "redraw": lat,
+                    "up_to_kernel": 1e3 * k["epoch_up"] - up if up else None,
+                    "kernel_to_mesh_sent": 1e3 * (k["epoch_mesh_sent"] - k["epoch_up"])
+                    if "epoch_mesh_sent" in k else None,
+                    "mesh_sent_to_upload": (uploads[0] - 1e3 * k["epoch_mesh_sent"])
+                    if uploads and "epoch_mesh_sent" in k else None,
+                    "upload_to_draw": (up + lat - uploads[0]) if uploads and lat else None,
+                    "mesh_sent_to_page": ([x for x in t["ws"] if x > up][0] -
+                                          1e3 * k["epoch_mesh_sent"])
+                    if up and "epoch_mesh_sent" in k and [x for x in t["ws"] if x > up]
+                    else None,
+                    "tool_ms": k["tool_ms"],
+                    "ink": P.ink_latencies(t) + ink_hi,
+                })
+                if i == 0:
+                    page.locator(".msk-sketch-widget").screenshot(
+                        path=str(Path(a.shots) / "bench_widget_after_sketch.png"))
+                P.kernel_exec(page, "model.undo()")
+                time.sleep(0.4)
+            browser.close()
+    finally:
+        C._stop(server)
+        shutil.rmtree(work, ignore_errors=True)
+
+    ink = [x for r in rows for x in r["ink"]]
+    print(f"ModelSketchWidget browser round trip, {len(rows)} sketches "
+          "(JupyterLab, Chromium + SwiftShader, 14k-vertex mesh):")
+    print(f"  pen-up -> redrawn mesh  median {median([r['redraw'] for r in rows]):6.0f} ms"
+          f"   (min {min(r['redraw'] for r in rows if r['redraw']):.0f}, max "
+          f"{max(r['redraw'] for r in rows if r['redraw']):.0f}; target <= 150 ms)")
+    for key, label in [("up_to_kernel", "pen-up -> kernel callback"),
+                       ("kernel_to_mesh_sent", "kernel: sketch + mesh sent"),
+                       ("tool_ms", "kernel: whole pen-up handler"),
+                       ("mesh_sent_to_page", "mesh sent -> reaches the page"),
+                       ("mesh_sent_to_upload", "mesh sent -> GPU upload"),
+                       ("upload_to_draw", "GPU upload -> draw call")]:
+        print(f"    {label:<30} median {median([r[key] for r in rows]):6.0f} ms")
+    print(f"  ink (pen move -> line drawn) median {median(ink):6.0f} ms over {len(ink)} moves"
+          f"   (90th percentile {sorted(ink)[int(0.9 * len(ink))] if ink else float('nan'):.0f} ms)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
