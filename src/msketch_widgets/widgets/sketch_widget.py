@@ -307,7 +307,7 @@ class ModelSketchWidget(W.VBox):
         self._rows: list[W.Button] = []
         self._row_keys: list[tuple] = []
         self.report_rows = W.VBox(layout=W.Layout(max_height=f"{self.height - 40}px",
-                                                  overflow_y="auto", width="410px"))
+                                                  overflow="hidden auto", width="410px"))
         self.report_rows.add_class("msk-report-rows")
         self.row_detail = W.HTML()
         self.report_panel = W.VBox([self.sets, self.k_slider, self.report_summary,

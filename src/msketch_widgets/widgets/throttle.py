@@ -7,8 +7,9 @@ replace each other and only the newest runs when the interval has passed. With
 ``leading=False`` every request waits one interval (the newest then runs): used for the
 secondary part of a redraw, so that the page draws the mesh first.
 
-Timers use the running asyncio loop (the Jupyter kernel's). Without a running loop (plain
-scripts), requests run immediately: nothing is drawing, so nothing backs up.
+Timers use the running asyncio loop of the Jupyter kernel. Outside a kernel (plain scripts,
+tests; a front end needs a kernel) requests run immediately: nothing is drawing, so nothing
+backs up. ``timers=True`` uses any running asyncio loop (tests of the timing itself).
 """
 from __future__ import annotations
 
@@ -16,9 +17,17 @@ import asyncio
 import time
 
 
+def _in_kernel() -> bool:
+    import sys
+
+    kernelbase = sys.modules.get("ipykernel.kernelbase")
+    return bool(kernelbase is not None and kernelbase.Kernel.initialized())
+
+
 class LatestWins:
     def __init__(self, interval: float = 0.05, clock=time.monotonic, on_error=None,
-                 leading: bool = True):
+                 leading: bool = True, timers: bool | None = None):
+        self.timers = timers   # None: only inside a Jupyter kernel
         self.interval = float(interval)
         self.leading = bool(leading)  # False: always wait one interval (a trailing update)
         self._clock = clock
@@ -29,8 +38,11 @@ class LatestWins:
         self.runs = 0          # how many requests ran
         self.dropped = 0       # how many were replaced by a newer one before running
 
-    @staticmethod
-    def _loop():
+    def _loop(self):
+        if self.timers is None and not _in_kernel():
+            return None
+        if self.timers is False:
+            return None
         try:
             return asyncio.get_running_loop()
         except RuntimeError:
