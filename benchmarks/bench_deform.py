@@ -12,15 +12,7 @@ import time
 
 import numpy as np
 
-
-def median_ms(fn, repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times))
+from timing import median_ms
 
 
 def main() -> None:

@@ -13,9 +13,7 @@ times (ms) of
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,17 +21,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 import msketch_widgets as msk  # noqa: E402
-from msketch_widgets.core import views  # noqa: E402
-
-
-def median_ms(fn, repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times) * 1e3
+from timing import median_ms  # noqa: E402
 
 
 def nose_stroke(model, n: int = 200, seed: int = 0) -> np.ndarray:

@@ -231,7 +231,7 @@ def build_harness(proto, table: Path | None = None) -> Harness:
     v = proto.vertices[:body_n]
     lm = proto.landmarks["vertex"]
     paths = _MeshPaths(v, proto.body_faces)
-    curves, controls, cp_twin, start = [], [], [], 0
+    curves, controls, start = [], [], 0
     for row in rows:
         sides = ("l", "r") if "{s}" in row["name"] else ("m",)
         left = None
@@ -256,10 +256,8 @@ def build_harness(proto, table: Path | None = None) -> Harness:
     control = np.vstack(controls)
     by_name = {c.name: c for c in curves}
     twin_of = np.empty(len(control), int)
-    for c in curves:
-        t = by_name[c.twin]
-        twin_of[c.cp] = t.cp if c.side != "m" else c.cp
-    for c in curves:  # midline curves: the twin of each control point is itself
+    for c in curves:  # midline curves are their own twins
+        twin_of[c.cp] = by_name[c.twin].cp
         c.control.setflags(write=False)
     control.setflags(write=False)
     return Harness(tuple(curves), control, twin_of)

@@ -18,16 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Canonical views: camera direction (from the centre towards the camera) and screen up.
-# The same table as view3d's (+Y up, +Z front, +X the character's left).
-CANONICAL = {
-    "front": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
-    "back": ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
-    "left": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
-    "right": ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
-    "top": ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),
-    "bottom": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
-}
+from ..core.views import VIEWS, view_basis
+
+# Canonical views: camera direction (from the centre towards the camera) and screen up,
+# from the one table in core.views.
+CANONICAL = {v: (tuple(view_basis(v)[2]), tuple(view_basis(v)[1])) for v in VIEWS}
 
 
 def quaternion_matrix(q) -> np.ndarray:

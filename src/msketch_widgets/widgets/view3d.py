@@ -15,18 +15,8 @@ import ipywidgets as widgets
 import numpy as np
 import pythreejs as p3
 
-VIEWS = ("front", "back", "left", "right", "top", "bottom")
-
-# Where the camera sits (unit vector from the figure's centre) and which world direction is
-# "up" on screen, per canonical view. +Y up, +Z front, +X the character's left.
-_VIEW_FRAMES = {
-    "front": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
-    "back": ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
-    "left": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
-    "right": ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
-    "top": ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),      # plan view: the front at the bottom
-    "bottom": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
-}
+from ..core.views import VIEWS
+from ..core.views import view_basis as _core_view_basis
 
 BACKGROUND = "#eef0f3"
 FRAME_MARGIN = 1.06  # visible extent / figure extent
@@ -69,16 +59,10 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def view_basis(view: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(right, up, back) unit vectors of a canonical view's screen, in world coordinates.
-
-    ``back`` points from the figure towards the camera (the camera's local +Z).
-    """
-    try:
-        eye, up = _VIEW_FRAMES[view]
-    except KeyError:
-        raise ValueError(f"unknown view {view!r}; choose one of {VIEWS}") from None
-    back, up = np.array(eye), np.array(up)
-    return np.cross(up, back), up, back
+    """(right, up, back) unit vectors of a canonical view's screen, in world coordinates
+    (``core.views``); ``back`` points from the figure towards the camera (camera +Z)."""
+    right, up, back = _core_view_basis(view)
+    return right, up, back
 
 
 def view_quaternion(view: str) -> tuple[float, float, float, float]:
