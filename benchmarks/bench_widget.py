@@ -14,7 +14,6 @@ Prints medians: pen-up -> redrawn mesh (target <= 150 ms), its parts, and the in
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import statistics
 import sys
@@ -53,15 +52,7 @@ def main() -> int:
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
     nbformat.write(nb, work / "notebooks" / "bench.ipynb")
-    token, port = os.urandom(16).hex(), C._free_port()
-    bindir = Path(sys.executable).parent
-    cmd = [str(bindir / "jupyter"), "lab", "--no-browser", "--allow-root",
-           "--expose-app-in-browser", "--ip=127.0.0.1", f"--port={port}",
-           f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={work / 'notebooks'}",
-           "--ServerApp.port_retries=0",
-           "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
-           "--LabApp.news_url=None"]
-    server = C._start("lab", cmd, "api/status", work, token, port, C._isolated_env(work))
+    server = C.start_jupyter("lab", work)
     from playwright.sync_api import sync_playwright
     from test_quickstart_browser import LAB_NOTEBOOK_DONE_JS, LAB_NOTEBOOK_READY_JS
 

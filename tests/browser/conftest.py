@@ -166,18 +166,24 @@ def page(browser):
         context.close()
 
 
-@pytest.fixture(scope="module")
-def lab_server(tmp_path_factory):
-    work = _workdir(tmp_path_factory, "lab")
+def start_jupyter(app: str, work: Path):
+    """Start ``jupyter lab`` or ``jupyter notebook`` serving ``work/notebooks`` on 127.0.0.1
+    with a random port and token, the app exposed in the page (for Run All)."""
     token, port = os.urandom(16).hex(), _free_port()
     bindir = Path(sys.executable).parent
-    cmd = [str(bindir / "jupyter"), "lab", "--no-browser", "--allow-root",
+    cmd = [str(bindir / "jupyter"), app, "--no-browser", "--allow-root",
            "--expose-app-in-browser", "--ip=127.0.0.1", f"--port={port}",
            f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={work / 'notebooks'}",
-           "--ServerApp.port_retries=0",
-           "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
-           "--LabApp.news_url=None"]
-    server = _start("lab", cmd, "api/status", work, token, port, _isolated_env(work))
+           "--ServerApp.port_retries=0"]
+    if app == "lab":
+        cmd += ["--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+                "--LabApp.news_url=None"]
+    return _start(app, cmd, "api/status", work, token, port, _isolated_env(work))
+
+
+@pytest.fixture(scope="module")
+def lab_server(tmp_path_factory):
+    server = start_jupyter("lab", _workdir(tmp_path_factory, "lab"))
     try:
         yield server
     finally:
@@ -187,14 +193,7 @@ def lab_server(tmp_path_factory):
 @pytest.fixture(scope="module")
 def notebook_server(tmp_path_factory):
     """Notebook 7 (``jupyter notebook``) on 127.0.0.1, app exposed for Run All."""
-    work = _workdir(tmp_path_factory, "nb7")
-    token, port = os.urandom(16).hex(), _free_port()
-    bindir = Path(sys.executable).parent
-    cmd = [str(bindir / "jupyter"), "notebook", "--no-browser", "--allow-root",
-           "--expose-app-in-browser", "--ip=127.0.0.1", f"--port={port}",
-           f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={work / 'notebooks'}",
-           "--ServerApp.port_retries=0"]
-    server = _start("notebook", cmd, "api/status", work, token, port, _isolated_env(work))
+    server = start_jupyter("notebook", _workdir(tmp_path_factory, "nb7"))
     try:
         yield server
     finally:

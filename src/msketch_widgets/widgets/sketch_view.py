@@ -20,8 +20,7 @@ import pythreejs as p3
 
 from . import overlays as O
 from .projection import Camera, look_quaternion
-from .view3d import (VIEWS, PrototypeView, eye_colors, frame_view, vertex_normals,
-                     view_basis, view_quaternion)
+from .view3d import (VIEWS, PrototypeView, eye_colors, frame_view, view_basis, view_quaternion)
 
 ALL_VIEWS = (*VIEWS, "perspective")
 HEAD_LANDMARKS = ("v", "gn", "eu_l", "eu_r", "op", "prn", "t_l", "t_r", "zy_l", "zy_r")
@@ -206,14 +205,7 @@ class SketchView(PrototypeView):
     def set_vertices(self, vertices, recolour: bool = False) -> None:
         """New shape (same topology). Eye colours follow the eyes, which only move and scale,
         so they are recomputed only when ``recolour``."""
-        v = np.asarray(vertices, dtype=np.float64)
-        if v.shape != self._vertices.shape:
-            raise ValueError(f"vertices must have shape {self._vertices.shape}, not {v.shape}")
-        self._vertices = v
-        self._position.array = np.ascontiguousarray(v, np.float32)
-        self._normal.array = np.ascontiguousarray(vertex_normals(v, self._faces), np.float32)
-        if recolour and self._color is not None:
-            self._color.array = self._color_attribute(v).array
+        super().set_vertices(vertices, recolour)
 
     # -- landmarks ------------------------------------------------------------------------
     def marker_radius(self) -> float:

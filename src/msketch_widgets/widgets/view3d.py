@@ -227,15 +227,16 @@ class PrototypeView(widgets.Box):
         self._center = (lo + hi) / 2
         self._figure.position = tuple(float(c) for c in -self._center)
 
-    def set_vertices(self, vertices) -> None:
-        """Show a new shape with the prototype's topology ((N, 3) mm)."""
+    def set_vertices(self, vertices, recolour: bool = True) -> None:
+        """Show a new shape with the prototype's topology ((N, 3) mm); ``recolour`` recomputes
+        the eyes' vertex colours too."""
         v = np.asarray(vertices, dtype=np.float64)
         if v.shape != self._vertices.shape:
             raise ValueError(f"vertices must have shape {self._vertices.shape}, not {v.shape}")
         self._vertices = v
         self._position.array = np.ascontiguousarray(v, np.float32)
         self._normal.array = np.ascontiguousarray(vertex_normals(v, self._faces), np.float32)
-        if self._color is not None:
+        if recolour and self._color is not None:
             color = self._color_attribute(v)
             self._color.array = color.array
 
