@@ -47,15 +47,20 @@ class Geometry:
         self.adjacency = sp.csr_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]],
                                                               np.r_[e[:, 1], e[:, 0]])),
                                        shape=(N_BODY, N_BODY))
-        self.fissure = self._visible_eyeball(v, faces_body, eye_faces)
+        self.opening, self.eyeball_seen = self._seen_between_lids(v, faces_body, eye_faces)
 
-    def _visible_eyeball(self, v, faces_body, eye_faces):
-        """(n,2) front-view x, y of the grid points where the left eyeball shows between the lids."""
+    def _seen_between_lids(self, v, faces_body, eye_faces):
+        """Front-view x, y (n, 2) of the grid points where the left eye shows between the lids:
+        ``(opening, eyeball)``; the opening adds the socket lining that touches the eyeball
+        (body faces in front of its centre with every corner within 1.5 mm of its sphere)."""
         import trimesh
 
         c, r = self.eye_centre, self.eye_radius
         faces = np.vstack([faces_body, eye_faces])
+        lining = (np.abs(np.linalg.norm(v[faces_body] - c, axis=2) - r) < 1.5).all(axis=1) & \
+            (v[faces_body].mean(axis=1)[:, 2] > c[2])
         is_eye = np.r_[np.zeros(len(faces_body), bool), np.ones(len(eye_faces), bool)]
+        is_open = is_eye | np.r_[lining, np.zeros(len(eye_faces), bool)]
         near = np.linalg.norm(v[faces].mean(axis=1) - c, axis=1) < 3 * r
         mesh = trimesh.Trimesh(v, faces[near], process=False)
         xs = np.arange(c[0] - 1.4 * r, c[0] + 1.4 * r, 0.3)
@@ -63,11 +68,14 @@ class Geometry:
         gx, gy = np.meshgrid(xs, ys)
         origins = np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, c[2] + 100.0)]
         hit = mesh.ray.intersects_first(origins, np.tile([0.0, 0.0, -1.0], (len(origins), 1)))
-        seen = np.zeros(len(origins), bool)
-        seen[hit >= 0] = is_eye[near][hit[hit >= 0]]
-        if not seen.any():
-            raise ValueError("the eyeball is not visible from the front")
-        return origins[seen, :2]
+        out = []
+        for kind in (is_open, is_eye):
+            seen = np.zeros(len(origins), bool)
+            seen[hit >= 0] = kind[near][hit[hit >= 0]]
+            if not seen.any():
+                raise ValueError("the eyeball is not visible from the front")
+            out.append(origins[seen, :2])
+        return tuple(out)
 
     @staticmethod
     def _sample(image, uv, faces, uv_faces):
@@ -121,38 +129,38 @@ def _v(g, L):
     return g.pick(g.midline, g.v[:, 1], "v")
 
 
-FISSURE_RULE = ("the eye fissure is the eyeball area seen between the lids in the front view "
-                "(rays along -Z every 0.3 mm); the landmark is the body vertex touching the "
-                "eyeball (within 1.5 mm of its fitted sphere, front half) nearest, in the front "
-                "view, to the fissure's {} point")
+FISSURE_RULE = ("rays along -Z every 0.3 mm find what shows between the lids in the front view: "
+                "the {what}; the landmark is the body vertex touching the eyeball (within "
+                "1.5 mm of its fitted sphere, front half) nearest, in the front view, to that "
+                "area's {point} point")
+CORNERS = "eyeball and the socket lining within 1.5 mm of it (the fissure's corners)"
 
 
 @landmark("en", "b", "endocanthion: inner corner of the eye fissure",
-          FISSURE_RULE.format("most medial"))
+          FISSURE_RULE.format(what=CORNERS, point="most medial"))
 def _en(g, L):
-    return _fissure_point(g, lambda p: -p[:, 0])
+    return _fissure_point(g, g.opening, lambda p: -p[:, 0])
 
 
 @landmark("ex", "b", "exocanthion: outer corner of the eye fissure",
-          FISSURE_RULE.format("most lateral"))
+          FISSURE_RULE.format(what=CORNERS, point="most lateral"))
 def _ex(g, L):
-    return _fissure_point(g, lambda p: p[:, 0])
+    return _fissure_point(g, g.opening, lambda p: p[:, 0])
 
 
 @landmark("ps", "b", "palpebrale superius: highest point of the upper lid margin",
-          FISSURE_RULE.format("highest"))
+          FISSURE_RULE.format(what="eyeball", point="highest"))
 def _ps(g, L):
-    return _fissure_point(g, lambda p: p[:, 1])
+    return _fissure_point(g, g.eyeball_seen, lambda p: p[:, 1])
 
 
 @landmark("pi", "b", "palpebrale inferius: lowest point of the lower lid margin",
-          FISSURE_RULE.format("lowest"))
+          FISSURE_RULE.format(what="eyeball", point="lowest"))
 def _pi(g, L):
-    return _fissure_point(g, lambda p: -p[:, 1])
+    return _fissure_point(g, g.eyeball_seen, lambda p: -p[:, 1])
 
 
-def _fissure_point(g, score):
-    pts = g.fissure
+def _fissure_point(g, pts, score):
     target = pts[np.argmax(score(pts))]
     c, r = g.eye_centre, g.eye_radius
     rel = g.v - c

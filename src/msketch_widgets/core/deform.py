@@ -194,28 +194,32 @@ class Deformer:
         return sp.csr_matrix((vals, (rows, cols)), shape=(len(self.V0), len(self.names)))
 
     def _spheres(self) -> list:
+        """The sculpt spheres. Each radius is the nearest rest distance of its control points
+        and landmarks (minus a margin), so the rest shape is untouched by them."""
         h, out = self.harness, []
+
+        def sphere(name, centre, cp, landmarks, margin, anchor=None, eye=None):
+            rest = np.r_[self.C0[cp], self.L0[landmarks]]
+            r = np.linalg.norm(rest - centre, axis=1).min() - margin
+            out.append(Sphere(name, centre, float(r), cp, landmarks, anchor, eye))
+
         for side in ("l", "r"):
             cp = np.concatenate([h[f"{k}_{side}"].cp for k in
                                  ("eye_upper", "eye_lower", "eye_crease")])
-            c = self.eye_centre0[side]
-            r = np.linalg.norm(self.C0[cp] - c, axis=1).min()
-            out.append(Sphere(f"eye_{side}", c, float(r), cp, self._landmarks_on(cp),
-                              f"en_{side}", side))
+            lm = self._landmarks_on(cp)
+            lm = lm[lm != self.index[f"en_{side}"]]  # en carries the sphere
+            sphere(f"eye_{side}", self.eye_centre0[side], cp, lm, 0.0, f"en_{side}", side)
         teeth = np.concatenate([self.proto.groups["teeth_upper"], self.proto.groups["teeth_lower"]])
-        c, _ = fit_sphere(self.V0[teeth])
         cp = np.concatenate([k.cp for k in h.curves if k.feature == "lips"])
-        r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - TEETH_MARGIN_MM
-        out.append(Sphere("teeth", c, float(r), cp, self._landmarks_on(cp), None))
+        sphere("teeth", fit_sphere(self.V0[teeth])[0], cp, self._landmarks_on(cp),
+               TEETH_MARGIN_MM)
         head = self.V0[self.proto.groups["body"]]
         eye_y = self.eye_centre0["l"][1]
-        skull = head[head[:, 1] > eye_y + 20]
-        c, _ = fit_sphere(skull)
         cp = np.concatenate([h[n].cp for n in ("profile", "head_back", "skull")])
         cp = cp[self.C0[cp, 1] > eye_y + 20]
-        r = np.linalg.norm(self.C0[cp] - c, axis=1).min() - SKULL_MARGIN_MM
         lm = self._landmarks_on(cp)
-        out.append(Sphere("skull", c, float(r), cp, lm[self.L0[lm, 1] > eye_y + 20], None))
+        sphere("skull", fit_sphere(head[head[:, 1] > eye_y + 20])[0], cp,
+               lm[self.L0[lm, 1] > eye_y + 20], SKULL_MARGIN_MM)
         return out
 
     def _landmarks_on(self, cp: np.ndarray) -> np.ndarray:
@@ -240,8 +244,7 @@ class Deformer:
         L = L.copy()
         for s in self.spheres:
             centre, radius = self._sphere_now(s, L, eye_scale)
-            idx = s.landmarks[[self.names[i] != s.anchor for i in s.landmarks]]
-            _push_out(L, idx, centre, radius)
+            _push_out(L, s.landmarks, centre, radius)
         return L
 
     # ---- evaluation -----------------------------------------------------------------------
