@@ -81,12 +81,7 @@ def main() -> int:
                 box = page.locator(P.PEN_CANVAS).bounding_box()
                 P.reset_timing(page)
                 P.pen_stroke(page, cdp, P.densify(hi, 4.0), box)
-                deadline = time.monotonic() + 20
-                while not P.kernel_json(page, "w.phase == 'sketch'"):
-                    if time.monotonic() > deadline:
-                        raise RuntimeError(f"highlight not taken: "
-                                           f"{P.kernel_json(page, 'w.status.value')}")
-                    time.sleep(0.05)
+                P.wait_kernel(page, "w.phase == 'sketch'", 20, "the highlight")
                 ink_hi = P.ink_latencies(P.timing(page))
                 amount = 4.0 + (i % 3)
                 sk = P.kernel_json(page, "w.to_canvas(_T).tolist()", setup=(
@@ -95,12 +90,7 @@ def main() -> int:
                 time.sleep(0.3)
                 P.reset_timing(page)
                 P.pen_stroke(page, cdp, P.densify(sk, 4.0), box)
-                deadline = time.monotonic() + 20
-                while not P.kernel_json(page, "model.can_undo"):
-                    if time.monotonic() > deadline:
-                        raise RuntimeError(f"sketch not applied: "
-                                           f"{P.kernel_json(page, 'w.status.value')}")
-                    time.sleep(0.05)
+                P.wait_kernel(page, "model.can_undo", 20, "the sketch")
                 time.sleep(0.6)   # let the page draw
                 t = P.timing(page)
                 k = P.kernel_json(page, "w.timings[-1]")

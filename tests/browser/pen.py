@@ -92,6 +92,17 @@ def kernel_json(page, expr: str, setup: str = ""):
     return json.loads(line[2:])
 
 
+def wait_kernel(page, expr: str, timeout: float = 30.0, what: str = "") -> None:
+    """Poll the kernel until ``expr`` is true; AssertionError naming ``what`` (or ``expr``)
+    and the widget's status line after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while not kernel_json(page, expr):
+        if time.monotonic() > deadline:
+            status = kernel_json(page, "globals().get('w') and w.status.value")
+            raise AssertionError(f"timed out waiting for {what or expr} (status: {status!r})")
+        time.sleep(0.1)
+
+
 def pen_stroke(page, cdp, points, box, step_ms: float = 16.0) -> None:
     """Draw ``points`` (pen-layer pixels) with a pen: press, moves, release (CDP events)."""
     def ev(kind, x, y, buttons):

@@ -20,7 +20,7 @@ from PIL import Image
 from msketch_widgets.widgets.view3d import BACKGROUND
 
 from pen import (PEN_CANVAS, TIMING_JS, densify, ink_latencies, kernel_exec, kernel_json,
-                 pen_stroke, redraw_latency, reset_timing, timing)
+                 pen_stroke, redraw_latency, reset_timing, timing, wait_kernel)
 
 pytestmark = pytest.mark.browser
 
@@ -126,16 +126,6 @@ def _run_all(page, server, artifacts, prefix, nb_path):
                       " a.commands.execute('application:toggle-left-area'); }")
 
 
-def _wait_kernel(page, expr, timeout=30.0, what=""):
-    deadline = time.monotonic() + timeout
-    while True:
-        if kernel_json(page, expr):
-            return
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what or expr}")
-        time.sleep(0.2)
-
-
 def _blue_fraction(png: bytes) -> float:
     """Share of pixels in the sketch ink's blue."""
     a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
@@ -191,7 +181,7 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     assert "msk-pen" in top, f"the pen layer is not on top at the stroke start ({top!r})"
     reset_timing(page)
     pen_stroke(page, cdp, densify(px, 4.0), box)
-    _wait_kernel(page, "w.phase == 'sketch'", what="the highlight to select landmarks")
+    wait_kernel(page, "w.phase == 'sketch'", what="the highlight to select landmarks")
     selected = kernel_json(page, "w.selected")
     assert {"prn", "sn", "ls"} <= set(selected), selected
     assert kernel_json(page, "model.can_undo") is False, "a highlight must not edit the model"
@@ -227,7 +217,7 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
                  "y": box["y"] + y, "button": "left", "buttons": 1, "pointerType": "pen"})
     cdp.send("Input.dispatchMouseEvent", {"type": "mouseReleased", "x": box["x"] + pts[-1][0],
              "y": box["y"] + pts[-1][1], "button": "left", "buttons": 0, "pointerType": "pen"})
-    _wait_kernel(page, "model.can_undo and w.phase == 'highlight'",
+    wait_kernel(page, "model.can_undo and w.phase == 'highlight'",
                  what="the sketch to edit the model")
     blue = _blue_fraction(ink_png) - blue_before
     assert blue > 0.0001, f"no ink on the pen layer while drawing (blue fraction {blue:.4%})"
@@ -263,7 +253,7 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
 
     # -- Undo (the button in the page) restores landmarks and report exactly
     page.locator(WIDGET).get_by_role("button", name="Undo", exact=True).click()
-    _wait_kernel(page, "not model.can_undo", what="Undo")
+    wait_kernel(page, "not model.can_undo", what="Undo")
     restored = kernel_json(page, "[float(np.abs(model.landmarks.to_numpy() - "
                                  "_L0.to_numpy()).max()), float((model.report().set_index("
                                  "['parameter', 'set'])['value'] - _R0).abs().max())]")
@@ -271,12 +261,12 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
 
     # -- a report row click shows its limits; Orbit lets drags through to the 3D controls
     page.locator(".msk-row").first.click()
-    _wait_kernel(page, "w._selected_row is not None and len(w.view3d.limits.children) > 0",
+    wait_kernel(page, "w._selected_row is not None and len(w.view3d.limits.children) > 0",
                  what="limits of the clicked row")
     time.sleep(0.8)
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_row_limits.png"))
     page.locator(WIDGET).get_by_role("button", name="Orbit").click()
-    _wait_kernel(page, "w.orbit.value", what="orbit on")
+    wait_kernel(page, "w.orbit.value", what="orbit on")
     time.sleep(0.3)
     png = canvas.screenshot()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
@@ -311,7 +301,7 @@ def test_quickstart_in_notebook7(notebook_server, page, artifacts):
     px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']].to_numpy())"
                            ".tolist()")
     pen_stroke(page, page.context.new_cdp_session(page), densify(px, 4.0), box)
-    _wait_kernel(page, "w.phase == 'sketch'", what="the pen to reach the tool")
+    wait_kernel(page, "w.phase == 'sketch'", what="the pen to reach the tool")
     page.locator(WIDGET).screenshot(path=str(artifacts / "nb7_widget.png"))
     print(f"Notebook 7: figure {stats['fraction']:.1%} of view, {time.monotonic() - t0:.1f} s")
 
