@@ -30,6 +30,11 @@ CHROMIUM_ARGS = [
     "--disable-default-apps", "--disable-extensions",
     # WebGL without a GPU: ANGLE on SwiftShader
     "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    # ...but composite the page in software, as Chrome does on a machine without a usable GPU.
+    # Left on SwiftShader, headless compositing reads every frame back through a Vulkan
+    # finish: ~100 ms a frame whenever anything changes, which alone doubled pen-up -> redraw
+    # (292 -> 87 ms median, benchmarks/bench_widget.py, 2026-12-14).
+    "--disable-gpu-compositing",
 ]
 SERVER_START_TIMEOUT = 120
 
@@ -158,7 +163,7 @@ def page(browser):
     messages = []
     p.on("console", lambda m: messages.append(f"{m.type}: {m.text}")
          if m.type in ("error", "warning") else None)
-    p.on("pageerror", lambda e: messages.append(f"pageerror: {e}"))
+    p.on("pageerror", lambda e: messages.append(f"pageerror: {e} | {(e.stack or '')[:600]}"))
     p.msk_console = messages
     try:
         yield p

@@ -137,6 +137,26 @@ def _colour_fraction(png: bytes, rgb, tol=40) -> float:
     return float((np.abs(a - np.array(rgb)).max(axis=2) < tol).mean())
 
 
+def _front_end_own(message: str) -> bool:
+    """Notebook 7.6 throws "reading 'schema'" from its own core bundle on every notebook,
+    widgets or not (checked with a notebook holding only print(1))."""
+    return "reading 'schema'" in message and "/static/notebook/notebook_core." in message
+
+
+WIDGET_ERRORS = ("Error setting state", "Could not process update msg", "Could not create",
+                 "Failed to create view", "Error creating widget", "jupyter-threejs", "ipycanvas")
+
+
+def _assert_clean_console(page, where: str, widget_errors_only: bool = False) -> None:
+    """No script errors in the page: widget state the front end could not apply shows only
+    there (e.g. "Error setting state: ..."), never in Python. ``widget_errors_only`` for
+    Voila, whose page logs unrelated extension-loading errors offline."""
+    errors = [m for m in page.msk_console if m.startswith(("error:", "pageerror:"))
+              and not _front_end_own(m)
+              and (not widget_errors_only or any(w in m for w in WIDGET_ERRORS))]
+    assert not errors, f"{where}: the browser console has errors:\n" + "\n".join(errors[:10])
+
+
 def _fail_message(page, server, what: str) -> str:
     console = "\n".join(page.msk_console[-20:])
     return f"{what}\n--- browser console ---\n{console}\n--- {server.kind} log ---\n{server.log_tail()}"
@@ -284,6 +304,7 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
     assert changed > 0.01, f"dragging in Orbit mode did not orbit ({changed:.2%} changed)"
     assert not kernel_json(page, "model.can_undo"), "an orbit drag edited the model"
     page.screenshot(path=str(artifacts / "lab_page.png"))
+    _assert_clean_console(page, "JupyterLab")
     print(f"JupyterLab: pen-up -> redrawn mesh {latency:.0f} ms, ink median "
           f"{np.median(ink) if ink else float('nan'):.0f} ms, kernel {check['timings']}, "
           f"{time.monotonic() - t0:.1f} s")
@@ -303,6 +324,7 @@ def test_quickstart_in_notebook7(notebook_server, page, artifacts):
     pen_stroke(page, page.context.new_cdp_session(page), densify(px, 4.0), box)
     wait_kernel(page, "w.phase == 'sketch'", what="the pen to reach the tool")
     page.locator(WIDGET).screenshot(path=str(artifacts / "nb7_widget.png"))
+    _assert_clean_console(page, "Notebook 7")
     print(f"Notebook 7: figure {stats['fraction']:.1%} of view, {time.monotonic() - t0:.1f} s")
 
 
@@ -348,4 +370,5 @@ def test_quickstart_in_voila(voila_server, page, artifacts):
     blue = _blue_fraction(ink_png) - blue_before
     assert blue > 0.0001, f"no ink drawn in Voila (blue fraction {blue:.4%})"
     page.screenshot(path=str(artifacts / "voila_page.png"), full_page=True)
+    _assert_clean_console(page, "Voila", widget_errors_only=True)
     print(f"Voila: figure {stats['fraction']:.1%} of view, {time.monotonic() - t0:.1f} s")

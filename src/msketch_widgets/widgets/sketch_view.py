@@ -20,12 +20,14 @@ import pythreejs as p3
 
 from . import overlays as O
 from .projection import Camera, look_quaternion
-from .view3d import (VIEWS, PrototypeView, eye_colors, frame_view, view_basis, view_quaternion)
+from .view3d import (VIEWS, PrototypeView, camera_lights, eye_colors, frame_view, view_basis,
+                     view_quaternion)
 
 ALL_VIEWS = (*VIEWS, "perspective")
 HEAD_LANDMARKS = ("v", "gn", "eu_l", "eu_r", "op", "prn", "t_l", "t_r", "zy_l", "zy_r")
 MARKER_PX = 4.5          # landmark sphere radius on screen, pixels
 PERSPECTIVE_FOV = 30.0
+FACE_LIGHT = 0.8         # a close-up of the face: softer light than the whole figure, so skin reads
 PERSPECTIVE_DIRECTION = (0.75, 0.3, 1.0)   # camera direction for the perspective view
 
 SKIN_TONES = {  # name -> body colour (thesis §5.3: a small choice of skin tones)
@@ -65,12 +67,10 @@ class SketchView(PrototypeView):
         self.ortho_camera = self.camera
         self.persp_camera = p3.PerspectiveCamera(
             fov=PERSPECTIVE_FOV, aspect=self.width / self.height, near=10.0, far=20000.0,
-            children=[p3.DirectionalLight(color="#ffffff", intensity=0.6, position=[0.35, 0.5, 1.0]),
-                      p3.DirectionalLight(color="#dfe6ff", intensity=0.16, position=[-0.6, -0.2, 0.4])])
+            children=camera_lights(FACE_LIGHT))
         self.scene.children = (*self.scene.children, self.persp_camera)
-        # a close-up of the face: softer light than the whole-figure view, so skin reads
         for light in self.ortho_camera.children:
-            light.intensity *= 0.8
+            light.intensity *= FACE_LIGHT
         for obj in self.scene.children:
             if isinstance(obj, p3.AmbientLight):
                 obj.intensity = 0.35

@@ -113,6 +113,19 @@ def eye_colors(vertices: np.ndarray, index: np.ndarray, forward=(0.0, 0.0, 1.0),
 
 # ----------------------------------------------------------------------------- the widget
 
+def camera_lights(scale: float = 1.0) -> list:
+    """The key and fill lights that ride on a camera, intensities times ``scale``.
+
+    Each gets an explicit shadow camera: left to pythreejs' default, the page receives
+    the shadow's placeholder camera as an update it cannot apply ("Error setting state:
+    t.on is not a function" in the browser console, once per light)."""
+    def light(color, intensity, position):
+        shadow = p3.DirectionalLightShadow(camera=p3.OrthographicCamera(-1, 1, 1, -1, 0.5, 500))
+        return p3.DirectionalLight(color=color, intensity=intensity * scale, position=position,
+                                   shadow=shadow)
+    return [light("#ffffff", 0.75, [0.35, 0.5, 1.0]), light("#dfe6ff", 0.2, [-0.6, -0.2, 0.4])]
+
+
 def _mesh_source(obj):
     """(vertices, prototype) of a Prototype or of a Model-like object holding one."""
     if hasattr(obj, "faces") and hasattr(obj, "face_groups"):
@@ -186,9 +199,7 @@ class PrototypeView(widgets.Box):
             self.meshes[name] = p3.Mesh(geometry, material, name=name)
 
         self._figure = p3.Group(children=list(self.meshes.values()))
-        self.camera = p3.OrthographicCamera(
-            children=[p3.DirectionalLight(color="#ffffff", intensity=0.75, position=[0.35, 0.5, 1.0]),
-                      p3.DirectionalLight(color="#dfe6ff", intensity=0.2, position=[-0.6, -0.2, 0.4])])
+        self.camera = p3.OrthographicCamera(children=camera_lights())
         self.scene = p3.Scene(children=[self._figure, self.camera,
                                         p3.AmbientLight(color="#ffffff", intensity=0.45)],
                               background=BACKGROUND)
