@@ -9,7 +9,10 @@ stroke through prn-sn-ls, sketch stroke (pen-type CDP pointer events), undo. The
 (``tests/browser/pen.py``: TIMING_JS) the pointer-up, the mesh's buffer uploads and the first
 WebGL draw after them; the kernel records when the pen-up arrived and when the mesh was sent.
 Prints medians: pen-up -> redrawn mesh (target <= 150 ms), its parts, and the ink latency
-(pen move -> its line drawn on the pen layer).
+(pen move -> its line drawn on the pen layer). Baseline, measured in the same page: the page
+asks the kernel to replace the mesh's position array with a precomputed one (no fitting, no
+deformation, no normals, no report) and waits for the draw; the ratio is the widget's cost
+over that bare pythreejs round trip.
 """
 from __future__ import annotations
 
@@ -33,6 +36,17 @@ NOTEBOOK = """import msketch_widgets as msk, numpy as np
 model = msk.Model()
 w = msk.ModelSketchWidget(model, view="left")
 w"""
+
+
+# Page-side: mark the request time as a "pointer-up" (so pen.redraw_latency applies), then ask
+# the kernel for the bare mesh update without waiting for it.
+BARE_UPDATE_JS = """(code) => {
+  const w = window.jupyterapp.shell.currentWidget;
+  window.__msk.up.push(performance.timeOrigin + performance.now());
+  w.sessionContext.session.kernel.requestExecute({code, silent: true, store_history: false});
+}"""
+BARE_SETUP = """_bare = [np.ascontiguousarray(model.vertices + [0.0, 0.0, 0.05 * k], np.float32)
+         for k in range(2)]"""
 
 
 def median(xs):
@@ -117,6 +131,13 @@ def main() -> int:
                         path=str(Path(a.shots) / "bench_widget_after_sketch.png"))
                 P.kernel_exec(page, "model.undo()")
                 time.sleep(0.4)
+            P.kernel_exec(page, BARE_SETUP)
+            bare = []
+            for i in range(a.repeats):
+                P.reset_timing(page)
+                page.evaluate(BARE_UPDATE_JS, f"w.view3d._position.array = _bare[{i % 2}]")
+                time.sleep(0.6)
+                bare.append(P.redraw_latency(P.timing(page)))
             browser.close()
     finally:
         C._stop(server)
@@ -124,10 +145,13 @@ def main() -> int:
 
     ink = [x for r in rows for x in r["ink"]]
     print(f"ModelSketchWidget browser round trip, {len(rows)} sketches "
-          "(JupyterLab, Chromium + SwiftShader, 14k-vertex mesh):")
+          "(JupyterLab, Chromium: WebGL on SwiftShader, software compositing; 14k-vertex mesh):")
     print(f"  pen-up -> redrawn mesh  median {median([r['redraw'] for r in rows]):6.0f} ms"
           f"   (min {min(r['redraw'] for r in rows if r['redraw']):.0f}, max "
           f"{max(r['redraw'] for r in rows if r['redraw']):.0f}; target <= 150 ms)")
+    widget, baseline = median([r["redraw"] for r in rows]), median(bare)
+    print(f"  baseline: bare position-array update -> draw  median {baseline:6.0f} ms"
+          f"   (widget / baseline = {widget / baseline:.2f})")
     for key, label in [("up_to_kernel", "pen-up -> kernel callback"),
                        ("kernel_to_mesh_sent", "kernel: sketch + mesh sent"),
                        ("tool_ms", "kernel: whole pen-up handler"),
