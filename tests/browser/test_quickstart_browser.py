@@ -304,6 +304,15 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
     assert changed > 0.01, f"dragging in Orbit mode did not orbit ({changed:.2%} changed)"
     assert not kernel_json(page, "model.can_undo"), "an orbit drag edited the model"
     page.screenshot(path=str(artifacts / "lab_page.png"))
+    # with the file browser open (1280 px page) the report still fits beside the view
+    page.evaluate("() => window.jupyterapp.commands.execute('application:toggle-left-area')")
+    time.sleep(1.0)
+    rects = page.evaluate("() => Object.fromEntries(['.msk-view3d', '.msk-report'].map(s => "
+                          "{ const r = document.querySelector(s).getBoundingClientRect(); "
+                          "return [s, [r.x, r.y, r.width]]; }))")
+    page.screenshot(path=str(artifacts / "lab_page_sidebar_open.png"))
+    (vx, vy, vw), (rx, ry, rw) = rects[".msk-view3d"], rects[".msk-report"]
+    assert rx >= vx + vw - 1 and ry < vy, f"report is not beside the view with the sidebar open: {rects}"
     _assert_clean_console(page, "JupyterLab")
     print(f"JupyterLab: pen-up -> redrawn mesh {latency:.0f} ms, ink median "
           f"{np.median(ink) if ink else float('nan'):.0f} ms, kernel {check['timings']}, "

@@ -52,7 +52,8 @@ CSS = """
 .msk-pen { touch-action: none; cursor: crosshair; }
 .msk-pen.msk-pen-off { pointer-events: none !important; }
 .msk-row button, button.msk-row { text-align: left !important; justify-content: flex-start;
-  white-space: pre !important; overflow: hidden; padding: 0 6px !important; }
+  white-space: pre !important; overflow: hidden; text-overflow: ellipsis;
+  padding: 0 6px !important; }
 .msk-row-selected { outline: 2px solid #f0b400 !important; outline-offset: -2px;
   font-weight: bold !important; }
 .msk-mode { font-size: 13px; padding: 2px 6px; border-radius: 4px; }
@@ -60,9 +61,13 @@ CSS = """
 .msk-mode-sketch { background: #dde8ff; }
 .msk-mode-orbit { background: #e6e6e6; }
 .msk-status { font-size: 12px; min-height: 18px; }
-.msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; }
+.msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; overflow: hidden;
+  text-overflow: ellipsis; padding: 0 6px; }
 """
-ROW_FMT = "{mark} {name:<26.26} {value:>7} {mean:>7} {z:>6}"
+# numbers first, the name last: a narrow report (JupyterLab with its sidebar open) cuts the
+# name short (ellipsis; the tooltip has it whole), never the z-score
+ROW_FMT = "{mark} {z:>6} {value:>7} {mean:>7}  {name}"
+REPORT_WIDTH = (340, 416)     # px: the report shrinks to the first before it wraps below the view
 MAX_ROWS = 200
 
 
@@ -112,7 +117,6 @@ class ModelSketchWidget(W.VBox):
         left = W.VBox([self.toolbar, self.mode, self.stack, self.controls, self.exports],
                       layout=W.Layout(width=f"{self.width + 8}px",
                                       min_width=f"{self.width + 8}px", flex="0 0 auto"))
-        self.report_panel.layout.flex = "0 0 auto"
         body = W.HBox([left, self.report_panel], layout=W.Layout(align_items="flex-start",
                                                                  flex_flow="row wrap"))
         super().__init__([W.HTML(f"<style>{CSS}</style>"), body, self.status], **kwargs)
@@ -292,27 +296,29 @@ class ModelSketchWidget(W.VBox):
         current = [current] if isinstance(current, str) else [str(c) for c in current]
         self.sets = W.SelectMultiple(options=sorted(set(sets) | set(current)), value=current,
                                      rows=4, description="Sets",
-                                     layout=W.Layout(width="396px"),
+                                     layout=W.Layout(width="98%"),
                                      style={"description_width": "40px"})
         self.sets.observe(self._guard(self._on_sets), "value")
         self.k_slider = W.FloatSlider(value=float(self.model.k), min=0.5, max=3.0, step=0.1,
                                       description="SD × k", continuous_update=False,
-                                      readout_format=".1f", layout=W.Layout(width="396px"),
+                                      readout_format=".1f", layout=W.Layout(width="98%"),
                                       style={"description_width": "54px"})
         self.k_slider.observe(self._guard(self._on_k), "value")
         self.report_summary = W.HTML()
-        head = ROW_FMT.format(mark=" ", name="parameter (sorted by |z|)", value="value",
+        head = ROW_FMT.format(mark=" ", name="parameter", value="value",
                               mean="mean", z="z")
         self.report_head = W.HTML(f"<div class='msk-report-head'>{html.escape(head)}</div>")
         self._rows: list[W.Button] = []
         self._row_keys: list[tuple] = []
         self.report_rows = W.VBox(layout=W.Layout(max_height=f"{self.height - 40}px",
-                                                  overflow="hidden auto", width="410px"))
+                                                  overflow="hidden auto", width="100%"))
         self.report_rows.add_class("msk-report-rows")
         self.row_detail = W.HTML()
         self.report_panel = W.VBox([self.sets, self.k_slider, self.report_summary,
                                     self.report_head, self.report_rows, self.row_detail],
-                                   layout=W.Layout(width="416px"))
+                                   layout=W.Layout(flex=f"1 1 {REPORT_WIDTH[0]}px",
+                                                   min_width=f"{REPORT_WIDTH[0]}px",
+                                                   max_width=f"{REPORT_WIDTH[1]}px"))
         self.report_panel.add_class("msk-report")
 
     # ================================================================== status
@@ -551,9 +557,9 @@ class ModelSketchWidget(W.VBox):
         n_bad = int((~rep["ok"].astype(bool)).sum())
         self.report_summary.value = (
             f"<b>{len(rep)}</b> parameters, <b style='color:{'#b00020' if n_bad else '#1d6d1d'}'>"
-            f"{n_bad}</b> out of limits (k = {self.model.k:.1f} SD)")
+            f"{n_bad}</b> out of limits (k = {self.model.k:.1f} SD), sorted by |z|")
         while len(self._rows) < len(rep):
-            b = W.Button(layout=W.Layout(width="396px", height="24px", margin="0"))
+            b = W.Button(layout=W.Layout(width="98%", height="24px", margin="0"))
             b.add_class("msk-row")
             b.style.font_family = "monospace"
             b.style.font_size = "12px"
