@@ -4,8 +4,9 @@ and Voila.
 JupyterLab: Run All, the 3D view draws the head, a highlight stroke through the profile
 landmarks and a sketch stroke drawn with pen-type pointer events (CDP) move the landmarks as
 drawn and change the report (checked in the kernel), Undo restores both, Orbit lets drags
-through to the 3D controls. Notebook 7 and Voila: the widget shows and the pen reaches the
-sketch tool. The WebGL canvas is read back as a screenshot and its pixels compared with the
+through to the 3D controls. Notebook 7: the same highlight and sketch (front view), checked in
+the kernel, and Undo. Voila (no kernel access): the same strokes, checked against the same edit
+made here in Python (the page's report shows its numbers) and in the page's pixels. The WebGL canvas is read back as a screenshot and its pixels compared with the
 view's background colour. Screenshots go to test-artifacts/.
 """
 from __future__ import annotations
@@ -16,6 +17,7 @@ import time
 import numpy as np
 import pytest
 from PIL import Image
+from scipy.ndimage import binary_dilation
 
 from msketch_widgets.widgets.view3d import BACKGROUND
 
@@ -126,6 +128,21 @@ def _run_all(page, server, artifacts, prefix, nb_path):
                       " a.commands.execute('application:toggle-left-area'); }")
 
 
+def _changed_fraction(png_a: bytes, png_b: bytes, tol: int = 24) -> float:
+    """Share of pixels whose colour changed by more than ``tol`` in some channel, leaving out
+    the landmark markers and limit drawings (green, red, yellow or blue in either shot: they
+    follow the report and the selection, not the mesh)."""
+    a, b = (np.asarray(Image.open(io.BytesIO(p)).convert("RGB"), dtype=np.int16)
+            for p in (png_a, png_b))
+    def marker(x):
+        r, g, bl = x[..., 0], x[..., 1], x[..., 2]
+        return ((g > r + 40) | (r > g + 100) | ((r > 200) & (g > 170) & (bl < 80))
+                | (bl > r + 40))
+    markers = binary_dilation(marker(a) | marker(b), iterations=3)  # and their blended rims
+    changed = (np.abs(a - b).max(axis=2) > tol) & ~markers
+    return float(changed.mean())
+
+
 def _blue_fraction(png: bytes) -> float:
     """Share of pixels in the sketch ink's blue."""
     a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
@@ -170,6 +187,8 @@ _R0 = model.report().set_index(["parameter", "set"])["value"]
 # The profile from the nose tip to the upper lip; the sketch keeps the nose tip (the anchor)
 # and draws the rest further forward and lower: 0 at prn growing to (y -3, z +6) mm at ls.
 SKETCH_SHIFT = (0.0, -3.0, 6.0)
+# Front view: n-prn-sn with n kept and the rest drawn up to 4 mm lower (a longer nose).
+FRONT_SHIFT = (0.0, -4.0, 0.0)
 
 
 def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
@@ -327,14 +346,31 @@ def test_quickstart_in_notebook7(notebook_server, page, artifacts):
     page.locator(WIDGET).scroll_into_view_if_needed()
     _, stats = _wait_for_figure(canvas, artifacts / "nb7_widget_front.png")
     _assert_shows_head(stats, "Notebook 7")
+    kernel_exec(page, SETUP)
     box = page.locator(PEN_CANVAS).bounding_box()
+    cdp = page.context.new_cdp_session(page)
     px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']].to_numpy())"
                            ".tolist()")
-    pen_stroke(page, page.context.new_cdp_session(page), densify(px, 4.0), box)
+    pen_stroke(page, cdp, densify(px, 4.0), box)
     wait_kernel(page, "w.phase == 'sketch'", what="the pen to reach the tool")
     page.locator(WIDGET).screenshot(path=str(artifacts / "nb7_widget.png"))
+    # sketch: the nose drawn longer (front view: the stroke moves the landmarks down)
+    target = kernel_json(page, "w.to_canvas(_T).tolist()", setup=(
+        "_names = w.selected\n_T = model.landmarks.loc[_names].to_numpy() + "
+        f"np.linspace(0, 1, len(_names))[:, None] * np.array({FRONT_SHIFT})"))
+    pen_stroke(page, cdp, densify(target, 4.0), box)
+    wait_kernel(page, "model.can_undo", what="the sketch to edit the model")
+    check = kernel_json(page, "[float(np.linalg.norm((model.landmarks.loc[_names].to_numpy()"
+                              " - _T)[:, :2], axis=1).max()), float((model.report().set_index("
+                              "['parameter', 'set'])['value'] - _R0).abs().max())]")
+    assert check[0] < 1.5 and check[1] > 0.5, f"Notebook 7: [stroke error mm, report change] {check}"
+    page.locator(WIDGET).screenshot(path=str(artifacts / "nb7_widget_after_sketch.png"))
+    page.locator(WIDGET).get_by_role("button", name="Undo", exact=True).click()
+    wait_kernel(page, "not model.can_undo", what="Undo")
+    assert kernel_json(page, "float(np.abs(model.landmarks.to_numpy() - _L0.to_numpy()).max())") == 0
     _assert_clean_console(page, "Notebook 7")
-    print(f"Notebook 7: figure {stats['fraction']:.1%} of view, {time.monotonic() - t0:.1f} s")
+    print(f"Notebook 7: figure {stats['fraction']:.1%} of view, sketch {check}, "
+          f"{time.monotonic() - t0:.1f} s")
 
 
 def test_quickstart_in_voila(voila_server, page, artifacts):
@@ -352,32 +388,59 @@ def test_quickstart_in_voila(voila_server, page, artifacts):
     assert "stature" in text, "Voila page lacks the prototype summary printed by the notebook"
     _, stats = _wait_for_figure(canvas, artifacts / "voila_widget_front.png")
     _assert_shows_head(stats, "Voila")
-    # No kernel access from a Voila page: the same widget built here gives the pixels.
+    # No kernel access from a Voila page: the same widget built here gives the pixels and
+    # the selection; the page's own text (report, status) and pixels show the edit.
     import msketch_widgets as msk
     local = msk.ModelSketchWidget()
-    px = local.to_canvas(local.model.landmarks.loc[["n", "prn", "sn"]].to_numpy()).tolist()
+    hi = densify(local.to_canvas(local.model.landmarks.loc[["n", "prn", "sn"]].to_numpy()), 4.0)
     box = page.locator(PEN_CANVAS).bounding_box()
-    pts = densify(px, 4.0)
-    pen_stroke(page, page.context.new_cdp_session(page), pts, box)
+    cdp = page.context.new_cdp_session(page)
+    pen_stroke(page, cdp, hi, box)
     page.wait_for_function("() => !!document.querySelector(\".msk-mode [data-mode='sketch']\")",
                            timeout=30_000)
-    # ink from a callback shows in Voila (nothing is drawn while the notebook executes)
-    cdp = page.context.new_cdp_session(page)
+    local.stroke(hi)
+    names = local.selected
+    target = local.to_canvas(local.model.landmarks.loc[names].to_numpy() + np.linspace(
+        0, 1, len(names))[:, None] * np.array(FRONT_SHIFT))
+    pts = densify(target, 4.0)
+    report_before = page.locator(".msk-report").inner_text()
+    view_before = canvas.screenshot()
     blue_before = _blue_fraction(page.locator(PEN_CANVAS).screenshot())
-    cdp.send("Input.dispatchMouseEvent", {"type": "mousePressed", "x": box["x"] + 240,
-             "y": box["y"] + 200, "button": "left", "buttons": 1, "clickCount": 1,
-             "pointerType": "pen"})
-    for i in range(1, 20):
+    # ink from a callback shows in Voila (nothing is drawn while the notebook executes)
+    ev = lambda kind, x, y, b: cdp.send("Input.dispatchMouseEvent", {
+        "type": kind, "x": box["x"] + x, "y": box["y"] + y, "button": "left", "buttons": b,
+        "clickCount": 1, "pointerType": "pen"})
+    ev("mousePressed", *pts[0], 1)
+    for x, y in pts[1:]:
         time.sleep(0.016)
-        cdp.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": box["x"] + 240 + 3 * i,
-                 "y": box["y"] + 200 + 4 * i, "button": "left", "buttons": 1,
-                 "pointerType": "pen"})
+        ev("mouseMoved", x, y, 1)
     time.sleep(0.8)
     ink_png = page.locator(PEN_CANVAS).screenshot(path=str(artifacts / "voila_widget_ink.png"))
-    cdp.send("Input.dispatchMouseEvent", {"type": "mouseReleased", "x": box["x"] + 297,
-             "y": box["y"] + 276, "button": "left", "buttons": 0, "pointerType": "pen"})
+    ev("mouseReleased", *pts[-1], 0)
     blue = _blue_fraction(ink_png) - blue_before
     assert blue > 0.0001, f"no ink drawn in Voila (blue fraction {blue:.4%})"
+    page.wait_for_function("() => document.querySelector('.msk-status').innerText"
+                           ".includes('Sketch applied')", timeout=30_000)
+    local.stroke(pts)     # the same edit here: the page's report must show its numbers
+    deadline = time.monotonic() + 10
+    while page.locator(".msk-report").inner_text() == report_before:
+        assert time.monotonic() < deadline, "Voila: the report did not change after the sketch"
+        time.sleep(0.2)
+    report_after = page.locator(".msk-report").inner_text()
+    assert local.model.can_undo, f"the local copy of the edit failed: {local.status.value}"
+    # the page's top row (largest |z|) is the edited model's, within what the page's own
+    # rounding of pointer positions can change
+    rows = [ln.split() for ln in report_after.splitlines() if ln[:1] in ("✓", "✗")]
+    rep = local.model.report().set_index("parameter")
+    top = rep["z"].abs().idxmax()
+    assert rows and rows[0][-1] == top and abs(float(rows[0][1]) - rep.loc[top, "z"]) < 0.3, (
+        f"Voila report's top row {rows[:1]} is not the edited model's ({top}, z "
+        f"{rep.loc[top, 'z']:+.2f}, before {report_before.count(top) and 'shown'})")
+    time.sleep(0.8)
+    view_after = canvas.screenshot(path=str(artifacts / "voila_widget_after_sketch.png"))
+    changed = _changed_fraction(view_before, view_after)
+    print(f"Voila: {changed:.3%} of the 3D view changed by the sketch")
+    assert changed > 0.0005, f"Voila: the 3D view did not change after the sketch ({changed:.4%})"
     page.screenshot(path=str(artifacts / "voila_page.png"), full_page=True)
     _assert_clean_console(page, "Voila", widget_errors_only=True)
     print(f"Voila: figure {stats['fraction']:.1%} of view, {time.monotonic() - t0:.1f} s")
