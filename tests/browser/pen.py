@@ -4,7 +4,8 @@
   Notebook 7, ``--expose-app-in-browser``) and returns its stdout; the test asks the kernel
   where to draw (``w.to_canvas``) and what happened (landmarks, report).
 * ``pen_stroke(page, cdp, points)`` draws with pen-type pointer events through CDP
-  ``Input.dispatchMouseEvent`` (``pointerType: 'pen'``) at page coordinates.
+  ``Input.dispatchMouseEvent`` (``pointerType: 'pen'``, or ``'mouse'``) at page coordinates;
+  ``touch_stroke`` draws with a finger (``Input.dispatchTouchEvent``).
 * ``TIMING_JS`` (an init script) records, in the page: pointer-up times, large WebGL buffer
   uploads and the first draw call after each (the redrawn mesh), and 2D ``stroke()`` calls
   (ink). ``redraw_latency``/``ink_latencies`` turn those into milliseconds.
@@ -103,12 +104,13 @@ def wait_kernel(page, expr: str, timeout: float = 30.0, what: str = "") -> None:
         time.sleep(0.1)
 
 
-def pen_stroke(page, cdp, points, box, step_ms: float = 16.0) -> None:
-    """Draw ``points`` (pen-layer pixels) with a pen: press, moves, release (CDP events)."""
+def pen_stroke(page, cdp, points, box, step_ms: float = 16.0, pointer: str = "pen") -> None:
+    """Draw ``points`` (pen-layer pixels) with a pen (or ``pointer="mouse"``): press, moves,
+    release (CDP events)."""
     def ev(kind, x, y, buttons):
         cdp.send("Input.dispatchMouseEvent", {
             "type": kind, "x": box["x"] + x, "y": box["y"] + y, "button": "left",
-            "buttons": buttons, "clickCount": 1, "pointerType": "pen", "force": 0.5})
+            "buttons": buttons, "clickCount": 1, "pointerType": pointer, "force": 0.5})
 
     x0, y0 = points[0]
     ev("mouseMoved", x0, y0, 0)
@@ -117,6 +119,22 @@ def pen_stroke(page, cdp, points, box, step_ms: float = 16.0) -> None:
         time.sleep(step_ms / 1000)
         ev("mouseMoved", x, y, 1)
     ev("mouseReleased", *points[-1], 0)
+
+
+def touch_stroke(page, cdp, points, box, step_ms: float = 16.0) -> None:
+    """Draw ``points`` (pen-layer pixels) with a finger: CDP touch start, moves, end (touch
+    emulation switched on for the page first)."""
+    cdp.send("Emulation.setTouchEmulationEnabled", {"enabled": True, "maxTouchPoints": 1})
+
+    def ev(kind, pts):
+        cdp.send("Input.dispatchTouchEvent", {"type": kind, "touchPoints": [
+            {"x": box["x"] + x, "y": box["y"] + y, "id": 1} for x, y in pts]})
+
+    ev("touchStart", points[:1])
+    for p in points[1:]:
+        time.sleep(step_ms / 1000)
+        ev("touchMove", [p])
+    ev("touchEnd", [])
 
 
 def densify(points, spacing: float = 6.0):

@@ -4,8 +4,8 @@ and Voila.
 JupyterLab: Run All, the 3D view draws the head, a highlight stroke through the profile
 landmarks and a sketch stroke drawn with pen-type pointer events (CDP) move the landmarks as
 drawn and change the report (checked in the kernel), Undo restores both, Orbit lets drags
-through to the 3D controls. Notebook 7: the same highlight and sketch (front view), checked in
-the kernel, and Undo. Voila (no kernel access): the same strokes, checked against the same edit
+through to the 3D controls. Notebook 7: the same highlight (by touch) and sketch (by mouse) in
+the front view, checked in the kernel, and Undo. Voila (no kernel access): the same strokes, checked against the same edit
 made here in Python (the page's report shows its numbers) and in the page's pixels. The WebGL canvas is read back as a screenshot and its pixels compared with the
 view's background colour. Screenshots go to test-artifacts/.
 """
@@ -22,7 +22,7 @@ from scipy.ndimage import binary_dilation
 from msketch_widgets.widgets.view3d import BACKGROUND
 
 from pen import (PEN_CANVAS, TIMING_JS, densify, ink_latencies, kernel_exec, kernel_json,
-                 pen_stroke, redraw_latency, reset_timing, timing, wait_kernel)
+                 pen_stroke, redraw_latency, reset_timing, timing, touch_stroke, wait_kernel)
 
 pytestmark = pytest.mark.browser
 
@@ -351,14 +351,15 @@ def test_quickstart_in_notebook7(notebook_server, page, artifacts):
     cdp = page.context.new_cdp_session(page)
     px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']].to_numpy())"
                            ".tolist()")
-    pen_stroke(page, cdp, densify(px, 4.0), box)
-    wait_kernel(page, "w.phase == 'sketch'", what="the pen to reach the tool")
+    touch_stroke(page, cdp, densify(px, 4.0), box)      # the highlight with a finger
+    wait_kernel(page, "w.phase == 'sketch'", what="a touch stroke to reach the tool")
+    assert {"n", "prn", "sn"} <= set(kernel_json(page, "w.selected"))
     page.locator(WIDGET).screenshot(path=str(artifacts / "nb7_widget.png"))
-    # sketch: the nose drawn longer (front view: the stroke moves the landmarks down)
+    # sketch, with a mouse: the nose drawn longer (front view: the landmarks move down)
     target = kernel_json(page, "w.to_canvas(_T).tolist()", setup=(
         "_names = w.selected\n_T = model.landmarks.loc[_names].to_numpy() + "
         f"np.linspace(0, 1, len(_names))[:, None] * np.array({FRONT_SHIFT})"))
-    pen_stroke(page, cdp, densify(target, 4.0), box)
+    pen_stroke(page, cdp, densify(target, 4.0), box, pointer="mouse")
     wait_kernel(page, "model.can_undo", what="the sketch to edit the model")
     check = kernel_json(page, "[float(np.linalg.norm((model.landmarks.loc[_names].to_numpy()"
                               " - _T)[:, :2], axis=1).max()), float((model.report().set_index("
