@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Browser round trip of ModelSketchWidget, measured in the page: pen-up -> redrawn mesh, ink.
 
-    python benchmarks/bench_widget.py [--repeats 12] [--shots DIR]
+    python benchmarks/bench_widget.py [--repeats 12] [--shots DIR] [--compositing swiftshader]
 
 Starts JupyterLab on 127.0.0.1 (throw-away config, random token), opens a notebook holding
 only the widget (left view) in Debian's Chromium (software WebGL), and repeats: highlight
@@ -12,7 +12,8 @@ Prints medians: pen-up -> redrawn mesh (target <= 150 ms), its parts, and the in
 (pen move -> its line drawn on the pen layer). Baseline, measured in the same page: the page
 asks the kernel to replace the mesh's position array with a precomputed one (no fitting, no
 deformation, no normals, no report) and waits for the draw; the ratio is the widget's cost
-over that bare pythreejs round trip.
+over that bare pythreejs round trip. ``--compositing swiftshader`` composites the page on
+SwiftShader too (as the tests did before 2026-12-14): every changed frame then costs ~100 ms.
 """
 from __future__ import annotations
 
@@ -58,7 +59,10 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=12)
     ap.add_argument("--shots", default=str(REPO / "test-artifacts"))
+    ap.add_argument("--compositing", choices=["software", "swiftshader"], default="software")
     a = ap.parse_args()
+    chromium_args = [x for x in C.CHROMIUM_ARGS if a.compositing == "software"
+                     or x != "--disable-gpu-compositing"]
     work = Path(tempfile.mkdtemp(prefix="bench-widget-"))
     (work / "notebooks").mkdir()
     nb = nbformat.v4.new_notebook()
@@ -74,7 +78,7 @@ def main() -> int:
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=C.CHROMIUM, headless=True,
-                                         args=C.CHROMIUM_ARGS)
+                                         args=chromium_args)
             page = browser.new_context(viewport={"width": 1280, "height": 1000}).new_page()
             page.set_default_timeout(60_000)
             page.add_init_script(P.TIMING_JS)
@@ -144,8 +148,8 @@ def main() -> int:
         shutil.rmtree(work, ignore_errors=True)
 
     ink = [x for r in rows for x in r["ink"]]
-    print(f"ModelSketchWidget browser round trip, {len(rows)} sketches "
-          "(JupyterLab, Chromium: WebGL on SwiftShader, software compositing; 14k-vertex mesh):")
+    print(f"ModelSketchWidget browser round trip, {len(rows)} sketches (JupyterLab, Chromium: "
+          f"WebGL on SwiftShader, {a.compositing} compositing; 14k-vertex mesh):")
     print(f"  pen-up -> redrawn mesh  median {median([r['redraw'] for r in rows]):6.0f} ms"
           f"   (min {min(r['redraw'] for r in rows if r['redraw']):.0f}, max "
           f"{max(r['redraw'] for r in rows if r['redraw']):.0f}; target <= 150 ms)")
