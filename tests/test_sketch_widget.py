@@ -84,6 +84,28 @@ def test_highlight_then_sketch_moves_landmarks_as_drawn_and_undo_restores(widget
     assert np.array_equal(m.landmarks.to_numpy(), L0.to_numpy())
 
 
+def test_a_stroke_drawn_in_perspective_is_taken_in_the_nearest_canonical_plane(widget):
+    m = widget.model
+    widget.view = "perspective"
+    assert widget.sketch_view == "front"          # the camera looks mostly along -z
+    L0 = m.landmarks.copy()
+    widget.stroke(_dense(widget.to_canvas(m.landmarks.loc[["n", "prn", "sn"]].to_numpy())))
+    assert widget.phase == "sketch" and {"n", "prn", "sn"} <= set(widget.selected)
+    sel = widget.selected
+    target = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 0]
+    pixels = _dense(widget.to_canvas(target))
+    widget.stroke(pixels)
+    assert m.can_undo, widget.status.value
+    new = m.landmarks.loc[sel].to_numpy()
+    assert np.array_equal(new[:, 2], L0.loc[sel, "z"].to_numpy())   # front plane: depth kept
+    assert (new[1:, 1] < L0.loc[sel[1:], "y"].to_numpy() - 0.5).all()  # drawn lower: moved down
+    # seen in the perspective view, each landmark now lies on the stroke as drawn
+    seen = widget.to_canvas(new)
+    gap_px = np.linalg.norm(seen[:, None] - pixels[None], axis=2).min(axis=1)
+    px_per_mm = np.linalg.norm(widget.to_canvas(new[0] + [1.0, 0, 0]) - seen[0])
+    assert gap_px.max() < 1.5 * px_per_mm, (gap_px, px_per_mm)  # as in the left view: 1.5 mm
+
+
 def test_errors_show_in_the_status_line(widget):
     widget.stroke([(5, 5), (6, 6)])          # far from every landmark
     assert "SketchError" in widget.status.value and widget.phase == "highlight"

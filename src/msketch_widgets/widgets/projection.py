@@ -128,7 +128,8 @@ class Camera:
 
     def from_canvas(self, pixels, view: str | None = None, through=None) -> np.ndarray:
         """(n, 2) pixels -> (n, 3) world mm on the plane of canonical ``view`` (default: the
-        nearest) through ``through`` (default: the centre)."""
+        nearest) through ``through`` (default: the centre): a point (3,) mm, or one per
+        pixel (n, 3) for a plane at each pixel's own depth."""
         view = view or self.nearest_view()
         normal = np.asarray(CANONICAL[view][0])
         q = self.centre if through is None else np.asarray(through, float)
