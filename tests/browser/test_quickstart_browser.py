@@ -3,7 +3,8 @@ and Voila.
 
 JupyterLab: Run All, the 3D view draws the head, a highlight stroke through the profile
 landmarks and a sketch stroke drawn with pen-type pointer events (CDP) move the landmarks as
-drawn and change the report (checked in the kernel), Undo restores both, Orbit lets drags
+drawn and change the report (checked in the kernel), Undo restores both, a highlight drawn in
+the perspective view picks what it is drawn over, Orbit lets drags
 through to the 3D controls. Notebook 7: the same highlight (by touch) and sketch (by mouse) in
 the front view, checked in the kernel, and Undo. Voila (no kernel access): the same strokes, checked against the same edit
 made here in Python (the page's report shows its numbers) and in the page's pixels. The WebGL canvas is read back as a screenshot and its pixels compared with the
@@ -297,6 +298,19 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
                                  "_L0.to_numpy()).max()), float((model.report().set_index("
                                  "['parameter', 'set'])['value'] - _R0).abs().max())]")
     assert restored == [0.0, 0.0], f"undo did not restore landmarks / report: {restored}"
+
+    # -- perspective: the page's camera is the one the kernel maps strokes with, so a
+    # highlight drawn over the nose as seen picks it (strokes go to the nearest plane)
+    kernel_exec(page, "w.view = 'perspective'")
+    time.sleep(1.0)
+    px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']]"
+                           ".to_numpy()).tolist()")
+    pen_stroke(page, cdp, densify(px, 4.0), page.locator(PEN_CANVAS).bounding_box())
+    wait_kernel(page, "w.phase == 'sketch'", what="a highlight drawn in perspective")
+    assert {"n", "prn", "sn"} <= set(kernel_json(page, "w.selected"))
+    assert kernel_json(page, "w.sketch_view") == "front"
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_perspective.png"))
+    kernel_exec(page, "w.view = 'left'")
 
     # -- a report row click shows its limits; Orbit lets drags through to the 3D controls
     page.locator(".msk-row").first.click()
