@@ -336,6 +336,18 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
         time.sleep(0.3)
     assert changed > 0.01, f"dragging in Orbit mode did not orbit ({changed:.2%} changed)"
     assert not kernel_json(page, "model.can_undo"), "an orbit drag edited the model"
+    # Orbit off, and draw in the orbited view: the kernel knows where the page's camera went
+    page.locator(WIDGET).get_by_role("button", name="Orbit").click()
+    wait_kernel(page, "not w.orbit.value", what="orbit off")
+    time.sleep(0.5)
+    view = kernel_json(page, "w.sketch_view")
+    names = kernel_json(page, "[n for n in ['n', 'prn', 'sn', 'ls'] if n in "
+                              "model.landmarks.index[w.tool.visible()]]")
+    assert len(names) >= 2, f"orbited to {view}: too few profile landmarks visible ({names})"
+    px = kernel_json(page, f"w.to_canvas(model.landmarks.loc[{names}].to_numpy()).tolist()")
+    pen_stroke(page, cdp, densify(px, 4.0), page.locator(PEN_CANVAS).bounding_box())
+    wait_kernel(page, "w.phase == 'sketch'", what=f"a highlight drawn orbited ({view} plane)")
+    assert set(names) <= set(kernel_json(page, "w.selected")), (view, names)
     page.screenshot(path=str(artifacts / "lab_page.png"))
     # with the file browser open (1280 px page) the report still fits beside the view
     page.evaluate("() => window.jupyterapp.commands.execute('application:toggle-left-area')")
