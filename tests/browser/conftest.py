@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -154,10 +155,12 @@ def browser(chromium_path):
             b.close()
 
 
-@pytest.fixture
-def page(browser):
-    """A fresh page (own context) that records console errors in ``page.msk_console``."""
-    context = browser.new_context(viewport={"width": 1280, "height": 1000})
+@contextmanager
+def _page(browser, scale: float):
+    """A fresh page (own context, ``scale`` device pixels per CSS pixel) that records
+    console errors in ``page.msk_console``."""
+    context = browser.new_context(viewport={"width": 1280, "height": 1000},
+                                  device_scale_factor=scale)
     p = context.new_page()
     p.set_default_timeout(60_000)
     messages = []
@@ -169,6 +172,19 @@ def page(browser):
         yield p
     finally:
         context.close()
+
+
+@pytest.fixture
+def page(browser):
+    with _page(browser, 1) as p:
+        yield p
+
+
+@pytest.fixture
+def hidpi_page(browser):
+    """As ``page``, on a HiDPI screen (2 device pixels per CSS pixel, as most laptops)."""
+    with _page(browser, 2) as p:
+        yield p
 
 
 def start_jupyter(app: str, work: Path):

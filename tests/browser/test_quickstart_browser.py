@@ -5,8 +5,8 @@ JupyterLab: Run All, the 3D view draws the head, a highlight stroke through the 
 landmarks and a sketch stroke drawn with pen-type pointer events (CDP) move the landmarks as
 drawn and change the report (checked in the kernel), Undo restores both, a highlight drawn in
 the perspective view picks what it is drawn over, Orbit lets drags
-through to the 3D controls. Notebook 7: the same highlight (by touch) and sketch (by mouse) in
-the front view, checked in the kernel, and Undo. Voila (no kernel access): the same strokes, checked against the same edit
+through to the 3D controls. Notebook 7, on a HiDPI page (2 device pixels per CSS pixel): the
+same highlight (by touch) and sketch (by mouse) in the front view, checked in the kernel, Undo. Voila (no kernel access): the same strokes, checked against the same edit
 made here in Python (the page's report shows its numbers) and in the page's pixels. The WebGL canvas is read back as a screenshot and its pixels compared with the
 view's background colour. Screenshots go to test-artifacts/.
 """
@@ -100,8 +100,9 @@ def _wait_for_figure(locator, path, timeout=60.0) -> tuple[bytes, dict]:
 def _assert_shows_head(stats: dict, where: str) -> None:
     """The widget's default view: the head, framed whole, skin-coloured, centred."""
     w, h = stats["size"]  # element screenshots may gain a row from sub-pixel layout
-    assert abs(w - SIZE[0]) <= 2 and abs(h - SIZE[1]) <= 2, (
-        f"{where}: canvas is {w}x{h}, expected {SIZE[0]}x{SIZE[1]}")
+    k = round(w / SIZE[0])  # device pixels per CSS pixel (2 on a HiDPI screen)
+    assert k >= 1 and abs(w - k * SIZE[0]) <= 2 * k and abs(h - k * SIZE[1]) <= 2 * k, (
+        f"{where}: canvas is {w}x{h}, expected {SIZE[0]}x{SIZE[1]} CSS pixels")
     assert 0.15 < stats["fraction"] < 0.9, (
         f"{where}: figure covers {stats['fraction']:.1%} of the 3D view (expected 15-90%): {stats}")
     assert abs(stats["center_x"] - 0.5) < 0.08, f"{where}: head not centred: {stats}"
@@ -364,7 +365,8 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
           f"{time.monotonic() - t0:.1f} s")
 
 
-def test_quickstart_in_notebook7(notebook_server, page, artifacts):
+def test_quickstart_in_notebook7_on_a_hidpi_screen(notebook_server, hidpi_page, artifacts):
+    page = hidpi_page
     t0 = time.monotonic()
     _run_all(page, notebook_server, artifacts, "nb7", "notebooks/quickstart.ipynb")
     canvas = page.locator(CANVAS)
