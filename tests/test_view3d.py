@@ -8,6 +8,7 @@ import trimesh
 view3d = pytest.importorskip("msketch_widgets.widgets.view3d")
 
 import msketch_widgets as msk  # noqa: E402
+from msketch_widgets.core import geometry  # noqa: E402
 
 
 def _rotate(q, v):
@@ -20,7 +21,7 @@ def _rotate(q, v):
 
 def test_vertex_normals_of_a_sphere_point_outwards():
     s = trimesh.creation.icosphere(subdivisions=3)
-    n = view3d.vertex_normals(s.vertices * 250.0, s.faces)
+    n = geometry.vertex_normals(s.vertices * 250.0, s.faces)
     assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
     assert np.min(np.sum(n * s.vertices, axis=1)) > 0.999
 
@@ -29,14 +30,14 @@ def test_vertex_normals_are_area_weighted():
     # Vertex 0 is shared by a big triangle in the z=0 plane and a small one in the x=0 plane.
     v = np.array([[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 1.0], [0, 1.0, 0]])
     f = np.array([[0, 1, 2], [0, 4, 3]])
-    n = view3d.vertex_normals(v, f)
+    n = geometry.vertex_normals(v, f)
     assert n[0, 2] > 0.98 and 0 < n[0, 0] < 0.02   # 100:1 area ratio
     assert np.allclose(n[1], [0, 0, 1]) and np.allclose(n[3], [1, 0, 0])
 
 
 def test_isolated_vertex_gets_a_unit_normal():
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [5, 5, 5.0]])
-    n = view3d.vertex_normals(v, np.array([[0, 1, 2]]))
+    n = geometry.vertex_normals(v, np.array([[0, 1, 2]]))
     assert np.allclose(n[3], [0, 1, 0])
 
 

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .geometry import vertex_normals
+
 # Part colours used in the GLB (RGBA 0-255); the body colour can be chosen per export.
 PART_RGBA = {
     "body": (217, 164, 136, 255),
@@ -71,7 +73,7 @@ def export_obj(model, path) -> Path:
     """The current mesh as Wavefront OBJ (mm): shared vertices with normals, a group per part."""
     v = np.asarray(model.vertices, dtype=float)
     faces, groups = _parts(model)
-    n = _vertex_normals(v, faces)
+    n = vertex_normals(v, faces)
     lines = [f"# msketch_widgets export: {model.prototype.name}, mm, +Y up, +Z front\n"]
     lines.append("".join(f"v {a:.4f} {b:.4f} {c:.4f}\n" for a, b, c in v.tolist()))
     lines.append("".join(f"vn {a:.4f} {b:.4f} {c:.4f}\n" for a, b, c in n.tolist()))
@@ -82,15 +84,6 @@ def export_obj(model, path) -> Path:
             lines.append("".join(f"f {a}//{a} {b}//{b} {c}//{c}\n" for a, b, c in f1.tolist()))
     text = "".join(lines)
     return _atomic_write(path, lambda f: f.write(text.encode()))
-
-
-def _vertex_normals(v, faces) -> np.ndarray:
-    fn = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
-    n = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(n, faces[:, k], fn)
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, length, out=np.tile([0.0, 1.0, 0.0], (len(v), 1)), where=length > 0)
 
 
 def export_glb(model, path, body_color=None) -> Path:

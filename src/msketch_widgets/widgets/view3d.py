@@ -5,7 +5,7 @@ smooth-shaded parts (body, eyes, teeth, tongue, eyelashes in their own materials
 camera-mounted directional light, an orthographic camera that frames the whole figure for one
 of the canonical views (see DESIGN.md) and OrbitControls.
 
-The geometry maths here (vertex normals, framing, camera orientation) is plain numpy and
+The geometry maths here (framing, camera orientation) is plain numpy and
 importable without a browser; pythreejs and ipywidgets are imported by this module only, and
 ``msketch_widgets`` loads this module lazily.
 """
@@ -15,6 +15,7 @@ import ipywidgets as widgets
 import numpy as np
 import pythreejs as p3
 
+from ..core.geometry import vertex_incidence, vertex_normals
 from ..core.views import VIEWS
 from ..core.views import view_basis as _core_view_basis
 
@@ -36,27 +37,6 @@ _SCLERA, _IRIS, _PUPIL = (0.95, 0.94, 0.92), (0.30, 0.42, 0.52), (0.04, 0.04, 0.
 
 
 # ----------------------------------------------------------------------------- numpy maths
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted unit vertex normals, (N, 3) float64.
-
-    Each triangle adds its un-normalised normal (length = twice its area) to its three
-    corners. Vertices in no triangle, or whose sum cancels, get (0, 1, 0).
-    """
-    v = np.asarray(vertices, dtype=np.float64)
-    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    n = np.zeros_like(v)
-    if len(f):
-        fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-        for k in range(3):
-            for axis in range(3):
-                n[:, axis] += np.bincount(f[:, k], weights=fn[:, axis], minlength=len(v))
-    length = np.linalg.norm(n, axis=1)
-    ok = length > 1e-12 * max(1.0, float(np.abs(v).max(initial=0.0)) ** 2)
-    n[ok] /= length[ok, None]
-    n[~ok] = (0.0, 1.0, 0.0)
-    return n
-
 
 def view_basis(view: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(right, up, back) unit vectors of a canonical view's screen, in world coordinates
@@ -170,6 +150,7 @@ class PrototypeView(widgets.Box):
         vertices, proto = _mesh_source(proto_or_model)
         self.prototype = proto
         self._faces = np.asarray(proto.faces)
+        self._incidence = vertex_incidence(len(proto.vertices), self._faces)
         self._parts = _part_faces(proto)
         self._eye_groups = {k: np.asarray(proto.groups[k]) for k in ("eye_l", "eye_r")
                             if k in getattr(proto, "groups", {}) and k in self._parts}
@@ -220,7 +201,7 @@ class PrototypeView(widgets.Box):
     # -- geometry -------------------------------------------------------------------------
     def _vertex_attributes(self, vertices):
         v = np.asarray(vertices, dtype=np.float64)
-        n = vertex_normals(v, self._faces)
+        n = vertex_normals(v, self._faces, self._incidence)
         return (p3.BufferAttribute(np.ascontiguousarray(v, np.float32), normalized=False),
                 p3.BufferAttribute(np.ascontiguousarray(n, np.float32), normalized=False))
 
@@ -246,7 +227,8 @@ class PrototypeView(widgets.Box):
             raise ValueError(f"vertices must have shape {self._vertices.shape}, not {v.shape}")
         self._vertices = v
         self._position.array = np.ascontiguousarray(v, np.float32)
-        self._normal.array = np.ascontiguousarray(vertex_normals(v, self._faces), np.float32)
+        self._normal.array = np.ascontiguousarray(
+            vertex_normals(v, self._faces, self._incidence), np.float32)
         if recolour and self._color is not None:
             color = self._color_attribute(v)
             self._color.array = color.array
