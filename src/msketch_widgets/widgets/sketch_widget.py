@@ -58,6 +58,7 @@ CSS = """
   padding: 0 6px !important; }
 .msk-row-selected { outline: 2px solid #f0b400 !important; outline-offset: -2px;
   font-weight: bold !important; }
+.msk-views button { padding: 0 4px !important; }
 .msk-mode { font-size: 13px; padding: 2px 6px; border-radius: 4px; }
 .msk-mode-highlight { background: #fff3c4; }
 .msk-mode-sketch { background: #dde8ff; }
@@ -262,7 +263,7 @@ class ModelSketchWidget(W.VBox):
             value=view, tooltips=[f"{v} view" + (" (orbiting; strokes go to the nearest "
                                                  "canonical plane)" if v == "perspective"
                                                  else "") for v in ALL_VIEWS],
-            style=W.ToggleButtonsStyle(button_width="60px"))
+            style=W.ToggleButtonsStyle(button_width="64px"))
         self.view_buttons.add_class("msk-views")
         self.view_buttons.observe(self._guard(self._on_view_button), "value")
         self.orbit = W.ToggleButton(value=False, description="Orbit", icon="arrows",
