@@ -65,6 +65,24 @@ def _dense(px, spacing=4.0):
     return np.column_stack([np.interp(t, s, px[:, 0]), np.interp(t, s, px[:, 1])])
 
 
+def test_pixels_over_points_go_back_to_their_depth_in_an_oblique_perspective():
+    back = np.array([0.75, 0.3, 1.0]) / np.linalg.norm([0.75, 0.3, 1.0])
+    cam = Camera("perspective", position=back * 600, quaternion=look_quaternion(back),
+                 width=480, height=560, centre=np.zeros(3), fov=30.0)
+    assert cam.nearest_view() == "front"
+    marks = np.array([[0.0, 40, 80], [10, 0, 100], [-5, -30, 60]])   # three depths (z)
+    px = cam.to_canvas(marks)
+    assert np.allclose(cam.from_canvas_over(px, marks), marks, atol=1e-9)    # nearest
+    # a stroke through them, drawn from either end, keeps each at its own depth
+    stroke = np.concatenate([np.linspace(px[0], px[1], 20), np.linspace(px[1], px[2], 20)[1:]])
+    for s in (stroke, stroke[::-1]):
+        world = cam.from_canvas_over(s, marks, along=True)
+        ends = world[[0, -1]] if s is stroke else world[[-1, 0]]
+        assert np.allclose(ends, marks[[0, 2]], atol=1e-6)
+    # through the centre plane instead, the same pixels land far from the points
+    assert np.linalg.norm(cam.from_canvas(px)[:, :2] - marks[:, :2], axis=1).min() > 20
+
+
 def test_highlight_then_sketch_moves_landmarks_as_drawn_and_undo_restores(widget):
     m = widget.model
     widget.view = "left"

@@ -8,7 +8,9 @@ frustum with zoom, or perspective field of view with zoom), plus the viewport si
 ``to_canvas`` maps world points to pixels (x right, y down; the pen layer's coordinates).
 ``from_canvas`` maps pixels back to world points in a plane: for canonical views that is the
 view plane through the centre; for any other camera (orbited, perspective) the nearest
-canonical plane, as the thesis does for strokes drawn in perspective.
+canonical plane, as the thesis does for strokes drawn in perspective. ``from_canvas_over``
+puts each pixel at the depth of the landmarks it is drawn over, which is what matters when
+the camera is not canonical.
 
 No widget library is imported here.
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..core.views import VIEWS, view_basis
 
@@ -138,6 +141,35 @@ class Camera:
         denom = np.where(np.abs(denom) < 1e-9, 1e-9, denom)
         t = ((q - origins) @ normal) / denom
         return origins + dirs * t[:, None]
+
+    def from_canvas_over(self, pixels, marks, view: str | None = None,
+                         along: bool = False) -> np.ndarray:
+        """(n, 2) pixels -> (n, 3) world mm on the plane of canonical ``view`` (default: the
+        nearest), each at the depth of the (m, 3) world points ``marks`` it is drawn over:
+        the one nearest on screen, or with ``along`` (the stroke redraws the ordered marks,
+        from either end) their depths spread along the stroke by arc length. Canonical
+        cameras look along the normal, so depth changes nothing; orbited or in perspective
+        it does (37° off the axis, 1 mm of depth is 0.75 mm sideways)."""
+        view = view or self.nearest_view()
+        normal = np.asarray(CANONICAL[view][0])
+        px = np.atleast_2d(np.asarray(pixels, dtype=float))[:, :2]
+        marks = np.atleast_2d(np.asarray(marks, dtype=float))
+        depth, marks_px = marks @ normal, self.to_canvas(marks)
+        if along and len(marks) > 1 and len(px) > 1:
+            ends = lambda m: (np.linalg.norm(px[0] - m[0]) + np.linalg.norm(px[-1] - m[-1]))
+            if ends(marks_px[::-1]) < ends(marks_px):
+                marks_px, depth = marks_px[::-1], depth[::-1]
+            d = np.interp(_arc_fractions(px), _arc_fractions(marks_px), depth)
+        else:
+            d = depth[cKDTree(marks_px).query(px)[1]]
+        through = self.centre + np.outer(d - self.centre @ normal, normal)
+        return self.from_canvas(px, view, through)
+
+
+def _arc_fractions(poly: np.ndarray) -> np.ndarray:
+    """(n,) cumulative arc length of an (n, 2) polyline over its length (0 ... 1)."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))]
+    return s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(poly))
 
 
 def look_quaternion(back, up=(0.0, 1.0, 0.0)) -> tuple[float, float, float, float]:

@@ -25,13 +25,11 @@ from pathlib import Path
 import ipywidgets as W
 import numpy as np
 from ipycanvas import Canvas
-from scipy.spatial import cKDTree
 
 from ..core import export as X
 from ..core.model import Model
 from ..core.params import list_parameter_sets
 from . import overlays as O
-from .projection import CANONICAL
 from .sketch_view import ALL_VIEWS, IRIS_COLOURS, SKIN_TONES, SketchView
 from .throttle import LatestWins
 
@@ -76,23 +74,6 @@ MAX_ROWS = 200
 
 def _fmt(x, spec=".1f"):
     return "–" if x is None or not np.isfinite(x) else format(x, spec)
-
-
-def _depth_along(stroke: np.ndarray, marks_px: np.ndarray, marks_depth: np.ndarray):
-    """Depth (mm) at each stroke point (n, 2 px) from the selected landmarks (m, 2 px, in
-    order along their curve) and their depths (m,): the stroke, drawn from either end, is
-    the selection's new shape, so landmark k sits at the same fraction of the stroke's arc
-    length as of the selection's; depths are interpolated linearly between them."""
-    def fractions(poly):
-        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))]
-        return s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(poly))
-    depth = np.asarray(marks_depth, float)
-    if len(marks_px) < 2:
-        return np.full(len(stroke), depth.mean())
-    if (np.linalg.norm(stroke[0] - marks_px[-1]) + np.linalg.norm(stroke[-1] - marks_px[0])
-            < np.linalg.norm(stroke[0] - marks_px[0]) + np.linalg.norm(stroke[-1] - marks_px[-1])):
-        marks_px, depth = marks_px[::-1], depth[::-1]     # drawn from the selection's far end
-    return np.interp(fractions(stroke), fractions(marks_px), depth)
 
 
 class ModelSketchWidget(W.VBox):
@@ -193,26 +174,19 @@ class ModelSketchWidget(W.VBox):
 
     def from_canvas(self, pixels) -> np.ndarray:
         """Pen-layer pixels (n, 2) -> world mm (n, 3) in the plane of ``sketch_view``, each
-        point at the depth of what the pen is drawn over. In a canonical view the depth does
-        not matter; orbited or in perspective it does (at 37° off the axis, 1 mm of depth is
-        0.75 mm sideways). Highlighting: each point at the depth of the pickable landmark
-        nearest to it on screen. Sketching: the selection's depths, interpolated along the
-        stroke by where each selected landmark lies along it on screen."""
+        point at the depth of what the pen is drawn over (``Camera.from_canvas_over``): while
+        sketching, the selection, redrawn along the stroke; otherwise the pickable landmark
+        nearest on screen."""
         cam, view = self.view3d.snapshot(), self.sketch_view
-        px = np.atleast_2d(np.asarray(pixels, dtype=float))
-        normal = np.asarray(CANONICAL[view][0])
         tool_ready = self.tool is not None and self.tool.view == view
-        if tool_ready and self.phase == "sketch" and self.selected and len(px) > 1:
+        sketching = tool_ready and self.phase == "sketch" and bool(self.selected)
+        if sketching:
             marks = self.model.landmarks.loc[self.selected].to_numpy()
-            depth = _depth_along(px, cam.to_canvas(marks), marks @ normal)
         else:
             marks = self.model.landmarks.to_numpy()
             if tool_ready and self.tool.visible().any():
                 marks = marks[self.tool.visible()]
-            _, nearest = cKDTree(cam.to_canvas(marks)).query(px)
-            depth = marks[nearest] @ normal
-        through = cam.centre + np.outer(depth - cam.centre @ normal, normal)
-        return cam.from_canvas(px, view, through)
+        return cam.from_canvas_over(pixels, marks, view, along=sketching)
 
     def stroke(self, pixels) -> None:
         """Feed a whole stroke of pen-layer pixels, as the pen would (scripted demos)."""
