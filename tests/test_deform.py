@@ -172,6 +172,21 @@ def test_every_landmark_move_is_clean(model):
     assert worst["landmark"] <= 0.5, worst
 
 
+def test_folded_faces_are_the_triangles_an_edit_turns_over(model):
+    proto = model.prototype
+    f = proto.faces
+    rest = np.cross(proto.vertices[f[:, 1]] - proto.vertices[f[:, 0]],
+                    proto.vertices[f[:, 2]] - proto.vertices[f[:, 0]])
+    assert model.folded_faces().size == 0
+    model.move_landmark("sn", model.landmark_position("sn") + [0, -15, 0])   # far too far
+    v = model.vertices
+    now = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    expected = np.flatnonzero((now * rest).sum(axis=1) < 0)
+    assert expected.size > 0 and np.array_equal(model.folded_faces(), expected)
+    model.undo()
+    assert model.folded_faces().size == 0
+
+
 def _within(curve, points):
     u = np.linspace(0, 1, 2000)
     d, _ = cKDTree(curve.evaluate(u)).query(points)

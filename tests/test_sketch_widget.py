@@ -124,6 +124,26 @@ def test_a_stroke_drawn_in_perspective_is_taken_in_the_nearest_canonical_plane(w
     assert gap_px.max() < 1.5 * px_per_mm, (gap_px, px_per_mm)  # as in the left view: 1.5 mm
 
 
+def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
+    m = widget.model
+    widget.view = "left"
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    sel = widget.selected
+    gentle = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -3, 6]
+    widget.stroke(_dense(widget.to_canvas(gentle)))
+    assert "Sketch applied" in widget.status.value and "over" not in widget.status.value
+    widget.undo_button.click()
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    sel = widget.selected
+    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 10]
+    widget.stroke(_dense(widget.to_canvas(hard)))
+    n = m.folded_faces().size
+    assert m.can_undo and n > 0
+    assert f"turns {n} triangle(s) of the mesh over near" in widget.status.value, widget.status.value
+    widget.undo_button.click()
+    assert m.folded_faces().size == 0
+
+
 def test_errors_show_in_the_status_line(widget):
     widget.stroke([(5, 5), (6, 6)])          # far from every landmark
     assert "SketchError" in widget.status.value and widget.phase == "highlight"

@@ -1,5 +1,5 @@
 """Small geometric helpers shared by the build, the deformation chain, the exports and the
-3D view: a sphere fit and area-weighted vertex normals."""
+3D view: a sphere fit, face normals and area-weighted vertex normals."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,6 +12,12 @@ def fit_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
     sol = np.linalg.lstsq(a, (points ** 2).sum(axis=1), rcond=None)[0]
     centre = sol[:3]
     return centre, float(np.sqrt(sol[3] + centre @ centre))
+
+
+def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3) un-normalised triangle normals (length twice the area, mm²), by winding."""
+    v, f = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
+    return np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
 
 
 def vertex_incidence(n_vertices: int, faces: np.ndarray):
@@ -28,7 +34,7 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray, incidence=None) -> n
     f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if not len(f):
         return np.tile([0.0, 1.0, 0.0], (len(v), 1))
-    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    fn = face_normals(v, f)
     n = np.asarray((vertex_incidence(len(v), f) if incidence is None else incidence) @ fn)
     length = np.linalg.norm(n, axis=1)
     ok = length > 1e-12 * max(1.0, float(np.abs(v).max(initial=0.0)) ** 2)

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .deform import Deformer
+from .geometry import face_normals
 from .harness import shipped_harness
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
@@ -102,6 +103,7 @@ class Model:
         self._operations: list[dict] = []
         self._cursor = 0
         self._vertex_cache: tuple[State, np.ndarray] | None = None
+        self._rest_normals = face_normals(prototype.vertices, prototype.faces)  # (F, 3)
         self._listeners: list = []
 
     # ---- state and derived geometry --------------------------------------------------------
@@ -118,6 +120,14 @@ class Model:
             v.setflags(write=False)
             self._vertex_cache = (s, v)
         return self._vertex_cache[1]
+
+    def folded_faces(self) -> np.ndarray:
+        """Indices (k,) into ``prototype.faces`` of the triangles the edits have turned over:
+        normal more than 90° from the prototype's (a modeller's flipped faces). Empty for a
+        fold-free shape."""
+        now = face_normals(self.vertices, self.prototype.faces)
+        turned = np.einsum("ij,ij->i", now, self._rest_normals)
+        return np.flatnonzero(turned < 0)
 
     @property
     def control_points(self) -> np.ndarray:

@@ -338,6 +338,15 @@ class ModelSketchWidget(W.VBox):
     def _info(self, text: str) -> None:
         self.status.value = f"<span style='color:#1d4d1d'>{html.escape(text)}</span>"
 
+    def _warn(self, text: str) -> None:
+        self.status.value = f"<span style='color:#8a4b00'>&#9888; {html.escape(text)}</span>"
+
+    def _nearest_landmark(self, faces: np.ndarray) -> str:
+        """Name of the landmark nearest the centre of the given triangles (indices)."""
+        centre = self.model.vertices[self.model.prototype.faces[faces].ravel()].mean(axis=0)
+        lm = self.model.landmarks
+        return str(lm.index[np.argmin(np.linalg.norm(lm.to_numpy() - centre, axis=1))])
+
     def _error(self, exc) -> None:
         name = type(exc).__name__
         self.status.value = (f"<span style='color:#b00020'><b>{html.escape(name)}:</b> "
@@ -435,8 +444,14 @@ class ModelSketchWidget(W.VBox):
                        "Now draw their new shape.")
         else:
             self.canvas.clear()
-            self._info(f"Sketch applied in the {view} view ({1e3 * (t1 - t0):.0f} ms). "
-                       "Undo reverts it.")
+            done = f"Sketch applied in the {view} view ({1e3 * (t1 - t0):.0f} ms)"
+            folded = self.model.folded_faces()
+            if folded.size:
+                self._warn(f"{done}, but it turns {folded.size} triangle(s) of the mesh over "
+                           f"near {self._nearest_landmark(folded)}: Undo, or draw a smaller "
+                           "change.")
+            else:
+                self._info(f"{done}. Undo reverts it.")
         self._after_stroke()
 
     def _after_stroke(self):
