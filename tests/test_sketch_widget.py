@@ -3,6 +3,7 @@ the status line, exports, the latest-wins throttle and the overlay geometry."""
 from __future__ import annotations
 
 import asyncio
+import re
 
 import numpy as np
 import pytest
@@ -142,6 +143,21 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     assert f"turns {n} triangle(s) of the mesh over near" in widget.status.value, widget.status.value
     widget.undo_button.click()
     assert m.folded_faces().size == 0
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda w: w.stroke([]), "got shape (0,)"),
+    (lambda w: w.stroke([[10, 10], [np.nan, 20], [30, 30]]), "stroke point 1 is [nan, 20.0]"),
+    (lambda w: w.from_canvas([[1, 2, 3, 4]]), "got shape (1, 4)"),
+    (lambda w: w.to_canvas([[1, 2]]), "got shape (1, 2)"),
+    (lambda w: w.to_canvas([[0, np.inf, 0]]), "finite"),
+])
+def test_bad_scripted_input_is_refused_by_name_and_changes_nothing(widget, call, message):
+    L0 = widget.model.landmarks.copy()
+    with pytest.raises(ValueError, match=re.escape(message)):
+        call(widget)
+    assert widget.phase == "highlight" and not widget.model.can_undo
+    assert np.array_equal(widget.model.landmarks.to_numpy(), L0.to_numpy())
 
 
 def test_errors_show_in_the_status_line(widget):

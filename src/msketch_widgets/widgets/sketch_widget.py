@@ -76,6 +76,19 @@ def _fmt(x, spec=".1f"):
     return "–" if x is None or not np.isfinite(x) else format(x, spec)
 
 
+def _pen_pixels(pixels) -> np.ndarray:
+    """(n, 2) finite pen-layer pixel positions, or SketchError naming what is wrong."""
+    px = np.asarray(pixels, dtype=float)
+    if px.ndim != 2 or px.shape[1] != 2 or not len(px):
+        raise SketchError(f"a stroke is an (n, 2) array of pen-layer pixels (x, y), n >= 1; "
+                          f"got shape {px.shape}")
+    bad = np.flatnonzero(~np.isfinite(px).all(axis=1))
+    if bad.size:
+        raise SketchError(f"stroke point {bad[0]} is {px[bad[0]].tolist()}: pen-layer pixels "
+                          "must be finite numbers")
+    return px
+
+
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Attributes: ``model``, ``tool`` (the core SketchTool),
     ``view3d`` (SketchView), ``canvas`` (the pen layer), ``status`` (status line),
@@ -169,6 +182,9 @@ class ModelSketchWidget(W.VBox):
     def to_canvas(self, points) -> np.ndarray:
         """World points ((n, 3) or (3,) mm) -> pen-layer pixels (n, 2) for the current view."""
         p = np.asarray(points, dtype=float)
+        if p.shape[-1:] != (3,) or p.ndim > 2 or not np.isfinite(p).all():
+            raise ValueError(f"to_canvas takes world points in mm, (n, 3) or (3,) finite "
+                             f"numbers; got shape {p.shape}")
         out = self.view3d.snapshot().to_canvas(p.reshape(-1, 3))
         return out[0] if p.ndim == 1 else out
 
@@ -177,6 +193,7 @@ class ModelSketchWidget(W.VBox):
         point at the depth of what the pen is drawn over (``Camera.from_canvas_over``): while
         sketching, the selection, redrawn along the stroke; otherwise the pickable landmark
         nearest on screen."""
+        pixels = _pen_pixels(pixels)
         cam, view = self.view3d.snapshot(), self.sketch_view
         tool_ready = self.tool is not None and self.tool.view == view
         sketching = tool_ready and self.phase == "sketch" and bool(self.selected)
@@ -190,7 +207,7 @@ class ModelSketchWidget(W.VBox):
 
     def stroke(self, pixels) -> None:
         """Feed a whole stroke of pen-layer pixels, as the pen would (scripted demos)."""
-        pts = [tuple(map(float, p)) for p in pixels]
+        pts = [tuple(p) for p in _pen_pixels(pixels).tolist()]
         self._pen_down(*pts[0])
         for p in pts[1:-1]:
             self._pen_move(*p)
