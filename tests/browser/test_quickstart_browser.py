@@ -357,8 +357,9 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
                           "{ const r = document.querySelector(s).getBoundingClientRect(); "
                           "return [s, [r.x, r.y, r.width]]; }))")
     page.screenshot(path=str(artifacts / "lab_page_sidebar_open.png"))
-    (vx, vy, vw), (rx, ry, rw) = rects[".msk-view3d"], rects[".msk-report"]
-    assert rx >= vx + vw - 1 and ry < vy, f"report is not beside the view with the sidebar open: {rects}"
+    (vx, vy, vw), (rx, ry, _) = rects[".msk-view3d"], rects[".msk-report"]
+    assert rx >= vx + vw - 1 and ry < vy, (
+        f"report is not beside the view with the sidebar open: {rects}")
     _assert_clean_console(page, "JupyterLab")
     print(f"JupyterLab: pen-up -> redrawn mesh {latency:.0f} ms, ink median "
           f"{np.median(ink) if ink else float('nan'):.0f} ms, kernel {check['timings']}, "
