@@ -117,6 +117,16 @@ def test_landmarks_not_on_the_candidate_curves_are_skipped(model):
     assert "se" in tool.refused
 
 
+def test_the_curve_holding_most_of_the_stroke_wins_over_the_first_one_met(model):
+    # left view: from glabella to nasion; os_l (the brow, which g is on too) lies within the
+    # tolerance of that line. Both curves hold two of the three landmarks passed: the
+    # profile, which is drawn in this view, wins, though the stroke met os_l before n
+    tool = SketchTool(model, "left")
+    sel = tool.highlight(through(model, ["g", "n"], "left"))
+    assert tool.curve == "profile" and sel[0] == "g" and sel[-1] == "n", (sel, tool.curve)
+    assert "os_l" in tool.refused
+
+
 def test_select_by_name_and_view_setter(model):
     tool = SketchTool(model, "front")
     assert tool.select(["ch_l", "ls"]) == ["ch_l", "cph_l", "ls"]

@@ -370,28 +370,33 @@ class SketchTool:
         return self.selected
 
     def _pick(self, passed):
-        """Thesis §6.3.3 steps 1-4: the interactive selection constraints."""
+        """Thesis §6.3.3 steps 1-4, the selection constraints, with the curve chosen over the
+        whole stroke: the harness curve holding the most passed landmarks (ties: a curve
+        drawn in this view, then the one the stroke met first). The passed landmarks on it
+        are selected in stroke order, the rest refused. Keeping the first curve the pen
+        meets, as the thesis does, let a stroke from g to n in the left view that grazed
+        os_l select the brow."""
         h = self.model.harness
         coincident = self.model._coincident
-        selected, potential, refused = [], None, []
-        for name in passed:
-            own = {c.name for c in h.curves_of(name)}
-            if not own:
-                refused.append(name)
-                continue
-            if any(name in coincident.get(s, (s,)) for s in selected) or name in refused:
-                continue
-            if potential is None:
-                selected, potential = [name], own
-            elif own & potential:
-                selected.append(name)
-                potential = own & potential
-            else:
-                refused.append(name)
-        if not selected:
+        own = {n: {c.name for c in h.curves_of(n)} for n in passed}
+        on_curves = [n for n in passed if own[n]]
+        if not on_curves:
             raise SketchError(f"{_fmt(passed)} lie(s) on no harness curve and cannot be "
                               "sketched; highlight landmarks on the curves (model.harness)")
-        return selected, sorted(potential), refused
+
+        def rank(curve):
+            members = [i for i, n in enumerate(on_curves) if curve in own[n]]
+            return (-len(members), not V.same_plane(h[curve].view, self._view), members[0],
+                    curve)
+
+        best = min(set().union(*(own[n] for n in on_curves)), key=rank)
+        selected, refused = [], []
+        for name in passed:
+            if best not in own[name]:
+                refused.append(name)
+            elif not any(name in coincident.get(s, (s,)) for s in selected):
+                selected.append(name)
+        return selected, sorted(set.intersection(*(own[n] for n in selected))), refused
 
     def _apply_selection(self, selected, curves, uv) -> None:
         """Thesis §6.3.3 step 5: designate a curve, sort along it, add in-between landmarks."""
