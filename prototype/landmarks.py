@@ -261,8 +261,14 @@ def _sto(g, L):
 @landmark("sn", "m", "subnasale: junction of the columella and the upper lip",
           "most posterior frontal-profile midline vertex between labiale superius and pronasale")
 def _sn(g, L):
-    lo, hi = g.v[L["ls"], 1], g.v[L["prn"], 1]
-    return g.pick(_front_profile(g) & (g.v[:, 1] > lo) & (g.v[:, 1] < hi), -g.v[:, 2], "sn")
+    return _deepest_profile_between(g, L["ls"], L["prn"], "sn")
+
+
+def _deepest_profile_between(g, lower: int, upper: int, name: str) -> int:
+    """The most posterior frontal-profile midline vertex strictly between the heights of
+    vertices ``lower`` and ``upper``."""
+    lo, hi = g.v[lower, 1], g.v[upper, 1]
+    return g.pick(_front_profile(g) & (g.v[:, 1] > lo) & (g.v[:, 1] < hi), -g.v[:, 2], name)
 
 
 @landmark("c'", "m", "columella: midpoint of the columella crest",
@@ -283,8 +289,7 @@ def _pg(g, L):
 @landmark("sl", "m", "sublabiale: deepest point of the labiomental fold",
           "most posterior frontal-profile midline vertex between labiale inferius and pogonion")
 def _sl(g, L):
-    lo, hi = g.v[L["pg"], 1], g.v[L["li"], 1]
-    return g.pick(_front_profile(g) & (g.v[:, 1] > lo) & (g.v[:, 1] < hi), -g.v[:, 2], "sl")
+    return _deepest_profile_between(g, L["pg"], L["li"], "sl")
 
 
 @landmark("me", "m", "menton: lowest point of the chin",

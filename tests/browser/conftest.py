@@ -202,23 +202,26 @@ def start_jupyter(app: str, work: Path):
     return _start(app, cmd, "api/status", work, token, port, _isolated_env(work))
 
 
-@pytest.fixture(scope="module")
-def lab_server(tmp_path_factory):
-    server = start_jupyter("lab", _workdir(tmp_path_factory, "lab"))
+@contextmanager
+def _serving(server):
+    """Yield a started server; stop it afterwards, whatever happened."""
     try:
         yield server
     finally:
         _stop(server)
+
+
+@pytest.fixture(scope="module")
+def lab_server(tmp_path_factory):
+    with _serving(start_jupyter("lab", _workdir(tmp_path_factory, "lab"))) as server:
+        yield server
 
 
 @pytest.fixture(scope="module")
 def notebook_server(tmp_path_factory):
     """Notebook 7 (``jupyter notebook``) on 127.0.0.1, app exposed for Run All."""
-    server = start_jupyter("notebook", _workdir(tmp_path_factory, "nb7"))
-    try:
+    with _serving(start_jupyter("notebook", _workdir(tmp_path_factory, "nb7"))) as server:
         yield server
-    finally:
-        _stop(server)
 
 
 @pytest.fixture(scope="module")
@@ -230,8 +233,6 @@ def voila_server(tmp_path_factory):
            f"--port={port}", f"--Voila.root_dir={work / 'notebooks'}",
            f"--Voila.connection_dir_root={work / 'notebooks'}",
            f"--Voila.token={token}"]
-    server = _start("voila", cmd, "voila/static/voila.js", work, token, port, _isolated_env(work))
-    try:
+    with _serving(_start("voila", cmd, "voila/static/voila.js", work, token, port,
+                         _isolated_env(work))) as server:
         yield server
-    finally:
-        _stop(server)
