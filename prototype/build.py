@@ -39,6 +39,7 @@ sys.path.insert(0, str(HERE.parent / "src"))
 from msketch_widgets.core.prototype import (LANDMARK_FILE, MANIFEST_FILE,  # noqa: E402
                                             PART_NAMES, TOPOLOGY_FILE, array_checksums,
                                             sha256_bytes)
+from msketch_widgets.core.symmetry import MIRROR  # noqa: E402
 
 import landmarks  # noqa: E402  (prototype/landmarks.py: the placement rules)
 
@@ -178,7 +179,7 @@ def read_target(blob: bytes, n_vertices: int) -> np.ndarray:
 
 def symmetrize(v: np.ndarray, mirror: np.ndarray) -> np.ndarray:
     """Average each vertex with its mirrored twin so the shape is exactly symmetric."""
-    twin = v[mirror] * np.array([-1.0, 1.0, 1.0])
+    twin = v[mirror] * MIRROR
     out = 0.5 * (v + twin)
     out[mirror == np.arange(len(v)), 0] = 0.0
     return out

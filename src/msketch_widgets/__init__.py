@@ -8,17 +8,20 @@ from __future__ import annotations
 
 from importlib import import_module
 
-from .core.prototype import (PROTOTYPE_NAMES, Prototype, PrototypeAssetError,
-                             load_prototype)
-from .core.params import (LANDMARK_NAMES, ParameterFileError, ParameterSet,
+from .core.errors import (EditError, ExportError, HarnessTableError, MeasurementError,
+                          MSketchError, ParameterFileError, PrototypeAssetError, SessionError,
+                          SketchError, ViewError)
+from .core.prototype import PROTOTYPE_NAMES, Prototype, load_prototype
+from .core.params import (LANDMARK_NAMES, ParameterSet,
                           list_parameter_sets, load_parameter_set, load_parameter_sets)
 from .core.measure import SurfaceGeodesic
 from .core.report import (LandmarkMesh, Reporter, landmark_limits, parameter_limits, report,
                           style_report, violations)
 
-from .core.model import EditError, Model, SessionError, State
-from .core.harness import Harness, HarnessTableError
-from .core.sketch import SketchError, SketchTool
+from .core.model import Model, State
+from .core.harness import Harness
+from .core.sketch import SketchTool
+from .core.export import export_glb, export_obj, export_report_csv, save_session
 
 __version__ = "0.1.0"
 
@@ -28,12 +31,15 @@ _LAZY = {
     "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
 }
 
-__all__ = ["PROTOTYPE_NAMES", "Prototype", "PrototypeAssetError", "load_prototype",
-           "LANDMARK_NAMES", "ParameterFileError", "ParameterSet", "list_parameter_sets",
+__all__ = ["MSketchError", "EditError", "ExportError", "HarnessTableError",
+           "MeasurementError", "ParameterFileError", "PrototypeAssetError", "SessionError",
+           "SketchError", "ViewError",
+           "export_glb", "export_obj", "export_report_csv", "save_session",
+           "PROTOTYPE_NAMES", "Prototype", "load_prototype",
+           "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
            "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
-           "violations", "Model", "State", "EditError", "SessionError", "Harness",
-           "HarnessTableError", "SketchTool", "SketchError", "__version__", *_LAZY]
+           "violations", "Model", "State", "Harness", "SketchTool", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):

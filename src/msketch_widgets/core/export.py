@@ -5,12 +5,12 @@ Problems (a folder that does not exist, no permission) raise ``ExportError`` wit
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from .errors import ExportError
+from .fileio import atomic_write
 from .geometry import vertex_normals
 
 # Part colours used in the GLB (RGBA 0-255); the body colour can be chosen per export.
@@ -23,43 +23,11 @@ PART_RGBA = {
 }
 
 
-class ExportError(OSError):
-    """An export could not be written; the message names the file and the reason."""
-
-
 def _hex_rgba(color) -> tuple:
     if isinstance(color, str):
         h = color.lstrip("#")
         return tuple(int(h[i:i + 2], 16) for i in (0, 2, 4)) + (255,)
     return tuple(int(c) for c in color)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _atomic_write(path: Path, write) -> Path:
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise ExportError(f"cannot write {path}: folder {path.parent} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    except OSError as exc:
-        raise ExportError(f"cannot write {path}: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise ExportError(f"cannot write {path}: {exc.strerror or exc}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _parts(model):
@@ -83,7 +51,7 @@ def export_obj(model, path) -> Path:
             f1 = faces[rows] + 1
             lines.append("".join(f"f {a}//{a} {b}//{b} {c}//{c}\n" for a, b, c in f1.tolist()))
     text = "".join(lines)
-    return _atomic_write(path, lambda f: f.write(text.encode()))
+    return atomic_write(path, text)
 
 
 def export_glb(model, path, body_color=None) -> Path:
@@ -109,21 +77,15 @@ def export_glb(model, path, body_color=None) -> Path:
                                visual=trimesh.visual.TextureVisuals(material=material))
         scene.add_geometry(mesh, geom_name=name, node_name=name)
     data = scene.export(file_type="glb")
-    return _atomic_write(path, lambda f: f.write(data))
+    return atomic_write(path, data)
 
 
 def export_report_csv(model, path) -> Path:
     """The current report (all columns) as CSV."""
     text = model.report().to_csv(index=False)
-    return _atomic_write(path, lambda f: f.write(text.encode()))
+    return atomic_write(path, text)
 
 
 def save_session(model, path) -> Path:
     """The session (replayable list of operations) as JSON."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise ExportError(f"cannot write {path}: folder {path.parent} does not exist")
-    try:
-        return model.save_session(path)
-    except OSError as exc:
-        raise ExportError(f"cannot write {path}: {exc.strerror or exc}") from None
+    return model.save_session(path)

@@ -21,17 +21,14 @@ import scipy.sparse as sp
 from scipy.interpolate import BSpline
 from scipy.sparse.csgraph import dijkstra
 
+from .errors import HarnessTableError
 from .paths import prototype_dir
+from .symmetry import MIRROR, twin_name
+from .views import VIEWS
 
 DEGREE = 3
 FEATURES = ("eye", "brow", "nose", "lips", "face", "ear", "body", "joint")
-VIEWS = ("front", "back", "left", "right", "top", "bottom")
 COLUMNS = ("name", "feature", "view", "closed", "dropoff", "n_control", "path")
-MIRROR = np.array([-1.0, 1.0, 1.0])
-
-
-class HarnessTableError(ValueError):
-    """The harness table has a bad row; the message names the file, line and column."""
 
 
 @dataclass(frozen=True)
@@ -219,10 +216,6 @@ def _periodic_d2(n: int) -> np.ndarray:
     return -2 * np.eye(n) + np.roll(np.eye(n), 1, 1) + np.roll(np.eye(n), -1, 1)
 
 
-def _mirror_name(name: str) -> str:
-    return name[:-2] + "_r" if name.endswith("_l") else name
-
-
 def build_harness(proto, table: Path | None = None) -> Harness:
     """Trace and fit every curve of ``table`` (default: the shipped harness.csv) on ``proto``."""
     table = Path(table) if table is not None else harness_table_path()
@@ -240,7 +233,7 @@ def build_harness(proto, table: Path | None = None) -> Harness:
             tokens = [t.replace("{s}", "l") for t in row["path"]]  # built on the left
             if side == "r":
                 control = left[0] * MIRROR
-                marks = tuple(_mirror_name(m) for m in left[1])
+                marks = tuple(twin_name(m) for m in left[1])
                 marks_u = left[2]
             else:
                 control, marks, marks_u = _trace_and_fit(row, tokens, v, lm, paths, proto)

@@ -7,8 +7,7 @@ JSON list of the operations that produced the current State; loading replays the
 from __future__ import annotations
 
 import json
-import os
-import tempfile
+import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
@@ -17,25 +16,19 @@ import numpy as np
 import pandas as pd
 
 from .deform import Deformer
+from .errors import EditError, MeasurementError, SessionError
+from .fileio import atomic_write
 from .geometry import face_normals
 from .harness import shipped_harness
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
+from .symmetry import MIDLINE, MIRROR, base_name, twin_name
 
 SESSION_FORMAT = "msketch-session"
 SESSION_VERSION = 1
 DEFAULT_PARAMS = "3dfn-european-female"
 EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
-MIRROR = np.array([-1.0, 1.0, 1.0])
-
-
-class EditError(ValueError):
-    """An edit was refused; the model is unchanged. The message says what to do instead."""
-
-
-class SessionError(ValueError):
-    """A session file is corrupt, truncated or not a session; nothing was changed."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,18 +52,6 @@ class State:
 def deformer_for(proto: Prototype) -> Deformer:
     """The precomputed deformation operators of a prototype (built once per prototype)."""
     return Deformer(proto, shipped_harness(proto))
-
-
-def _base(name: str) -> str:
-    return name[:-2] if name[-2:] in ("_l", "_r") else name
-
-
-def _twin(name: str) -> str:
-    if name.endswith("_l"):
-        return name[:-2] + "_r"
-    if name.endswith("_r"):
-        return name[:-2] + "_l"
-    return name
 
 
 class Model:
@@ -97,7 +78,7 @@ class Model:
         self._coincident = {n: tuple(by_vertex[int(v)]) for n, v in lm_vertex.items()}
         self._params_spec = params
         self._reporter = Reporter(params, self.landmark_names)
-        self.k = k
+        self._k = self._check_k(k)
         initial = State(self.deformer.L0.copy(), np.zeros_like(self.deformer.C0), np.ones(2))
         self._history: list[State] = [initial]
         self._operations: list[dict] = []
@@ -157,6 +138,29 @@ class Model:
         self._notify()
 
     @property
+    def k(self) -> float:
+        """How many SDs from the mean the limits lie (limits = mean ± k·SD); > 0, finite.
+        Setting it notifies the observers (the widget redraws its report)."""
+        return self._k
+
+    @k.setter
+    def k(self, value) -> None:
+        value = self._check_k(value)
+        if value != self._k:
+            self._k = value
+            self._notify()
+
+    @staticmethod
+    def _check_k(value) -> float:
+        try:
+            k = float(value)
+        except (TypeError, ValueError, OverflowError):
+            raise MeasurementError(f"k must be a number of SDs, not {value!r}") from None
+        if not (math.isfinite(k) and k > 0):
+            raise MeasurementError(f"k must be a finite number of SDs above 0, not {value!r}")
+        return k
+
+    @property
     def parameter_sets(self) -> tuple:
         return self._reporter.sets
 
@@ -213,11 +217,11 @@ class Model:
         todo = dict(targets)
         if state.symmetric:
             for name, p in targets.items():
-                if _base(name) in state.asymmetric:
+                if base_name(name) in state.asymmetric:
                     continue
-                twin = _twin(name)
+                twin = twin_name(name)
                 if twin == name:
-                    todo[name] = p * np.array([0.0, 1.0, 1.0])  # midline stays on x = 0
+                    todo[name] = p * MIDLINE  # midline stays on x = 0
                 elif twin not in targets:
                     todo[twin] = p * MIRROR
         for name, p in todo.items():
@@ -225,7 +229,7 @@ class Model:
             delta = p - L[i]
             for other in self._coincident[name]:
                 L[self._index[other]] = p
-            if _base(name) == "en":
+            if base_name(name) == "en":
                 side = name[-1]
                 for child in EYE_CHILDREN:
                     c = f"{child}_{side}"
@@ -301,7 +305,7 @@ class Model:
                     raise EditError(f"edit: unknown curve {cname!r}")
                 cp = self.harness[cname].cp
                 D[cp] = off[cp]
-                if state.symmetric and _base(cname) not in state.asymmetric:
+                if state.symmetric and base_name(cname) not in state.asymmetric:
                     twin = self.harness[self.harness[cname].twin]
                     if twin.name != cname:
                         D[twin.cp] = off[cp] * MIRROR
@@ -336,7 +340,7 @@ class Model:
             new = replace(s, symmetric=bool(on))
         else:
             self._landmark_index(landmark)
-            base = _base(landmark)
+            base = base_name(landmark)
             asym = s.asymmetric - {base} if on else s.asymmetric | {base}
             new = replace(s, asymmetric=frozenset(asym))
         self._commit(new, {"op": "set_symmetry", "on": bool(on), "landmark": landmark})
@@ -398,18 +402,9 @@ class Model:
                 "params": params, "k": self.k, "operations": self.operations}
 
     def save_session(self, path) -> Path:
-        """Write the session as JSON, atomically (a temporary file renamed into place)."""
-        path = Path(path)
-        data = json.dumps(self.session(), indent=1)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write(data)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        """Write the session as JSON, atomically (``fileio.atomic_write``: an existing file keeps
+        its permissions; ``ExportError`` names the file when it cannot be written)."""
+        return atomic_write(Path(path), json.dumps(self.session(), indent=1))
 
     @classmethod
     def load_session(cls, path) -> "Model":

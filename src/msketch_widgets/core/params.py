@@ -18,6 +18,7 @@ from typing import Iterable, Mapping
 
 import pandas as pd
 
+from .errors import ParameterFileError
 from .measure import parse_axis
 from .paths import params_dir
 
@@ -49,23 +50,6 @@ SINGLE_META = ("name", "method", "base", "symmetry", "sex")
 SIDE = "{s}"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.'{}\-]+$")
 _META_RE = re.compile(r"^#\s*([A-Za-z][A-Za-z0-9_\- ]*?)\s*:\s*(.*?)\s*$")
-
-
-class ParameterFileError(ValueError):
-    """A parameter-set file is unreadable or invalid.
-
-    Attributes ``path``, ``line`` (1-based, or None), ``column`` (or None) and ``problem``
-    locate the first problem found; ``str(err)`` reads ``file:line: column 'c': problem``.
-    """
-
-    def __init__(self, path, line: int | None, column: str | None, problem: str):
-        self.path = str(path)
-        self.line = line
-        self.column = column
-        self.problem = problem
-        where = self.path + (f":{line}" if line is not None else "")
-        col = f" column '{column}':" if column else ""
-        super().__init__(f"{where}:{col} {problem}")
 
 
 @dataclass(frozen=True, eq=False)

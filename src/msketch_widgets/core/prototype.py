@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 import scipy.sparse as sp
 
+from .errors import PrototypeAssetError
 from .paths import prototype_dir
 
 PROTOTYPE_NAMES = ("female", "male")
@@ -27,10 +28,6 @@ MANIFEST_FILE = "manifest.json"
 LANDMARK_FILE = "landmarks.csv"
 PART_NAMES = ("body", "eye_l", "eye_r", "teeth_upper", "teeth_lower", "tongue",
               "eyelashes_l", "eyelashes_r")
-
-
-class PrototypeAssetError(ValueError):
-    """A prototype asset file is missing, damaged or inconsistent."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,7 +172,7 @@ def load_prototype(name: str = "female", folder: str | Path | None = None) -> Pr
     Raises ``PrototypeAssetError`` naming the file and what is wrong.
     """
     if name not in PROTOTYPE_NAMES:
-        raise ValueError(f"unknown prototype {name!r}; choose one of {PROTOTYPE_NAMES}")
+        raise PrototypeAssetError(f"unknown prototype {name!r}; choose one of {PROTOTYPE_NAMES}")
     return _load_cached(name, str(Path(folder) if folder is not None else prototype_dir()))
 
 

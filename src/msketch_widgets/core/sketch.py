@@ -44,6 +44,7 @@ from scipy.ndimage import convolve1d
 from scipy.signal import find_peaks, savgol_coeffs
 
 from . import views as V
+from .errors import SketchError
 from .deform import smootherstep
 
 MAX_POINTS = 100_000
@@ -53,10 +54,6 @@ PHASES = ("highlight", "sketch")
 # weights of the landmark-mapping error (thesis §6.3.1: distance is the most important)
 W_DISTANCE, W_POSITION, W_TYPE, W_AXIS = 1.0, 0.6, 0.25, 0.25
 W_SKIP = 0.6  # leaving an identifiable landmark unmapped (when no stroke point fits it)
-
-
-class SketchError(ValueError):
-    """A stroke was refused; the model is unchanged. The message says what to do instead."""
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import ViewError
+
 VIEWS = ("front", "back", "left", "right", "top", "bottom")
 
 _BASES = {
@@ -42,9 +44,9 @@ _PLANE = {"front": "xy", "back": "xy", "left": "zy", "right": "zy", "top": "xz",
 
 
 def check_view(view) -> str:
-    """``view`` if it is a canonical view name, else ValueError naming the choices."""
+    """``view`` if it is a canonical view name, else ViewError naming the choices."""
     if not isinstance(view, str) or view not in _BASES:
-        raise ValueError(f"unknown view {view!r}; use one of {', '.join(VIEWS)}")
+        raise ViewError(f"unknown view {view!r}; use one of {', '.join(VIEWS)}")
     return view
 
 

@@ -33,13 +33,8 @@ from . import overlays as O
 from .sketch_view import ALL_VIEWS, IRIS_COLOURS, SKIN_TONES, SketchView
 from .throttle import LatestWins
 
-try:  # the core sketch tool (thesis §6.3)
-    from ..core.sketch import SketchError, SketchTool
-except ImportError:  # pragma: no cover - only while the tool is being written
-    SketchTool = None
-
-    class SketchError(ValueError):
-        pass
+from ..core.errors import SketchError
+from ..core.sketch import SketchTool
 
 INK = {"highlight": dict(color="rgba(255, 120, 0, 0.45)", width=10),
        "sketch": dict(color="rgba(20, 90, 230, 0.95)", width=3)}
@@ -382,8 +377,6 @@ class ModelSketchWidget(W.VBox):
     # ================================================================== pen
     def _new_tool(self):
         """A tool for the current sketch plane; a change of plane drops the selection."""
-        if SketchTool is None:
-            return
         if self.tool is None:
             self.tool = SketchTool(self.model, self.sketch_view)
         elif self.tool.view != self.sketch_view:
