@@ -4,8 +4,8 @@
     CP' = sculpt(CP)                 volume spheres push control points out
     V   = V0 + W·(CP' − C0)          wire deformers (Singh & Fiume 1998), one sparse matrix
 
-Everything linear is precomputed at load: A (n_cp × n_landmarks, dense, small) and W
-(N × n_cp, sparse). Eyeballs move rigidly with their inner canthus (``en``) and scale about
+Everything linear is precomputed once per prototype: A (n_cp × n_landmarks, dense, small) and
+W (N × n_cp, sparse); ``core/cache.py`` keeps them (with the harness) on disk between processes. Eyeballs move rigidly with their inner canthus (``en``) and scale about
 their centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes ride on
 the upper-lid curve.
 """
@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from .geometry import fit_sphere
 from .harness import Harness
@@ -94,9 +93,15 @@ class Sphere:
 
 
 class Deformer:
-    """Precomputed operators of one prototype's deformation chain."""
+    """Precomputed operators of one prototype's deformation chain.
 
-    def __init__(self, proto, harness: Harness):
+    ``A`` (n_cp, n_landmarks) float64 and ``W`` (N, n_cp) CSR float64, when given, are the
+    matrices a previous build of the same prototype and harness made (``core/cache.py``);
+    otherwise they are built here (about 0.2 s). Everything else is cheap and always derived.
+    """
+
+    def __init__(self, proto, harness: Harness, A: np.ndarray | None = None,
+                 W: sp.csr_matrix | None = None):
         self.proto = proto
         self.harness = harness
         self.names = list(proto.landmarks.index)
@@ -104,8 +109,8 @@ class Deformer:
         self.L0 = proto.vertices[proto.landmarks["vertex"].to_numpy()].copy()
         self.C0 = harness.control
         self.V0 = proto.vertices
-        self.A = self._cluster_matrix()
-        self.W = self._wire_matrix()
+        self.A = self._cluster_matrix() if A is None else A
+        self.W = self._wire_matrix() if W is None else W
         self.helpers = self._helper_matrix()
         self.eye_centre0, self.eye_radius0 = {}, {}
         for side, part in EYE_PARTS.items():
@@ -135,9 +140,11 @@ class Deformer:
 
     def _wire_matrix(self) -> sp.csr_matrix:
         """(N, n_cp) sparse wire-deformer weights, inverse-distance blended across curves."""
+        from scipy.spatial import cKDTree
+
         n = len(self.V0)
         bound = self.proto.groups["body"]  # helpers: eyes, teeth, tongue, lashes, below
-        tree = cKDTree(self.V0[bound])
+        bound_v = self.V0[bound]
         rows, cols, vals = [], [], []
         sum_w = np.zeros(n)
         keep_prob = np.ones(n)  # Π(1 − f): the envelope is 1 − this
@@ -147,13 +154,15 @@ class Deformer:
             n_s = max(200, int(length * SAMPLES_PER_MM))
             u = np.linspace(0, 1, n_s, endpoint=not c.closed)
             pts = c.evaluate(u)
-            near = np.unique(np.concatenate(tree.query_ball_point(pts, c.dropoff)))
-            if not len(near):
-                continue
-            verts = bound[near.astype(int)]
-            d, k = cKDTree(pts).query(self.V0[verts])
+            # closest curve sample of each body vertex in the curve's box grown by the
+            # dropoff, searched only within the dropoff
+            box = ((bound_v > pts.min(0) - c.dropoff) & (bound_v < pts.max(0) + c.dropoff))
+            near = np.flatnonzero(box.all(axis=1))
+            d, k = cKDTree(pts).query(bound_v[near], distance_upper_bound=c.dropoff)
             inside = d < c.dropoff
-            verts, d, k = verts[inside], d[inside], k[inside]
+            if not inside.any():
+                continue
+            verts, d, k = bound[near[inside]], d[inside], k[inside]
             f = wire_falloff(d, c.dropoff)
             w = f / (d + EPS_MM) ** IDW_POWER
             basis = c.basis(u[k]).tocoo()
@@ -171,6 +180,8 @@ class Deformer:
 
     def _lash_matrix(self) -> sp.csr_matrix:
         """Eyelash vertices follow the nearest point of their upper-lid curve exactly."""
+        from scipy.spatial import cKDTree
+
         n = len(self.V0)
         rows, cols, vals = [], [], []
         for part, curve in LASH_CURVES.items():

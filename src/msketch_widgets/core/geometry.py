@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from trimesh.geometry import index_sparse
+import scipy.sparse as sp
 
 
 def fit_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -20,10 +20,13 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
 
 
-def vertex_incidence(n_vertices: int, faces: np.ndarray):
-    """Sparse (n_vertices, n_faces) matrix, 1 where a vertex is a corner of a face; build it
-    once per topology and pass it to ``vertex_normals``."""
-    return index_sparse(n_vertices, np.asarray(faces, dtype=np.int64).reshape(-1, 3))
+def vertex_incidence(n_vertices: int, faces: np.ndarray) -> sp.coo_matrix:
+    """Sparse (n_vertices, n_faces) boolean matrix, True where a vertex is a corner of a face
+    (one entry per corner); build it once per topology and pass it to ``vertex_normals``."""
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    corners = np.repeat(np.arange(len(f)), 3)
+    return sp.coo_matrix((np.ones(f.size, bool), (f.ravel(), corners)),
+                         shape=(int(n_vertices), len(f)))
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray, incidence=None) -> np.ndarray:

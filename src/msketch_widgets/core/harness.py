@@ -13,15 +13,13 @@ from __future__ import annotations
 import csv
 import io
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.interpolate import BSpline
-from scipy.sparse.csgraph import dijkstra
 
-from .errors import HarnessTableError
+from .errors import HarnessTableError, PrototypeAssetError
 from .paths import prototype_dir
 from .symmetry import MIRROR, twin_name
 from .views import VIEWS
@@ -74,8 +72,9 @@ class Harness:
     def __getitem__(self, name: str) -> Curve:
         return self.by_name[name]
 
-    @property
+    @cached_property
     def by_name(self) -> dict:
+        """name -> Curve (built on first use; the harness is immutable)."""
         return {c.name: c for c in self.curves}
 
     def curves_of(self, landmark: str) -> list:
@@ -97,6 +96,8 @@ def _knots(n_control: int, closed: bool) -> np.ndarray:
 
 def spline_basis(u: np.ndarray, n_control: int, closed: bool) -> sp.csr_matrix:
     """(len(u), n_control) cubic B-spline design matrix (clamped, or periodic when closed)."""
+    from scipy.interpolate import BSpline  # not needed at import, nor for a cached deformer
+
     t = _knots(n_control, closed)
     if closed:
         m = BSpline.design_matrix(np.mod(u, 1.0), t, DEGREE, extrapolate="periodic")
@@ -157,6 +158,8 @@ class _MeshPaths:
                                                             np.r_[e[:, 1], e[:, 0]])), (n, n))
 
     def path(self, a: int, b: int, vertices: np.ndarray) -> list[int]:
+        from scipy.sparse.csgraph import dijkstra  # only while building a harness
+
         # a search radius of a few straight-line distances keeps Dijkstra local
         limit = 3.0 * np.linalg.norm(vertices[a] - vertices[b]) + 80.0
         _, pred = dijkstra(self.graph, indices=a, return_predecessors=True, limit=limit)
@@ -164,7 +167,7 @@ class _MeshPaths:
         while out[-1] != a:
             out.append(int(pred[out[-1]]))
             if out[-1] < 0:
-                raise ValueError(f"no path along the mesh from vertex {a} to {b}")
+                raise HarnessTableError(f"no path along the mesh from vertex {a} to {b}")
         return out[::-1]
 
 
@@ -339,10 +342,5 @@ def harness_table_path() -> Path:
     for candidate in (assets / "harness.csv", assets.parent / "harness.csv"):
         if candidate.is_file():
             return candidate
-    raise FileNotFoundError(f"harness.csv not found near {assets}")
+    raise PrototypeAssetError(f"harness.csv not found near {assets}")
 
-
-@lru_cache(maxsize=4)
-def shipped_harness(proto) -> Harness:
-    """The shipped harness built on ``proto`` (cached per prototype)."""
-    return build_harness(proto)

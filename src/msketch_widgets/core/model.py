@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .cache import load_deformer
 from .deform import Deformer
 from .errors import EditError, MeasurementError, SessionError
 from .fileio import atomic_write
 from .geometry import face_normals
-from .harness import shipped_harness
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
@@ -50,8 +50,9 @@ class State:
 
 @lru_cache(maxsize=4)
 def deformer_for(proto: Prototype) -> Deformer:
-    """The precomputed deformation operators of a prototype (built once per prototype)."""
-    return Deformer(proto, shipped_harness(proto))
+    """The precomputed deformation operators of a prototype (once per prototype per process;
+    from the disk cache, core/cache.py, when it holds them)."""
+    return load_deformer(proto)
 
 
 class Model:

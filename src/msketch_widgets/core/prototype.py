@@ -53,6 +53,8 @@ class Prototype:
         ``joints.index``.
     landmarks : DataFrame indexed by landmark name: vertex (body index), side (midline,
         left, right), description (Farkas definition) and rule (how the build placed it).
+    checksum : sha256 (hex) of the manifest checksums the assets were verified against, so
+        it names exactly this data; None for a prototype not loaded from checked assets.
     """
 
     name: str
@@ -68,6 +70,7 @@ class Prototype:
     joints: pd.DataFrame
     skin_weights: sp.csr_matrix
     landmarks: pd.DataFrame
+    checksum: str | None = None
 
     @property
     def n_vertices(self) -> int:
@@ -202,8 +205,13 @@ def _load_cached(name: str, folder_str: str) -> Prototype:
         shape=(n, len(joint_names)))
     for a in (vertices, faces, topo["uv"], topo["mirror"]):
         a.setflags(write=False)
+    landmarks = _load_landmarks(folder, name, n, manifest)
+    verified = {"topology": manifest["arrays"][TOPOLOGY_FILE],
+                "shape": manifest["arrays"][shape_path.name],
+                "landmarks": manifest["files"][LANDMARK_FILE]}
     return Prototype(
         name=name, vertices=vertices, faces=faces, quads=topo["quads"], groups=groups,
         face_groups=face_groups, uv=topo["uv"], uv_faces=topo["uv_faces"],
         mirror=topo["mirror"], source_index=topo["source_index"], joints=joints,
-        skin_weights=weights, landmarks=_load_landmarks(folder, name, n, manifest))
+        skin_weights=weights, landmarks=landmarks,
+        checksum=sha256_bytes(json.dumps(verified, sort_keys=True).encode()))
