@@ -66,8 +66,8 @@ def main() -> None:
                 results[name].append((wall, cpu))
                 if code is MODEL:
                     inner[name.split()[1]].append(float(out.split()[-1]))
-        files = sorted(Path(warm).rglob("*"))
-        size = sum(f.stat().st_size for f in files if f.is_file())
+        files = [f for f in Path(warm).rglob("*") if f.is_file()]
+        size = sum(f.stat().st_size for f in files)
 
     base_wall = statistics.median(w for w, _ in results["baseline"])
     base_cpu = statistics.median(c for _, c in results["baseline"])
@@ -81,7 +81,7 @@ def main() -> None:
     for name, times in inner.items():
         print(f"first Model() inside the process, {name} cache: "
               f"{statistics.median(times) * 1e3:.0f} ms")
-    print(f"cache on disk: {size / 1e6:.2f} MB in {sum(f.is_file() for f in files)} file(s)")
+    print(f"cache on disk: {size / 1e6:.2f} MB in {len(files)} file(s)")
     print("goal: Model warm ≤ 1.3× baseline")
 
 

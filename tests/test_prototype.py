@@ -165,6 +165,25 @@ def test_missing_file_and_manifest_are_refused(tmp_path):
         msk.load_prototype("female", folder=folder)
 
 
+def test_checksum_names_the_verified_assets(tmp_path):
+    female, male = msk.load_prototype("female"), msk.load_prototype("male")
+    assert len(female.checksum) == 64 and female.checksum != male.checksum
+    folder = _copy_assets(tmp_path)
+    assert msk.load_prototype("female", folder=folder).checksum == female.checksum
+    # re-built assets (new vertices, manifest updated to match) load under a new checksum
+    folder = shutil.copytree(folder, tmp_path / "rebuilt")
+    with np.load(folder / "female.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["vertices"][100, 1] += 5.0
+    np.savez_compressed(folder / "female.npz", **arrays)
+    manifest = json.loads((folder / MANIFEST_FILE).read_text())
+    manifest["arrays"]["female.npz"] = array_checksums(arrays)
+    (folder / MANIFEST_FILE).write_text(json.dumps(manifest))
+    rebuilt = msk.load_prototype("female", folder=folder)
+    assert rebuilt.checksum not in (female.checksum, None)
+    assert msk.load_prototype("male", folder=folder).checksum == male.checksum
+
+
 def test_manifest_records_provenance():
     manifest = json.loads((prototype_dir() / MANIFEST_FILE).read_text())
     assert manifest["source"]["package"] == "anny==0.6.2"

@@ -1,8 +1,8 @@
 """msketch_widgets: sketch-based parametric modeling of human characters in Jupyter.
 
 The core (prototype, measurement, deformation, fitting) needs only numpy, scipy, pandas and
-trimesh. Widget names are loaded on first use, so ``import msketch_widgets`` stays light and
-works without a browser or Jupyter.
+trimesh. The sketch tool (scipy.signal, scipy.ndimage) and the widget names are loaded on
+first use, so ``import msketch_widgets`` stays light and works without a browser or Jupyter.
 """
 from __future__ import annotations
 
@@ -20,13 +20,13 @@ from .core.report import (LandmarkMesh, Reporter, landmark_limits, parameter_lim
 
 from .core.model import Model, State
 from .core.harness import Harness
-from .core.sketch import SketchTool
 from .core.export import export_glb, export_obj, export_report_csv, save_session
 
 __version__ = "0.1.0"
 
 # Public name -> module that defines it, imported on first attribute access.
 _LAZY = {
+    "SketchTool": "msketch_widgets.core.sketch",
     "prototype_view": "msketch_widgets.widgets.view3d",
     "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
 }
@@ -39,7 +39,7 @@ __all__ = ["MSketchError", "EditError", "ExportError", "HarnessTableError",
            "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
            "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
-           "violations", "Model", "State", "Harness", "SketchTool", "__version__", *_LAZY]
+           "violations", "Model", "State", "Harness", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):
