@@ -34,6 +34,11 @@ FORMAT = 1
 _CORE = Path(__file__).resolve().parent
 
 
+def _digest(obj) -> str:
+    """sha256 (hex) of a JSON-able object, keys sorted."""
+    return sha256_bytes(json.dumps(obj, sort_keys=True).encode())
+
+
 def cache_dir() -> Path:
     """The folder cache files go to (``$MSK_CACHE_DIR``, else the user cache folder)."""
     if os.environ.get("MSK_CACHE_DIR"):
@@ -66,11 +71,10 @@ def load_deformer(proto: Prototype, table: str | Path | None = None) -> Deformer
     if proto.checksum is None:
         return Deformer(proto, build_harness(proto, table))
     key = cache_key(proto, table)
-    digest = sha256_bytes(json.dumps(key, sort_keys=True).encode())
-    path = cache_dir() / f"deformer-{proto.name}-{digest[:20]}.npz"
+    path = cache_dir() / f"deformer-{proto.name}-{_digest(key)[:20]}.npz"
     try:
         return _read(path, key, proto)
-    except Exception:  # missing, unreadable, damaged, foreign: rebuild  # noqa: BLE001
+    except Exception:  # noqa: BLE001  (missing, unreadable, damaged, foreign: rebuild)
         pass
     deformer = Deformer(proto, build_harness(proto, table))
     try:
@@ -79,10 +83,6 @@ def load_deformer(proto: Prototype, table: str | Path | None = None) -> Deformer
     except (OSError, ExportError):  # read-only or missing folder: keep it in memory
         pass
     return deformer
-
-
-def _digest(obj) -> str:
-    return sha256_bytes(json.dumps(obj, sort_keys=True).encode())
 
 
 def _pack(d: Deformer, key: dict) -> dict:

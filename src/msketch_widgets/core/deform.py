@@ -5,9 +5,10 @@
     V   = V0 + W·(CP' − C0)          wire deformers (Singh & Fiume 1998), one sparse matrix
 
 Everything linear is precomputed once per prototype: A (n_cp × n_landmarks, dense, small) and
-W (N × n_cp, sparse); ``core/cache.py`` keeps them (with the harness) on disk between processes. Eyeballs move rigidly with their inner canthus (``en``) and scale about
-their centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes ride on
-the upper-lid curve.
+W (N × n_cp, sparse); ``core/cache.py`` keeps them, with the harness, on disk between
+processes. Eyeballs move rigidly with their inner canthus (``en``) and scale about their
+centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes ride on the
+upper-lid curve.
 """
 from __future__ import annotations
 

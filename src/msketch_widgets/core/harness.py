@@ -343,4 +343,3 @@ def harness_table_path() -> Path:
         if candidate.is_file():
             return candidate
     raise PrototypeAssetError(f"harness.csv not found near {assets}")
-
