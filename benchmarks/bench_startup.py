@@ -13,6 +13,10 @@ the child) are printed, with the ratio to the baseline measured in the same run:
 
 and the first ``Model()`` alone, timed inside the process (warm and cold), and the size of the
 cache files. Goal (issue 10): Model warm ≤ 1.3× the baseline.
+
+Byte code is compiled once into a temporary ``PYTHONPYCACHEPREFIX`` and reused, as for an
+installed package (``PYTHONDONTWRITEBYTECODE``, set on some machines, would otherwise make
+every run recompile this package's source but not numpy's); ``--no-pyc`` measures that too.
 """
 from __future__ import annotations
 
@@ -33,9 +37,15 @@ MODEL = ("import time; import msketch_widgets as msk; t = time.perf_counter(); m
          "print(time.perf_counter() - t)")
 
 
-def run(code: str, cache_dir: str) -> tuple[float, float, str]:
-    """(wall s, child CPU s, stdout) of one fresh ``python -c code``."""
+def run(code: str, cache_dir: str, pycache: str | None) -> tuple[float, float, str]:
+    """(wall s, child CPU s, stdout) of one fresh ``python -c code``; byte code is read from
+    and written to ``pycache`` (None: not written)."""
     env = dict(os.environ, PYTHONPATH=str(SRC), MSK_CACHE_DIR=cache_dir)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    if pycache is None:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+    else:
+        env["PYTHONPYCACHEPREFIX"] = pycache
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
@@ -49,12 +59,14 @@ def run(code: str, cache_dir: str) -> tuple[float, float, str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--no-pyc", action="store_true", help="recompile source every run")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
         warm = os.path.join(tmp, "warm")
         os.mkdir(warm)
-        run(MODEL, warm)  # fills the warm cache (and the OS file cache)
+        pycache = None if args.no_pyc else os.path.join(tmp, "pycache")
+        run(MODEL, warm, pycache)  # fills the warm cache, the byte code and the OS file cache
         results = {k: [] for k in ("baseline", "import", "Model warm", "Model cold")}
         inner = {"warm": [], "cold": []}
         for i in range(args.repeat):
@@ -62,7 +74,7 @@ def main() -> None:
             os.mkdir(cold)
             for name, code, cache in (("baseline", BASELINE, warm), ("import", IMPORT, warm),
                                       ("Model warm", MODEL, warm), ("Model cold", MODEL, cold)):
-                wall, cpu, out = run(code, cache)
+                wall, cpu, out = run(code, cache, pycache)
                 results[name].append((wall, cpu))
                 if code is MODEL:
                     inner[name.split()[1]].append(float(out.split()[-1]))
@@ -71,7 +83,8 @@ def main() -> None:
 
     base_wall = statistics.median(w for w, _ in results["baseline"])
     base_cpu = statistics.median(c for _, c in results["baseline"])
-    print(f"fresh processes, median of {args.repeat} (python {sys.version.split()[0]})")
+    print(f"fresh processes, median of {args.repeat} (python {sys.version.split()[0]}, "
+          f"{'no byte code' if args.no_pyc else 'byte code compiled once'})")
     print(f"{'case':<12} {'wall ms':>8} {'× base':>7} {'CPU ms':>8} {'× base':>7}")
     for name, rows in results.items():
         wall = statistics.median(w for w, _ in rows)
