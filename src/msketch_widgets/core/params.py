@@ -18,27 +18,24 @@ from typing import Iterable, Mapping
 
 import pandas as pd
 
-from .errors import ParameterFileError
-from .measure import parse_axis
-from .paths import params_dir
+from . import measures
+from .errors import MeasurementError, ParameterFileError
+from .measures.vectors import parse_axis
+from .paths import params_dir, prototype_dir
+from .symmetry import SIDES, side_of
 
-# Landmark names the prototypes carry (the character's own left/right: ``_l`` / ``_r``).
-MIDLINE_HEAD = ("v", "tr", "g", "n", "se", "prn", "c'", "sn", "ls", "sts", "sto", "sti", "li",
-                "sl", "pg", "gn", "me", "op")
-BILATERAL_FACE = ("en", "ex", "ps", "pi", "or", "os", "zy", "go", "t", "sa", "sba", "pra", "pa",
-                  "eu", "ch", "ft", "al", "ac", "sbal", "cph", "crease", "cheek")
-MIDLINE_BODY = ("cervicale", "suprasternale", "omphalion", "crotch")
-BILATERAL_BODY = ("acromion", "radiale", "stylion", "dactylion", "iliocristale", "trochanterion",
-                  "tibiale", "sphyrion", "thelion", "floor")
-LANDMARK_NAMES = tuple(
-    list(MIDLINE_HEAD) + [f"{b}_{s}" for b in BILATERAL_FACE for s in "lr"]
-    + list(MIDLINE_BODY) + [f"{b}_{s}" for b in BILATERAL_BODY for s in "lr"])
 
-MEASUREMENT_TYPES = ("shortest", "axial", "incline", "tangential", "angle", "ratio")
-LENGTH_TYPES = ("shortest", "axial", "tangential")
-ANGLE_TYPES = ("incline", "angle")
-UNIT_OF_TYPE = {"shortest": "mm", "axial": "mm", "tangential": "mm", "incline": "deg",
-                "angle": "deg", "ratio": "ratio"}
+def _shipped_landmark_names() -> tuple[str, ...]:
+    """The landmark names of the shipped prototypes: column ``name`` of ``landmarks.csv``."""
+    path = prototype_dir() / "landmarks.csv"
+    with open(path, encoding="utf-8", newline="") as f:
+        rows = csv.DictReader(line for line in f if not line.startswith("#"))
+        return tuple(r["name"] for r in rows)
+
+
+#: Landmark names the prototypes carry (the character's own left/right: ``_l`` / ``_r``).
+LANDMARK_NAMES = _shipped_landmark_names()
+
 METHODS = ("exact", "ratio")
 SYMMETRIES = ("none", "left-to-right", "right-to-left")
 
@@ -83,9 +80,10 @@ class ParameterSet:
         """Landmark names the set refers to, in first-use order."""
         m = self.measurements
         out: dict[str, None] = {}
+        on_landmarks = ~m["type"].map(lambda t: measures.get(t).of_measurements)
         for col in ("landmark1", "landmark2", "landmark3", "landmark4"):
-            for t, v in zip(m["type"], m[col]):
-                if t != "ratio" and isinstance(v, str) and v:
+            for named, v in zip(on_landmarks, m[col]):
+                if named and isinstance(v, str) and v:
                     out[v] = None
         return tuple(out)
 
@@ -246,8 +244,9 @@ class _Parser:
         self._check_refs(records, method, base, meta_line)
         df = pd.DataFrame.from_records(records).set_index("name")
         df.index.name = "name"
+        types = df["type"].map(measures.get)
         if method == "ratio":
-            normalised = df["type"].isin(LENGTH_TYPES) & (df.index != base)
+            normalised = types.map(lambda t: t.length) & (df.index != base)
             bad = normalised & ~df["unit"].isin(["ratio", ""])
             if bad.any():
                 r = df[bad].iloc[0]
@@ -255,7 +254,8 @@ class _Parser:
                                f"with method: ratio, length rows are in units of the base "
                                f"'{base}': unit must be 'ratio' or empty, not {r['unit']!r}")
             df.loc[normalised, "unit"] = "ratio"
-        df.loc[df["unit"] == "", "unit"] = df.loc[df["unit"] == "", "type"].map(UNIT_OF_TYPE)
+        empty = df["unit"] == ""
+        df.loc[empty, "unit"] = types[empty].map(lambda t: t.unit)
         name = meta["name"].strip()
         return ParameterSet(name=name, path=self.path, meta=MappingProxyType(dict(meta)),
                             method=method, base=base, symmetry=symmetry, measurements=df)
@@ -291,38 +291,39 @@ class _Parser:
         if not _NAME_RE.match(name) or (SIDE not in name and ("{" in name or "}" in name)):
             raise self.err(no, "name", f"{name!r}: use letters, digits, _ . - ' and {SIDE}")
         typ = cell("type").lower()
-        if typ not in MEASUREMENT_TYPES:
-            raise self.err(no, "type", f"{typ!r} is not a measurement type (one of "
-                           + ", ".join(MEASUREMENT_TYPES) + ")")
+        try:
+            t = measures.get(typ)
+        except MeasurementError as e:
+            raise self.err(no, "type", str(e)) from None
+
+        def err(column, problem):
+            return self.err(no, column, problem)
+
         l1, l2, l3, l4 = (cell(c) for c in ("landmark1", "landmark2", "landmark3", "landmark4"))
         for c, v in (("landmark1", l1), ("landmark2", l2)):
             if not v:
-                raise self.err(no, c, "empty" + (" (ratio rows name a measurement here)"
-                                                  if typ == "ratio" else ""))
-        if typ == "angle":
-            if not l3:
-                raise self.err(no, "landmark3", "an angle needs landmark3 (at-vertex: "
-                               "landmark2 is the vertex; with landmark4: ray 1→2 against 3→4)")
-        elif l3 or l4:
-            raise self.err(no, "landmark3" if l3 else "landmark4",
-                           f"only angle rows use landmark3/landmark4, not {typ}")
+                raise err(c, "empty" + (" (ratio rows name a measurement here)"
+                                        if t.of_measurements else ""))
+        for c, v in (("landmark3", l3), ("landmark4", l4)):
+            if v and c not in t.landmark_columns:
+                users = [n for n, u in measures.TYPES.items() if c in u.landmark_columns]
+                raise err(c, f"only {', '.join(users)} rows use landmark3/landmark4, not {typ}")
+        t.check_row(cell, err)
         axis = cell("axis").lower()
-        if typ in ("axial", "incline") and not axis:
-            raise self.err(no, "axis", f"{typ} needs an axis (x, y or z)")
-        if typ in ("shortest", "tangential", "ratio") and axis:
-            raise self.err(no, "axis", f"{typ} takes no axis (got {axis!r})")
+        if t.axis == "required" and not axis:
+            raise err("axis", f"{typ} needs an axis (x, y or z)")
+        if t.axis == "none" and axis:
+            raise err("axis", f"{typ} takes no axis (got {axis!r})")
         if axis:
             try:
                 parse_axis(axis)
-            except ValueError:
-                raise self.err(no, "axis", f"{axis!r}: must be x, y or z (or -x, -y, -z)") \
-                    from None
-            if typ == "angle" and axis.startswith(("-", "+")):
-                axis = axis[1:]
+            except MeasurementError:
+                raise err("axis", f"{axis!r}: must be x, y or z (or -x, -y, -z)") from None
+            if t.axis == "plane" and axis.startswith(("-", "+")):
+                axis = axis[1:]          # a plane's normal: its sign does not matter
         unit = cell("unit").lower()
-        expected = UNIT_OF_TYPE[typ]
-        if unit and unit != expected and not (unit == "ratio" and typ in LENGTH_TYPES):
-            raise self.err(no, "unit", f"{typ} is measured in {expected}, not {unit!r}")
+        if unit and unit != t.unit and not (unit == "ratio" and t.length):
+            raise err("unit", f"{typ} is measured in {t.unit}, not {unit!r}")
         mean, sd = self._num(no, "mean", cell("mean")), self._num(no, "sd", cell("sd"))
         mean2, sd2 = self._num(no, "mean2", cell("mean2")), self._num(no, "sd2", cell("sd2"))
         helper = mean is None and sd is None
@@ -339,12 +340,8 @@ class _Parser:
         if helper and mean2 is not None:
             raise self.err(no, "mean2", "given while mean and sd are empty")
         for c, v in (("mean", mean), ("mean2", mean2)):
-            if v is None:
-                continue
-            if typ in ANGLE_TYPES and not 0 <= v <= 180:
-                raise self.err(no, c, f"an angle's mean must be within 0–180 degrees, got {v:g}")
-            if typ in ("shortest", "tangential") and v < 0:
-                raise self.err(no, c, f"a {typ} distance cannot be negative, got {v:g}")
+            if v is not None:
+                t.check_mean(v, c, err)
         bilateral = any(SIDE in v for v in (name, l1, l2, l3, l4))
         if mean2 is not None and not bilateral:
             raise self.err(no, "mean2", "mean2/sd2 are the right side of a bilateral row "
@@ -368,17 +365,16 @@ class _Parser:
             rec["sd"] = math.nan if s is None else s
             # The right copy of a bilateral row is measured mirrored (x -> -x), so the row's
             # numbers, written as on the character's left side, apply to both sides.
-            rec["axis_sign"] = mirror if (axis.lstrip("+-") == "x" and typ in ("axial", "incline")) \
-                else 1.0
-            if typ != "ratio":
+            rec["axis_sign"] = mirror if (t.mirror_x and axis.lstrip("+-") == "x") else 1.0
+            if not t.of_measurements:
                 for key in ("landmark1", "landmark2", "landmark3", "landmark4"):
                     v = rec[key]
                     if v and v not in self.known:
                         hint = ""
-                        if v.endswith(("_l", "_r")) or v + "_l" in self.known:
+                        if side_of(v) or any(f"{v}_{s}" in self.known for s in SIDES):
                             hint = f" (bilateral landmarks take _l/_r or {SIDE})"
                         raise self.err(no, key, f"unknown landmark {v!r}{hint}")
-                if rec["landmark1"] == rec["landmark2"] and typ != "angle":
+                if rec["landmark1"] == rec["landmark2"] and len(t.landmark_columns) == 2:
                     raise self.err(no, "landmark2", "same landmark as landmark1")
             out.append(rec)
         return out
@@ -406,15 +402,18 @@ class _Parser:
     def _check_refs(self, records, method, base, meta_line):
         by_name = {r["name"]: r for r in records}
         used: set[str] = set()
+        def of_measurements(r):
+            return measures.get(r["type"]).of_measurements
+
         for r in records:
-            if r["type"] != "ratio":
+            if not of_measurements(r):
                 continue
             for key in ("landmark1", "landmark2"):
                 ref = r[key]
                 t = by_name.get(ref)
                 if t is None:
                     raise self.err(r["line"], key, f"ratio refers to unknown measurement {ref!r}")
-                if t["type"] == "ratio":
+                if of_measurements(t):
                     raise self.err(r["line"], key,
                                    f"ratio refers to {ref!r}, itself a ratio (refer to "
                                    "the measurements it divides instead)")
@@ -426,10 +425,11 @@ class _Parser:
             if t is None:
                 raise self.err(meta_line["base"], None,
                                f"base {base!r} is not a measurement of this file")
-            if t["type"] not in LENGTH_TYPES:
+            if not measures.get(t["type"]).length:
+                lengths = [n for n, u in measures.TYPES.items() if u.length]
                 raise self.err(meta_line["base"], None,
-                               f"base {base!r} must be a length (shortest, axial or "
-                               f"tangential), not {t['type']}")
+                               f"base {base!r} must be a length ({', '.join(lengths[:-1])} "
+                               f"or {lengths[-1]}), not {t['type']}")
             used.add(base)
         for r in records:
             if r["helper"] and r["name"] not in used:

@@ -6,13 +6,15 @@
 * ``harness_segments``: line segments of the harness polylines;
 * ``limit_shapes``: the exact limit region of one report row for one landmark, as a list of
   drawable primitives (``("sphere", centre, radius)``, ``("panel", centre, normal, size)``,
-  ``("ray", apex, end)``).
+  ``("ray", apex, end)``), as its measurement type defines them (``core/measures``).
 
 No widget library is imported here.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from ..core.measures import glyphs
 
 OK_RGB = (0.13, 0.72, 0.25)
 BAD_RGB = (0.90, 0.12, 0.12)
@@ -125,54 +127,7 @@ def harness_segments(polylines: dict) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros((0, 3))
 
 
-def _unit(v):
-    v = np.asarray(v, float)
-    n = np.linalg.norm(v)
-    return v / n if n > 1e-12 else v
-
-
-def _rotate(v, axis, angle_deg):
-    """Rodrigues rotation of ``v`` about unit ``axis``."""
-    k = _unit(axis)
-    a = np.radians(angle_deg)
-    return v * np.cos(a) + np.cross(k, v) * np.sin(a) + k * (k @ v) * (1 - np.cos(a))
-
-
 def limit_shapes(region: dict, landmark_xyz, panel_size: float = 60.0) -> list[tuple]:
-    """Drawable primitives of one exact limit region (see core.report) for one landmark."""
-    kind = region.get("kind", "none")
-    p = np.asarray(landmark_xyz, float)
-    out: list[tuple] = []
-    if kind in ("shell", "geodesic_shell"):
-        c = np.asarray(region["centre"], float)
-        for r in (region["r_min"], region["r_max"]):
-            if np.isfinite(r) and r > 0:
-                out.append(("sphere", c, float(r)))
-    elif kind == "slab":
-        i = "xyz".index(region["axis"])
-        n = np.zeros(3)
-        n[i] = 1.0
-        for value in (region["lower"], region["upper"]):
-            if np.isfinite(value):
-                c = p.copy()
-                c[i] = value
-                out.append(("panel", c, n, panel_size))
-    elif kind in ("cone", "wedge"):
-        apex = np.asarray(region["apex"], float)
-        axis = _unit(region["axis"])
-        to_lm = p - apex
-        length = max(np.linalg.norm(to_lm) * 1.4, 10.0)
-        if kind == "wedge":
-            normal = _unit(region["normal"])
-        else:  # the plane holding the axis and the landmark
-            normal = np.cross(axis, to_lm)
-            if np.linalg.norm(normal) < 1e-9:
-                normal = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0, 0])
-            normal = _unit(normal)
-        # turn towards the landmark's side of the axis
-        side = 1.0 if np.dot(np.cross(axis, to_lm), normal) >= 0 else -1.0
-        for angle in (region["angle_min"], region["angle_max"]):
-            if np.isfinite(angle):
-                d = _rotate(axis, normal, side * float(angle))
-                out.append(("ray", apex, apex + d * length))
-    return out
+    """Drawable primitives of one exact limit region (see core.limits) for one landmark:
+    the geometry its measurement type defines (``core.measures.glyphs``)."""
+    return glyphs(region, landmark_xyz, panel_size)

@@ -1,0 +1,321 @@
+"""``Reporter``: parameter sets compiled once, then evaluated on landmark positions.
+
+Compiling groups every measurement by its type (``core/measures``) into that type's index
+arrays; each ``report`` call is then one vectorised evaluation per type, the quotients
+(ratio rows and ``method: ratio`` normalisation), and one DataFrame construction.
+
+Report columns (one row per parameter, bilateral rows expanded into ``_l``/``_r`` rows):
+
+``parameter, set, side, type, landmark1, landmark2, landmark3, landmark4, axis, unit,
+value, mean, sd, min, max, difference, violation, z, percentile, ok``
+
+* ``min = mean - k·sd`` and ``max = mean + k·sd`` (k = 1 by default, as in the thesis),
+  clamped by the row's type: lengths (shortest, tangential, ratios) at 0, angles to
+  0–180°; signed axial distances are not clamped.
+* ``difference = value - mean``; ``z = difference / sd``; ``percentile = 100·Φ(z)``.
+* ``violation`` is **signed**: 0 inside ``[min, max]``, ``value - max`` (> 0) above,
+  ``value - min`` (< 0) below; ``|violation|`` is the distance outside the limits.
+* ``ok`` is ``violation == 0`` (False when the value cannot be computed, e.g. NaN).
+
+The limits of each landmark are in ``core/limits.py`` (``Reporter.limits``).
+"""
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import limits as _limits
+from . import measures
+from .errors import MeasurementError
+from .landmark_mesh import LandmarkMesh, as_landmark_mesh
+from .measures.ratio import ratio, ratio_bounds, ratio_grad
+from .params import load_parameter_sets
+
+REPORT_COLUMNS = ("parameter", "set", "side", "type", "landmark1", "landmark2", "landmark3",
+                  "landmark4", "axis", "unit", "value", "mean", "sd", "min", "max",
+                  "difference", "violation", "z", "percentile", "ok")
+LANDMARK_COLUMNS = ("landmark1", "landmark2", "landmark3", "landmark4")
+
+
+class Reporter:
+    """Parameter sets compiled against a landmark-name list, for fast repeated reports.
+
+    Parameters
+    ----------
+    sets : ParameterSet, shipped name, path, or a list of these (set names must differ).
+    landmark_names : names of the rows of the ``(n_landmarks, 3)`` position arrays passed
+        later (mm).
+    missing : ``"raise"`` (default): a set naming a landmark not in ``landmark_names`` is a
+        ``MeasurementError``; ``"drop"``: such parameters (and ratios using them) are left
+        out (listed in ``dropped``).
+
+    Compiled (read-only) attributes: ``rows`` (every measurement, helpers too, as dicts in
+    set/file order; a measurement's id is its position here), ``reported`` (ids of the
+    report rows, in report order) and ``quotients`` (id -> (numerator id, denominator id)
+    for ratio rows and normalised lengths).
+    """
+
+    def __init__(self, sets, landmark_names: Sequence[str], *, missing: str = "raise"):
+        if missing not in ("raise", "drop"):
+            raise MeasurementError("missing must be 'raise' or 'drop'")
+        self.sets = tuple(load_parameter_sets(sets))
+        if not self.sets:
+            raise MeasurementError("no parameter set given")
+        names = [s.name for s in self.sets]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise MeasurementError(f"parameter sets with the same name: {sorted(dup)}")
+        self.landmark_names = tuple(map(str, landmark_names))
+        self.index = {n: i for i, n in enumerate(self.landmark_names)}
+        if len(self.index) != len(self.landmark_names):
+            raise MeasurementError("landmark names must be unique")
+        self._mesh_cache: dict = {}
+        self._limits_k: tuple | None = None
+        self._compile(missing)
+
+    # -- compile -----------------------------------------------------------------
+    def _compile(self, missing: str) -> None:
+        rows = []   # every measurement (helpers too), in set/file order
+        for s in self.sets:
+            for name, r in s.measurements.iterrows():
+                rows.append(dict(r, name=name, set=s.name, method=s.method, base=s.base))
+        types = [measures.get(r["type"]) for r in rows]
+        key = {(r["set"], r["name"]): g for g, r in enumerate(rows)}
+        drop = self._dropped(rows, types, key, missing)
+        self.rows = tuple(rows)
+        self._types = tuple(types)
+        # one compiled group per landmark type: (type, measurement ids, compiled rows)
+        self._groups = []
+        for t in measures.TYPES.values():
+            if t.of_measurements:
+                continue
+            ids = [g for g, u in enumerate(types) if u is t and g not in drop]
+            if ids:
+                self._groups.append((t, np.array(ids, dtype=np.intp),
+                                     t.compile([rows[g] for g in ids], self.index)))
+        self.needs_mesh = any(t.needs_mesh for t, _, _ in self._groups)
+        # quotients: values[pos] = meas[num] / meas[den] (ratio rows, normalised lengths)
+        self.quotients = {}
+        for g, (r, t) in enumerate(zip(rows, types)):
+            if g in drop:
+                continue
+            if t.of_measurements:
+                self.quotients[g] = (key[(r["set"], r["landmark1"])],
+                                     key[(r["set"], r["landmark2"])])
+            elif r["method"] == "ratio" and t.length and r["name"] != r["base"]:
+                self.quotients[g] = (g, key[(r["set"], r["base"])])
+        q = np.array([(p, n, d) for p, (n, d) in self.quotients.items()],
+                     dtype=np.intp).reshape(-1, 3)
+        self._quotient = q[:, 0], q[:, 1], q[:, 2]
+        # report rows
+        rep = [g for g, r in enumerate(rows) if g not in drop and not r["helper"]]
+        self.reported = np.array(rep, dtype=np.intp)
+        self._mean = np.array([rows[i]["mean"] for i in rep], dtype=float)
+        self._sd = np.array([rows[i]["sd"] for i in rep], dtype=float)
+        by_type: dict = {}
+        for r_i, g in enumerate(rep):
+            by_type.setdefault(types[g], []).append(r_i)
+        self._clamps = [(t, np.array(r, dtype=np.intp)) for t, r in by_type.items()]
+        static = {
+            "parameter": [rows[i]["name"] for i in rep],
+            "set": [rows[i]["set"] for i in rep],
+            "side": [rows[i]["side"] for i in rep],
+            "type": [rows[i]["type"] for i in rep],
+            "landmark1": [rows[i]["landmark1"] for i in rep],
+            "landmark2": [rows[i]["landmark2"] for i in rep],
+            "landmark3": [rows[i]["landmark3"] or None for i in rep],
+            "landmark4": [rows[i]["landmark4"] or None for i in rep],
+            "axis": [_axis_label(rows[i]) for i in rep],
+            "unit": [rows[i]["unit"] for i in rep],
+        }
+        # pandas converts object columns on construction; do it once and reuse the arrays
+        frame = pd.DataFrame({c: np.array(v, dtype=object) for c, v in static.items()})
+        self._static = {c: frame[c].array for c in frame.columns}
+        self.dropped = tuple(f"{rows[i]['set']}/{rows[i]['name']}" for i in sorted(drop))
+
+    def _dropped(self, rows, types, key, missing) -> set[int]:
+        """Ids of measurements naming absent landmarks, and of quotients using them."""
+        drop: set[int] = set()
+        absent: list[str] = []
+        for g, (r, t) in enumerate(zip(rows, types)):
+            if t.of_measurements:
+                continue
+            for c in LANDMARK_COLUMNS:
+                v = r[c]
+                if isinstance(v, str) and v and v not in self.index:
+                    drop.add(g)
+                    absent.append(f"{r['set']}/{r['name']}: {v}")
+        if absent and missing == "raise":
+            raise MeasurementError("landmarks missing from the positions: "
+                                   + "; ".join(absent[:12]) + (" …" if len(absent) > 12 else ""))
+        for g, (r, t) in enumerate(zip(rows, types)):
+            if t.of_measurements and (key[(r["set"], r["landmark1"])] in drop
+                                      or key[(r["set"], r["landmark2"])] in drop):
+                drop.add(g)
+        for g, (r, t) in enumerate(zip(rows, types)):
+            if r["method"] == "ratio" and g not in drop and t.length and r["name"] != r["base"] \
+                    and key[(r["set"], r["base"])] in drop:
+                drop.add(g)
+        return drop
+
+    # -- evaluation ----------------------------------------------------------------
+    @property
+    def n_parameters(self) -> int:
+        return len(self.reported)
+
+    @property
+    def has_tangential(self) -> bool:
+        """True when a compiled measurement needs the body mesh (``mesh=``)."""
+        return self.needs_mesh
+
+    def positions(self, P) -> np.ndarray:
+        """``P`` as a float ``(n_landmarks, 3)`` array; ``MeasurementError`` otherwise."""
+        P = np.asarray(P, dtype=float)
+        if P.shape != (len(self.landmark_names), 3):
+            raise MeasurementError(f"positions must be ({len(self.landmark_names)}, 3), "
+                                   f"got {P.shape}")
+        return P
+
+    def landmark_mesh(self, mesh) -> LandmarkMesh | None:
+        """``mesh`` as a LandmarkMesh (cached per reporter), None when no type needs one."""
+        if not self.needs_mesh:
+            return None
+        return as_landmark_mesh(mesh, self._mesh_cache, self.landmark_names)
+
+    def measurements(self, positions, mesh=None) -> np.ndarray:
+        """(n_measurements,) values of every compiled measurement (helpers too), before
+        quotients; NaN for quotient-only and dropped rows."""
+        P = self.positions(positions)
+        out = np.full(len(self.rows), np.nan)
+        lm = self.landmark_mesh(mesh)
+        for t, ids, compiled in self._groups:
+            out[ids] = t.values(compiled, P, lm)
+        return out
+
+    def finals(self, meas: np.ndarray) -> np.ndarray:
+        """``measurements`` with the quotients applied (ratio rows, normalised lengths)."""
+        pos, num, den = self._quotient
+        if len(pos):
+            meas = meas.copy()
+            meas[pos] = ratio(meas[num], meas[den])
+        return meas
+
+    def values(self, positions, mesh=None) -> np.ndarray:
+        """Reported values (one per report row), ratios applied."""
+        return self.finals(self.measurements(positions, mesh))[self.reported]
+
+    def limits_of(self, k: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) arrays of the report rows for tolerance ``k`` standard deviations,
+        clamped by each row's type (computed once per k)."""
+        try:
+            k = float(k)
+        except (TypeError, ValueError):
+            raise MeasurementError(f"k must be a finite number >= 0, got {k!r}") from None
+        if not np.isfinite(k) or k < 0:
+            raise MeasurementError(f"k must be a finite number >= 0, got {k!r}")
+        hit = self._limits_k
+        if hit is not None and hit[0] == k:
+            return hit[1], hit[2]
+        lo = self._mean - k * self._sd
+        hi = self._mean + k * self._sd
+        for t, r in self._clamps:
+            lo[r], hi[r] = t.clamp(lo[r], hi[r])
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        self._limits_k = (k, lo, hi)
+        return lo, hi
+
+    def report_arrays(self, positions, k: float = 1.0, mesh=None) -> dict[str, np.ndarray]:
+        """The numeric report columns as arrays (no DataFrame): value, mean, sd, min, … ok."""
+        v = self.values(positions, mesh)
+        lo, hi = self.limits_of(k)
+        mean, sd = self._mean, self._sd
+        viol = np.where(v > hi, v - hi, np.where(v < lo, v - lo, 0.0))
+        viol = np.where(np.isnan(v), np.nan, viol)
+        z = (v - mean) / sd
+        from scipy.special import ndtr  # imported on first use: keeps the package import light
+        return {"value": v, "mean": mean, "sd": sd, "min": lo, "max": hi,
+                "difference": v - mean, "violation": viol, "z": z,
+                "percentile": ndtr(z) * 100.0, "ok": viol == 0.0}
+
+    def report(self, positions, k: float = 1.0, mesh=None) -> pd.DataFrame:
+        """The report DataFrame (see module docstring for the columns)."""
+        data = dict(self._static)
+        data.update(self.report_arrays(positions, k, mesh))
+        return pd.DataFrame(data, copy=False)
+
+    # -- what the limits need ----------------------------------------------------------
+    def gradients(self, positions, mesh=None) -> dict[int, list[tuple[int, np.ndarray]]]:
+        """Measurement id -> [(landmark index, d value / d position (3,))] for every compiled
+        landmark measurement (before quotients); a landmark used twice appears once."""
+        P = self.positions(positions)
+        lm = self.landmark_mesh(mesh)
+        grads: dict[int, list] = {}
+        for t, ids, compiled in self._groups:
+            lid, g = t.gradients(compiled, P, lm)
+            for k, gi in enumerate(ids):
+                grads[int(gi)] = _merge(zip(lid[k].tolist(), g[k]))
+        return grads
+
+    def quotient_gradients(self, gi: int, meas, final, grads):
+        """[(landmark index, gradient)] of quotient ``gi`` (chain rule), and the landmark
+        index sets of its numerator and denominator."""
+        n_id, d_id = self.quotients[gi]
+        gn, gd = grads.get(n_id, []), grads.get(d_id, [])
+        dn, dd = ratio_grad(final[gi], meas[d_id], np.array([g for _, g in gn]).reshape(-1, 3),
+                            np.array([g for _, g in gd]).reshape(-1, 3))
+        parts = [(li, g) for (li, _), g in zip(gn, dn)] + [(li, g) for (li, _), g in zip(gd, dd)]
+        return _merge(parts), {li for li, _ in gn}, {li for li, _ in gd}
+
+    def region(self, gi: int, li: int, lo: float, hi: float, P, mesh=None) -> dict:
+        """Exact region of landmark ``li`` keeping measurement ``gi`` within [lo, hi] (the
+        measurement's type decides; ``{'kind': 'none'}`` when ``li`` is not used once)."""
+        r = self.rows[gi]
+        ids = [self.index[x] if isinstance(x, str) and x else -1
+               for x in (r[c] for c in LANDMARK_COLUMNS)]
+        if sum(1 for i in ids if i == li) != 1:
+            return {"kind": "none"}
+        return self._types[gi].region(r, ids, li, lo, hi, P, mesh)
+
+    def quotient_region(self, gi: int, li: int, lo: float, hi: float, P, meas, in_num,
+                        in_den, mesh=None) -> dict:
+        """Exact region of landmark ``li`` for quotient ``gi``: its numerator's (or
+        denominator's) region with the bounds scaled; none if ``li`` is on both sides."""
+        n_id, d_id = self.quotients[gi]
+        if li in in_num and li in in_den:
+            return {"kind": "none"}
+        of_num = li in in_num
+        b = ratio_bounds(lo, hi, meas[n_id], meas[d_id], of_numerator=of_num)
+        return self.region(n_id if of_num else d_id, li, *b, P, mesh)
+
+    def limits(self, positions, k: float = 1.0, mesh=None, *, iterations: int = 100,
+               only: Iterable[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """(per parameter-and-landmark limits, per landmark limits) DataFrames
+        (``core/limits.py``).
+
+        ``only``: landmark names to compute the limits of (default: every landmark a reported
+        parameter uses); ``iterations``: cap on Dykstra sweeps for the move.
+        """
+        per_param = _limits.parameter_limits(self, self.positions(positions), k, mesh, only)
+        return per_param, _limits.landmark_limits(per_param, self.positions(positions),
+                                                  self.landmark_names, iterations)
+
+
+def _axis_label(r) -> str | None:
+    a = r["axis"]
+    if not a:
+        return None
+    if r["axis_sign"] < 0:  # mirrored right copy of a bilateral x row
+        return a[1:] if a.startswith("-") else "-" + a.lstrip("+")
+    return a
+
+
+def _merge(parts) -> list[tuple[int, np.ndarray]]:
+    """Sum the gradients of a landmark listed more than once (first-appearance order)."""
+    acc: dict[int, np.ndarray] = OrderedDict()
+    for li, gv in parts:
+        acc[li] = acc[li] + gv if li in acc else np.array(gv, dtype=float)
+    return list(acc.items())
