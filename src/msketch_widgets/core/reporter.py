@@ -237,7 +237,9 @@ class Reporter:
         viol = np.where(np.isnan(v), np.nan, viol)
         z = (v - mean) / sd
         from scipy.special import ndtr  # imported on first use: keeps the package import light
-        return {"value": v, "mean": mean, "sd": sd, "min": lo, "max": hi,
+        # copies of the compiled arrays: a report is the caller's to change
+        return {"value": v, "mean": mean.copy(), "sd": sd.copy(), "min": lo.copy(),
+                "max": hi.copy(),
                 "difference": v - mean, "violation": viol, "z": z,
                 "percentile": ndtr(z) * 100.0, "ok": viol == 0.0}
 
