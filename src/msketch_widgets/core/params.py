@@ -302,7 +302,7 @@ class _Parser:
         l1, l2, l3, l4 = (cell(c) for c in ("landmark1", "landmark2", "landmark3", "landmark4"))
         for c, v in (("landmark1", l1), ("landmark2", l2)):
             if not v:
-                raise err(c, "empty" + (" (ratio rows name a measurement here)"
+                raise err(c, "empty" + (f" ({typ} rows name a measurement here)"
                                         if t.of_measurements else ""))
         for c, v in (("landmark3", l3), ("landmark4", l4)):
             if v and c not in t.landmark_columns:
@@ -371,7 +371,7 @@ class _Parser:
                     v = rec[key]
                     if v and v not in self.known:
                         hint = ""
-                        if side_of(v) or any(f"{v}_{s}" in self.known for s in SIDES):
+                        if side_of(v) or any(f"{v}_{x}" in self.known for x in SIDES):
                             hint = f" (bilateral landmarks take _l/_r or {SIDE})"
                         raise self.err(no, key, f"unknown landmark {v!r}{hint}")
                 if rec["landmark1"] == rec["landmark2"] and len(t.landmark_columns) == 2:

@@ -39,8 +39,13 @@ def axis_vector(axis) -> np.ndarray:
         v[i] = s
         return v
     v = np.asarray(axis, dtype=float)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    if np.any(n < EPS):
+    if v.ndim == 2:
+        n = norm(v)
+        if len(n) and n.min() < EPS:
+            raise MeasurementError("axis vector must not be zero")
+        return v / n[:, None]
+    n = float(np.sqrt(v @ v))
+    if n < EPS:
         raise MeasurementError("axis vector must not be zero")
     return v / n
 
@@ -63,7 +68,8 @@ def unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def axis_rows(axis, shape) -> np.ndarray:
     """An axis (name, index, vector or (n, 3) rows) as unit rows broadcast to ``shape``."""
-    return np.broadcast_to(np.atleast_2d(axis_vector(axis)), shape)
+    e = axis_vector(axis)
+    return e if e.shape == shape else np.broadcast_to(np.atleast_2d(e), shape)
 
 
 def project(v: np.ndarray, plane) -> np.ndarray:
