@@ -142,6 +142,22 @@ def test_ratio_through_the_registry(tmp_path):
     assert t.of_measurements and t.unit == "ratio"
     df = report(P, s, names=NAMES)
     assert df["value"][0] == pytest.approx(10.0 / math.sqrt(209.0))
+    rep = Reporter([s], NAMES)
+    gi = int(rep.reported[0])
+    meas = rep.measurements(P)
+    g, in_num, in_den = rep.quotient_gradients(gi, meas, rep.finals(meas), rep.gradients(P))
+    assert (in_num, in_den) == ({0, 1}, {0, 3})
+    for li, gv in g:                      # chain rule against finite differences
+        for k in range(3):
+            Q1, Q2 = P.copy(), P.copy()
+            Q1[li, k] += 1e-6
+            Q2[li, k] -= 1e-6
+            assert gv[k] == pytest.approx((rep.values(Q1)[0] - rep.values(Q2)[0]) / 2e-6,
+                                          rel=1e-5, abs=1e-9)
+    reg = rep.quotient_region(gi, 1, 0.4, 0.6, P, meas, in_num, in_den)   # b: numerator only
+    assert reg["kind"] == "shell" and (reg["r_min"], reg["r_max"]) == pytest.approx(
+        (0.4 * math.sqrt(209.0), 0.6 * math.sqrt(209.0)))
+    assert rep.quotient_region(gi, 0, 0.4, 0.6, P, meas, in_num, in_den) == {"kind": "none"}
     lo, hi = t.clamp(np.array([-1.0]), np.array([2.0]))
     assert (lo[0], hi[0]) == (0.0, 2.0)
     np.testing.assert_allclose(M.ratio([1.0, 6.0], [4.0, 3.0]), [0.25, 2.0])

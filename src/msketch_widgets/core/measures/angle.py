@@ -16,13 +16,13 @@ import numpy as np
 
 from .base import Angle, register
 from .incline import bounding_rays, cone
-from .vectors import angle_deg, angle_deg_grad, axis_vector, points, project, unit3
+from .vectors import Axes, angle_deg, angle_deg_grad, axis_vector, points, project, unit3
 
 
 def angle_at(a, vertex, c, plane=None) -> np.ndarray:
     """(n,) angles (degrees) at ``vertex`` between the rays to ``a`` and to ``c``.
 
-    ``plane``: optional axis (or (n, 3) unit normals, zero rows unprojected); both rays are
+    ``plane``: optional axis (per row allowed; ``Axes``: zero rows unprojected); both rays are
     first projected onto the plane normal to it (``'x'`` gives the angle seen in profile).
     """
     v = points(vertex)
@@ -76,10 +76,7 @@ class AngleType(Angle):
             l1, l2, l3 = (index[r[c]] for c in ("landmark1", "landmark2", "landmark3"))
             ray.append((l1, l2, l3, l2) if not r["landmark4"]
                        else (l2, l1, index[r["landmark4"]], l3))
-        ids = np.array(ray, dtype=np.intp).reshape(-1, 4)
-        n = np.array([axis_vector(r["axis"]) if r["axis"] else np.zeros(3)
-                      for r in rows]).reshape(-1, 3)
-        return ids, n
+        return np.array(ray, dtype=np.intp).reshape(-1, 4), Axes.of([r["axis"] for r in rows])
 
     def values(self, compiled, P, mesh=None):
         ids, n = compiled

@@ -14,12 +14,12 @@ from types import MappingProxyType
 import numpy as np
 
 from .base import MeasureType, pair_indices, register
-from .vectors import axis_rows, axis_vector, parse_axis, points
+from .vectors import Axes, axis_rows, parse_axis, points
 
 
 def axial_distance(a, b, axis) -> np.ndarray:
     """(n,) signed distances ``(a - b) · e_axis``, mm; ``axis`` as for ``axis_vector`` (one
-    per row allowed)."""
+    per row allowed, or ``Axes``)."""
     d = points(a) - points(b)
     return np.einsum("ij,ij->i", d, axis_rows(axis, d.shape))
 
@@ -54,8 +54,7 @@ class Axial(MeasureType):
 
     def compile(self, rows, index):
         a, b = pair_indices(rows, index)
-        e = np.array([axis_vector(r["axis"]) * r["axis_sign"] for r in rows]).reshape(-1, 3)
-        return a, b, e
+        return a, b, Axes.of([r["axis"] for r in rows], [r["axis_sign"] for r in rows])
 
     def values(self, compiled, P, mesh=None):
         a, b, e = compiled

@@ -15,13 +15,13 @@ from types import MappingProxyType
 import numpy as np
 
 from .base import Angle, pair_indices, register
-from .vectors import (angle_deg, angle_deg_grad, axis_rows, axis_vector, points, rotate,
+from .vectors import (Axes, angle_deg, angle_deg_grad, axis_rows, axis_vector, points, rotate,
                       unit3)
 
 
 def incline(a, b, axis) -> np.ndarray:
     """(n,) angles of incline (degrees, 0–180) between the ray ``a → b`` and the positive
-    ``axis`` (one per row allowed)."""
+    ``axis`` (one per row allowed, or ``Axes``)."""
     d = points(b) - points(a)
     return angle_deg(d, axis_rows(axis, d.shape))
 
@@ -69,8 +69,7 @@ class Incline(Angle):
 
     def compile(self, rows, index):
         a, b = pair_indices(rows, index)
-        e = np.array([axis_vector(r["axis"]) * r["axis_sign"] for r in rows]).reshape(-1, 3)
-        return a, b, e
+        return a, b, Axes.of([r["axis"] for r in rows], [r["axis_sign"] for r in rows])
 
     def values(self, compiled, P, mesh=None):
         a, b, e = compiled

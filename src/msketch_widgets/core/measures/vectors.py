@@ -5,6 +5,8 @@ arrays (or single points ``(3,)``), mm; angles are degrees.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import MeasurementError
@@ -66,21 +68,40 @@ def unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v / np.maximum(n, EPS)[:, None], n
 
 
+@dataclass(frozen=True, eq=False)
+class Axes:
+    """One axis per row, parsed once: ``rows`` (n, 3) unit vectors (zero rows: no axis).
+
+    The measurement functions take it wherever they take an ``axis`` (or ``plane``), so a
+    compiled parameter set does not re-parse or re-normalise its axes on every evaluation.
+    """
+
+    rows: np.ndarray
+
+    @classmethod
+    def of(cls, axes, signs=None) -> "Axes":
+        """From axis names (``'x'``, ``'-y'``; empty: no axis), each times its sign ±1."""
+        rows = np.array([axis_vector(a) if a else np.zeros(3) for a in axes]).reshape(-1, 3)
+        if signs is not None:
+            rows = rows * np.asarray(signs, dtype=float)[:, None]
+        rows.setflags(write=False)
+        return cls(rows)
+
+
 def axis_rows(axis, shape) -> np.ndarray:
-    """An axis (name, index, vector or (n, 3) rows) as unit rows broadcast to ``shape``."""
+    """An axis (name, index, vector, (n, 3) rows or ``Axes``) as unit rows of ``shape``."""
+    if isinstance(axis, Axes):
+        return axis.rows
     e = axis_vector(axis)
     return e if e.shape == shape else np.broadcast_to(np.atleast_2d(e), shape)
 
 
 def project(v: np.ndarray, plane) -> np.ndarray:
     """Rows of ``v`` (n, 3) projected onto the plane normal to ``plane``: None (no
-    projection), an axis, or (n, 3) unit normals per row (zero rows: not projected)."""
+    projection), an axis (per row allowed), or ``Axes`` (zero rows: not projected)."""
     if plane is None:
         return v
-    if isinstance(plane, np.ndarray) and plane.ndim == 2:
-        n = plane
-    else:
-        n = axis_rows(plane, v.shape)
+    n = axis_rows(plane, v.shape)
     return v - np.einsum("ij,ij->i", v, n)[:, None] * n
 
 
