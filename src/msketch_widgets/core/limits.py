@@ -106,22 +106,24 @@ def landmark_limits(pp: pd.DataFrame, P: np.ndarray, names, iterations: int = 10
     ``P`` (n_landmarks, 3) mm in the order of ``names``; ``iterations``: cap on Dykstra
     sweeps.
     """
-    cols = list(LANDMARK_LIMIT_COLUMNS)
     if pp.empty:
-        return pd.DataFrame(columns=cols, index=pd.Index([], name="landmark"))
-    order = list(dict.fromkeys(pp["landmark"]))
+        return pd.DataFrame(columns=list(LANDMARK_LIMIT_COLUMNS),
+                            index=pd.Index([], name="landmark"))
+    landmark = pp["landmark"].to_numpy()
+    order = list(dict.fromkeys(landmark))
     pos = {n: i for i, n in enumerate(order)}
     li_of = {n: i for i, n in enumerate(names)}
-    lid_all = pp["landmark"].map(pos).to_numpy()
+    lid_all = np.array([pos[n] for n in landmark], dtype=np.intp)
     n_par = np.bincount(lid_all, minlength=len(order))
     n_bad = np.bincount(lid_all, weights=~pp["ok"].to_numpy(bool), minlength=len(order))
     X = P[[li_of[n] for n in order]]
     # Dykstra's projection onto the linearised slabs of each landmark, all landmarks at once
     valid = pp["gradient"].to_numpy() > 1e-12
     lid = lid_all[valid]
-    nrm = pp.loc[valid, ["normal_x", "normal_y", "normal_z"]].to_numpy(float)
-    slo = pp.loc[valid, "slab_lo"].to_numpy(float)
-    shi = pp.loc[valid, "slab_hi"].to_numpy(float)
+    # column-major as a pandas selection gives it: einsum's sums below then round the same
+    nrm = np.asfortranarray(pp[["normal_x", "normal_y", "normal_z"]].to_numpy(float)[valid])
+    slo = pp["slab_lo"].to_numpy(float)[valid]
+    shi = pp["slab_hi"].to_numpy(float)[valid]
     target, feasible = dykstra(X, lid, nrm, slo, shi, iterations)
     # the box: per axis, the values that coordinate may take with the other two held at the
     # target (at the landmark itself when it is inside), intersected over its parameters
@@ -141,18 +143,16 @@ def landmark_limits(pp: pd.DataFrame, P: np.ndarray, names, iterations: int = 10
     dist = np.linalg.norm(move, axis=1)
     direction = np.divide(move, dist[:, None], out=np.zeros_like(move),
                           where=dist[:, None] > 1e-12)
-    data = np.column_stack([X, box_lo[:, 0], box_hi[:, 0], box_lo[:, 1], box_hi[:, 1],
-                            box_lo[:, 2], box_hi[:, 2]])
-    df = pd.DataFrame(data, columns=["x", "y", "z", *BOX], index=pd.Index(order, name="landmark"))
-    df["inside"] = n_bad == 0
-    df["n_parameters"] = n_par
-    df["n_violated"] = n_bad.astype(int)
-    df["feasible"] = feasible
-    df[["move_x", "move_y", "move_z"]] = move
-    df["distance"] = dist
-    df[["direction_x", "direction_y", "direction_z"]] = direction
-    df[["target_x", "target_y", "target_z"]] = target
-    return df[cols]
+    data = {"x": X[:, 0], "y": X[:, 1], "z": X[:, 2]}
+    for i, ax in enumerate("xyz"):
+        data[f"{ax}_min"], data[f"{ax}_max"] = box_lo[:, i], box_hi[:, i]
+    data.update(inside=n_bad == 0, n_parameters=n_par, n_violated=n_bad.astype(int),
+                feasible=feasible)
+    for name, v in (("move", move), ("direction", direction), ("target", target)):
+        for i, ax in enumerate("xyz"):
+            data[f"{name}_{ax}"] = v[:, i]
+    data["distance"] = dist
+    return pd.DataFrame(data, index=pd.Index(order, name="landmark"))[list(LANDMARK_LIMIT_COLUMNS)]
 
 
 def dykstra(X, lid, nrm, lo, hi, iterations: int, tol: float = 1e-7):
@@ -180,23 +180,24 @@ def dykstra(X, lid, nrm, lo, hi, iterations: int, tol: float = 1e-7):
     live = np.ones(len(lid), dtype=bool)      # slabs of landmarks still moving
 
     def rank_groups(mask):
+        """Slabs of the moving landmarks by rank within their landmark (at most one slab of
+        each landmark per group), with each group's rows gathered once."""
         idx = np.flatnonzero(mask)
         if not len(idx):
             return []
         l = lid[idx]
         rank = np.arange(len(idx)) - np.searchsorted(l, l, side="left")
-        return [idx[rank == r] for r in range(int(rank.max()) + 1)]
+        sels = [idx[rank == r] for r in range(int(rank.max()) + 1)]
+        return [(sel, lid[sel], nrm[sel], lo[sel], hi[sel]) for sel in sels]
 
     groups = rank_groups(live)
     for it in range(max(int(iterations), 1)):
         check = it % 5 == 4
         before = x.copy() if check else None
-        for sel in groups:
-            li = lid[sel]
+        for sel, li, n, lo_s, hi_s in groups:
             y = x[li] + incr[sel]
-            n = nrm[sel]
             sv = np.einsum("ij,ij->i", n, y)
-            proj = y + (np.minimum(np.maximum(sv, lo[sel]), hi[sel]) - sv)[:, None] * n
+            proj = y + (np.minimum(np.maximum(sv, lo_s), hi_s) - sv)[:, None] * n
             incr[sel] = y - proj
             x[li] = proj
         if check:
