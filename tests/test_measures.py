@@ -287,7 +287,7 @@ def test_reporter_errors_are_measurement_errors(tmp_path):
                                                                          ValueError)
 
 
-def test_limits_of_k_are_computed_once_and_read_only(tmp_path):
+def test_limits_of_k_are_computed_once_and_reports_do_not_alias_them(tmp_path):
     s = _set(tmp_path, CASES["shortest"][0])
     rep = Reporter([s], NAMES)
     lo, hi = rep.limits_of(2.0)
@@ -298,9 +298,11 @@ def test_limits_of_k_are_computed_once_and_read_only(tmp_path):
     df = rep.report(P, 2.0)
     df.loc[0, "min"] = -1.0                  # a report is the caller's to change
     df.loc[0, "mean"] = -1.0
+    df.loc[0, "parameter"] = "renamed"
     assert rep.limits_of(2.0)[0][0] == 10.0
     again = rep.report(P, 2.0)
     assert (again.loc[0, "min"], again.loc[0, "mean"]) == (10.0, 12.0)
+    assert again.loc[0, "parameter"] == "m"
 
 
 def test_landmark_names_are_the_shipped_csv_names():

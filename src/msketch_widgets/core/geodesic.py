@@ -109,7 +109,7 @@ class SurfaceGeodesic:
     def _solve(self, i: int, j: int) -> tuple[float, np.ndarray]:
         n = len(self.vertices)
         if not (0 <= i < n and 0 <= j < n):
-            raise IndexError(f"vertex index out of range 0..{n - 1}: {i}, {j}")
+            raise MeasurementError(f"vertex index out of range 0..{n - 1}: {i}, {j}")
         key = (i, j) if i <= j else (j, i)
         hit = self._cache.get(key)
         if hit is None:

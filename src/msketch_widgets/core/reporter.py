@@ -244,8 +244,8 @@ class Reporter:
                 "percentile": ndtr(z) * 100.0, "ok": viol == 0.0}
 
     def report(self, positions, k: float = 1.0, mesh=None) -> pd.DataFrame:
-        """The report DataFrame (see module docstring for the columns)."""
-        data = dict(self._static)
+        """The report DataFrame (see module docstring for the columns), the caller's own."""
+        data = {c: a.copy() for c, a in self._static.items()}   # pandas would alias them
         data.update(self.report_arrays(positions, k, mesh))
         return pd.DataFrame(data, copy=False)
 
