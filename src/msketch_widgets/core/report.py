@@ -26,7 +26,7 @@ _NUMERIC = ("value", "mean", "sd", "min", "max", "difference", "violation", "z",
 
 
 # ----------------------------------------------------------------------------- inputs
-_LAST_INDEX: list = [None, ()]    # the last landmark Index seen and its names
+_LAST_INDEX: tuple = (None, ())    # the last landmark Index seen and its names
 
 
 def _positions(landmarks, names=None) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -39,10 +39,11 @@ def _positions(landmarks, names=None) -> tuple[np.ndarray, tuple[str, ...]]:
             arr = np.column_stack([landmarks[c].to_numpy(dtype=float) for c in ("x", "y", "z")])
         else:
             raise MeasurementError("landmark DataFrame needs columns x, y, z (mm), indexed by name")
-        idx = landmarks.index
-        if _LAST_INDEX[0] is not idx:            # an Index is immutable: keep its names
-            _LAST_INDEX[:] = idx, tuple(map(str, idx))
-        return np.ascontiguousarray(arr), _LAST_INDEX[1]
+        global _LAST_INDEX
+        hit = _LAST_INDEX
+        if hit[0] is not landmarks.index:        # an Index is immutable: keep its names
+            hit = _LAST_INDEX = (landmarks.index, tuple(map(str, landmarks.index)))
+        return np.ascontiguousarray(arr), hit[1]
     arr = np.ascontiguousarray(np.asarray(landmarks, dtype=float))
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise MeasurementError("landmark positions must be an (n, 3) array or a DataFrame x, y, z")
