@@ -19,7 +19,7 @@ from typing import Iterable, Mapping
 import pandas as pd
 
 from . import measures
-from .errors import MeasurementError, ParameterFileError
+from .errors import MeasurementError, ParameterFileError, PrototypeAssetError
 from .measures.vectors import parse_axis
 from .paths import params_dir, prototype_dir
 from .symmetry import SIDES, side_of
@@ -28,9 +28,12 @@ from .symmetry import SIDES, side_of
 def _shipped_landmark_names() -> tuple[str, ...]:
     """The landmark names of the shipped prototypes: column ``name`` of ``landmarks.csv``."""
     path = prototype_dir() / "landmarks.csv"
-    with open(path, encoding="utf-8", newline="") as f:
-        rows = csv.DictReader(line for line in f if not line.startswith("#"))
-        return tuple(r["name"] for r in rows)
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            rows = csv.DictReader(line for line in f if not line.startswith("#"))
+            return tuple(r["name"] for r in rows)
+    except (OSError, KeyError) as e:
+        raise PrototypeAssetError(f"{path}: cannot read the landmark names ({e})") from None
 
 
 #: Landmark names the prototypes carry (the character's own left/right: ``_l`` / ``_r``).
