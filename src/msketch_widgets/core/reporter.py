@@ -301,9 +301,9 @@ class Reporter:
         ``only``: landmark names to compute the limits of (default: every landmark a reported
         parameter uses); ``iterations``: cap on Dykstra sweeps for the move.
         """
-        per_param = _limits.parameter_limits(self, self.positions(positions), k, mesh, only)
-        return per_param, _limits.landmark_limits(per_param, self.positions(positions),
-                                                  self.landmark_names, iterations)
+        P = self.positions(positions)
+        per_param = _limits.parameter_limits(self, P, k, mesh, only)
+        return per_param, _limits.landmark_limits(per_param, P, self.landmark_names, iterations)
 
 
 def _axis_label(r) -> str | None:
