@@ -64,7 +64,7 @@ def test_recorded_strokes_rerun_to_the_same_edit(edited):
             assert {n: list(p) for n, p in targets.items()} == op["targets"]
             for c, rows in op["offsets"].items():
                 assert np.array_equal(offsets[model.harness[c].cp], np.asarray(rows))
-        model._replay(op)
+        model.apply(model.edit_for(op))
     assert np.array_equal(model.vertices, edited.vertices)
 
 

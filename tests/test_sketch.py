@@ -13,7 +13,8 @@ import pytest
 
 import msketch_widgets as msk
 from msketch_widgets.core import views as V
-from msketch_widgets.core.sketch import SketchError, SketchTool, _polyline_distance, fit_errors
+from msketch_widgets.core.sketch import SketchError, SketchTool, fit_errors
+from msketch_widgets.core.sketch.strokes import polyline_distance
 
 sys.path.insert(0, str(Path(__file__).parent))
 from sketch_strokes import (KINDS, SECTIONS, curve_points, displaced_section,  # noqa: E402
@@ -169,11 +170,12 @@ def test_fidelity(model, section, kind, amplitude):
     assert err["landmark_max"] <= 1e-3, err
     drawn = V.project(stroke, view) + result.shift
     mapped = np.array(list(result.mapped.values()))   # mapped points lie on the stroke
-    assert _polyline_distance(mapped, drawn).max() <= 1.0
+    assert polyline_distance(mapped, drawn).max() <= 1.0
     # depth kept: the moved landmarks and the curve's control points keep their depth
     for name in result.targets:
         assert V.depth(model.landmark_position(name), view) == pytest.approx(
-            V.depth(model._history[0].landmarks[model._index[name]], view), abs=1e-9)
+            V.depth(model.prototype.vertices[model.prototype.landmarks.loc[name, "vertex"]],
+                    view), abs=1e-9)
 
 
 def test_anchor_rule_reversed_stroke(model):

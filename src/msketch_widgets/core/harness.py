@@ -23,6 +23,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from .errors import HarnessTableError
 from .paths import prototype_dir
+from .regularise import periodic_second_differences as _periodic_d2
 from .symmetry import MIRROR, twin_name
 from .views import VIEWS
 
@@ -209,11 +210,6 @@ def _fit(points: np.ndarray, anchors: np.ndarray, n_control: int, closed: bool):
     lhs = (b.T @ sp.diags(w) @ b + 1e-2 * d2.T @ d2).toarray()
     control = np.linalg.solve(lhs, b.T @ (w[:, None] * points))
     return control, u
-
-
-def _periodic_d2(n: int) -> np.ndarray:
-    """(n, n) second differences of a closed control polygon."""
-    return -2 * np.eye(n) + np.roll(np.eye(n), 1, 1) + np.roll(np.eye(n), -1, 1)
 
 
 def build_harness(proto, table: Path | None = None) -> Harness:

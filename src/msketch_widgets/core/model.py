@@ -1,8 +1,15 @@
 """The editable model: an immutable prototype plus a small State, with undo, redo and sessions.
 
-An edit is a pure function State -> State; the history is a list of States, so undo and redo
-are exact (the mesh is recomputed from the State, bit-identical every time). A session is the
-JSON list of the operations that produced the current State; loading replays them.
+An edit is a value: ``model.edit_for(operation)`` turns a JSON-able operation record into an
+``Edit`` (the new State + the normalised record) without changing anything, and
+``model.apply(edit)`` checks and commits it as one undo step. Every command
+(``move_landmark``, ``edit``, ``scale_eye``, ``set_symmetry``, ``reset``), session replay and
+the sketch tool go that one way. The history is a list of States, so undo and redo are exact
+(the mesh is recomputed from the State, bit-identical every time); a session is the JSON list
+of the operations that produced the current State, and loading applies them again.
+
+Derived data (vertices, control points, report, limits) is cached per State
+(``core/state_cache.py``): computed at most once, never stale, since a State never changes.
 """
 from __future__ import annotations
 
@@ -23,12 +30,25 @@ from .harness import shipped_harness
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
+from .state_cache import StateCache
 from .symmetry import MIDLINE, MIRROR, base_name, twin_name
 
 SESSION_FORMAT = "msketch-session"
 SESSION_VERSION = 1
 DEFAULT_PARAMS = "3dfn-european-female"
 EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
+
+
+@dataclass(frozen=True, eq=False)
+class Edit:
+    """One undo step as a value: ``state`` (the State it gives) proposed on ``base`` (the
+    State it was made from), and ``operation``, the JSON-able record sessions store (``op``
+    plus its normalised arguments). Make one with ``Model.edit_for``; ``Model.apply``
+    commits it."""
+
+    base: "State"
+    state: "State"
+    operation: dict
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,18 +96,20 @@ class Model:
         for n, v in lm_vertex.items():
             by_vertex.setdefault(int(v), []).append(n)
         self._coincident = {n: tuple(by_vertex[int(v)]) for n, v in lm_vertex.items()}
+        self._eye_children = {f"en_{s}": tuple(f"{c}_{s}" for c in EYE_CHILDREN) for s in "lr"}
         self._params_spec = params
         self._reporter = Reporter(params, self.landmark_names)
         self._k = self._check_k(k)
-        initial = State(self.deformer.L0.copy(), np.zeros_like(self.deformer.C0), np.ones(2))
-        self._history: list[State] = [initial]
+        self._initial = State(self.deformer.L0.copy(), np.zeros_like(self.deformer.C0),
+                              np.ones(2))
+        self._history: list[State] = [self._initial]
         self._operations: list[dict] = []
         self._cursor = 0
-        self._vertex_cache: tuple[State, np.ndarray] | None = None
+        self._derived = StateCache()
         self._rest_normals = face_normals(prototype.vertices, prototype.faces)  # (F, 3)
         self._listeners: list = []
 
-    # ---- state and derived geometry --------------------------------------------------------
+    # ---- state and derived geometry (cached per State) --------------------------------------
     @property
     def state(self) -> State:
         return self._history[self._cursor]
@@ -95,12 +117,38 @@ class Model:
     @property
     def vertices(self) -> np.ndarray:
         """(N, 3) current mesh vertices, mm (read-only)."""
-        s = self.state
-        if self._vertex_cache is None or self._vertex_cache[0] is not s:
-            v = self.deformer.vertices(s.landmarks, s.offsets, s.eye_scale)
+        return self.vertices_of(self.state)
+
+    def vertices_of(self, state: State) -> np.ndarray:
+        """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State)."""
+        def compute():
+            v = self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale)
             v.setflags(write=False)
-            self._vertex_cache = (s, v)
-        return self._vertex_cache[1]
+            return v
+        return self._derived.get(state, "vertices", compute)
+
+    @property
+    def control_points(self) -> np.ndarray:
+        """(n_cp, 3) current harness control points, mm (read-only)."""
+        return self.control_points_of(self.state)
+
+    def control_points_of(self, state: State, *, sculpted: bool = True) -> np.ndarray:
+        """(n_cp, 3) harness control points of ``state``, mm (read-only, computed once per
+        State): CP' = sculpt(C0 + A·(L − L0) + D), or with ``sculpted=False`` the linear
+        CP = C0 + A·(L − L0) + D before the volume spheres push it out (DESIGN.md)."""
+        if sculpted:
+            def compute():
+                return self.deformer.control_points(state.landmarks, state.offsets,
+                                                    state.eye_scale)
+        else:
+            d = self.deformer
+
+            def compute():
+                return d.C0 + d.A @ (state.landmarks - d.L0) + state.offsets
+        cp = self._derived.get(state, "control_points" if sculpted else "linear_control_points",
+                               compute)
+        cp.setflags(write=False)
+        return cp
 
     def folded_faces(self) -> np.ndarray:
         """Indices (k,) into ``prototype.faces`` of the triangles the edits have turned over:
@@ -111,12 +159,6 @@ class Model:
         return np.flatnonzero(turned < 0)
 
     @property
-    def control_points(self) -> np.ndarray:
-        """(n_cp, 3) current harness control points, mm."""
-        s = self.state
-        return self.deformer.control_points(s.landmarks, s.offsets, s.eye_scale)
-
-    @property
     def landmarks(self) -> pd.DataFrame:
         """Current landmark positions: DataFrame x, y, z (mm) by landmark name."""
         return pd.DataFrame(self.state.landmarks, index=pd.Index(self.landmark_names,
@@ -124,9 +166,32 @@ class Model:
                             columns=["x", "y", "z"])
 
     def landmark_position(self, name: str) -> np.ndarray:
+        """(3,) current position of landmark ``name``, mm (a copy)."""
         return self.state.landmarks[self._landmark_index(name)].copy()
 
-    # ---- parameters and the report --------------------------------------------------------
+    # ---- which landmarks move together ----------------------------------------------------
+    def coincident(self, name: str) -> tuple:
+        """The landmarks on the same prototype vertex as ``name`` (itself included, in
+        prototype order): they always move as one (e.g. stomion and stomion inferius)."""
+        self._landmark_index(name)
+        return self._coincident[name]
+
+    def moves_with(self, name: str, state: State | None = None) -> tuple:
+        """Every landmark a move of ``name`` also moves in ``state`` (default: the current
+        one), ``name`` first: its coincident landmarks, the eye landmarks when it is an
+        ``en``, and the mirror twin's when the State is symmetric for it."""
+        self._landmark_index(name)
+        state = self.state if state is None else state
+        moved = [name]
+        for n in self._mirrored(state, {name: np.zeros(3)}):
+            for m in self._coincident[n] + self._eye_children.get(n, ()):
+                if m not in moved:
+                    moved.append(m)
+        return tuple(moved)
+
+    # ---- parameters and the report (cached per State, k and parameter sets) ----------------
+    _BY_PARAMS = ("report", "limits")   # cache kinds that depend on params and k
+
     @property
     def params(self):
         return self._params_spec
@@ -135,6 +200,7 @@ class Model:
     def params(self, spec) -> None:
         self._reporter = Reporter(spec, self.landmark_names)  # raises before changing anything
         self._params_spec = spec
+        self._derived.drop(self._BY_PARAMS)
         self._notify()
 
     @property
@@ -148,6 +214,7 @@ class Model:
         value = self._check_k(value)
         if value != self._k:
             self._k = value
+            self._derived.drop(self._BY_PARAMS)
             self._notify()
 
     @staticmethod
@@ -164,34 +231,45 @@ class Model:
     def parameter_sets(self) -> tuple:
         return self._reporter.sets
 
-    def _mesh(self):
-        """The current body for tangential (surface) distances; None when no set has one."""
+    def _mesh(self, state: State):
+        """The body of ``state`` for tangential (surface) distances; None when no set has one."""
         if not self._reporter.has_tangential:
             return None
         body = self.prototype.groups["body"]
-        return (self.vertices[body], self.prototype.body_faces,
+        return (self.vertices_of(state)[body], self.prototype.body_faces,
                 self.prototype.landmarks["vertex"].to_numpy())
 
+    def _report(self) -> pd.DataFrame:
+        s = self.state
+        return self._derived.get(s, "report", lambda: self._reporter.report(
+            s.landmarks, self.k, self._mesh(s)))
+
+    def _limits(self) -> tuple:
+        s = self.state
+        return self._derived.get(s, "limits", lambda: self._reporter.limits(
+            s.landmarks, self.k, self._mesh(s)))
+
     def report(self) -> pd.DataFrame:
-        """One row per parameter (sides expanded): value, limits, z, ok, …"""
-        return self._reporter.report(self.state.landmarks, self.k, self._mesh())
+        """One row per parameter (sides expanded): value, limits, z, ok, … (a copy)."""
+        return self._report().copy()
 
     def violations(self) -> pd.DataFrame:
         """The report's rows out of limits, largest |z| first."""
-        return _violations(self.report())
+        return _violations(self._report())
 
     def styled_report(self):
         """The report as a pandas Styler (violations red, sorted by |z|)."""
         return style_report(self.report())
 
     def parameter_limits(self) -> pd.DataFrame:
-        return self._reporter.limits(self.state.landmarks, self.k, self._mesh())[0]
+        """Per parameter and landmark: the slab or region the landmark should stay in (a copy)."""
+        return self._limits()[0].copy()
 
     def landmark_limits(self) -> pd.DataFrame:
-        """Per landmark: the box it should stay in, whether it is inside, and the fix."""
-        return self._reporter.limits(self.state.landmarks, self.k, self._mesh())[1]
+        """Per landmark: the box it should stay in, whether it is inside, and the fix (a copy)."""
+        return self._limits()[1].copy()
 
-    # ---- edits ---------------------------------------------------------------------------
+    # ---- proposing edits (pure) -------------------------------------------------------------
     def _landmark_index(self, name) -> int:
         if not isinstance(name, str) or name not in self._index:
             raise EditError(f"unknown landmark {name!r}; the prototype has: "
@@ -210,10 +288,68 @@ class Model:
             raise EditError(f"{what}: coordinates must be finite numbers, got {p.tolist()}")
         return p
 
-    def _moved(self, state: State, targets: dict[str, np.ndarray]) -> State:
-        """A new State with landmarks moved to ``targets`` plus what follows them: coincident
-        landmarks, eye children of ``en``, mirror twins (symmetry), the eye-sphere constraint."""
-        L = state.landmarks.copy()
+    def _targets(self, targets, what: str) -> dict[str, np.ndarray]:
+        """{name: (3,) mm} checked: known landmarks, three finite numbers each."""
+        if targets is None:
+            return {}
+        if not isinstance(targets, dict):
+            raise EditError(f"{what}: give landmark targets as a {{name: (x, y, z)}} dict")
+        out = {}
+        for name, xyz in targets.items():
+            self._landmark_index(name)
+            out[name] = self._point(xyz, f"{what}({name!r})")
+        return out
+
+    def _curve_offsets(self, rows: dict, what: str) -> dict[str, np.ndarray]:
+        """{curve: (n_control, 3) mm} checked: known curves, finite rows of the right shape."""
+        out = {}
+        for cname, r in rows.items():
+            if cname not in self.harness.by_name:
+                raise EditError(f"{what}: unknown curve {cname!r}")
+            shape = (len(self.harness[cname].cp), 3)
+            try:
+                r = np.asarray(r, dtype=float)
+            except (TypeError, ValueError):
+                r = None
+            if r is None or r.shape != shape or not np.isfinite(r).all():
+                raise EditError(f"{what}: the offsets of curve {cname!r} must be finite "
+                                f"numbers with shape {shape}")
+            out[cname] = r
+        return out
+
+    def _full_offsets(self, offsets, curves, what: str) -> dict[str, np.ndarray]:
+        """The rows of the (n_cp, 3) ``offsets`` array for ``curves`` ({} when None)."""
+        for cname in curves:
+            if cname not in self.harness.by_name:
+                raise EditError(f"{what}: unknown curve {cname!r}")
+        if offsets is None:
+            return {}
+        off = np.asarray(offsets, float)
+        if off.shape != self.deformer.C0.shape or not np.isfinite(off).all():
+            raise EditError(f"{what}: offsets must be finite with shape {self.deformer.C0.shape}")
+        return {c: off[self.harness[c].cp] for c in curves}
+
+    def propose(self, targets: dict | None = None, offsets: np.ndarray | None = None,
+                curves: tuple = (), state: State | None = None) -> State:
+        """The State that moving landmarks to ``targets`` ({name: (x, y, z) mm}) and setting
+        the control-point ``offsets`` ((n_cp, 3) mm) of ``curves`` would give from ``state``
+        (default: the current one). Pure: the model is unchanged. What follows the targets
+        (``moves_with``, the eye sphere, the sculpt spheres) follows; with symmetry the
+        twins' landmarks and curves mirror them."""
+        state = self.state if state is None else state
+        return self._proposed(state, self._targets(targets, "propose"),
+                              self._full_offsets(offsets, curves, "propose"))
+
+    def _proposed(self, state: State, targets: dict, rows: dict) -> State:
+        """``propose`` on checked arguments: landmarks first, then the curves' offsets."""
+        if targets:
+            state = self._moved(state, targets)
+        if rows:
+            state = replace(state, offsets=self._with_offsets(state, rows))
+        return state
+
+    def _mirrored(self, state: State, targets: dict) -> dict:
+        """``targets`` plus their mirror twins' (symmetry; midline targets held on x = 0)."""
         todo = dict(targets)
         if state.symmetric:
             for name, p in targets.items():
@@ -224,22 +360,26 @@ class Model:
                     todo[name] = p * MIDLINE  # midline stays on x = 0
                 elif twin not in targets:
                     todo[twin] = p * MIRROR
+        return todo
+
+    def _moved(self, state: State, targets: dict[str, np.ndarray]) -> State:
+        """A new State with landmarks moved to ``targets`` plus what follows them: coincident
+        landmarks, eye children of ``en``, mirror twins (symmetry), the eye-sphere constraint."""
+        L = state.landmarks.copy()
+        todo = self._mirrored(state, targets)
         for name, p in todo.items():
             i = self._index[name]
             delta = p - L[i]
             for other in self._coincident[name]:
                 L[self._index[other]] = p
-            if base_name(name) == "en":
-                side = name[-1]
-                for child in EYE_CHILDREN:
-                    c = f"{child}_{side}"
-                    if c not in todo:
-                        L[self._index[c]] += delta
+            for c in self._eye_children.get(name, ()):
+                if c not in todo:
+                    L[self._index[c]] += delta
         for side in "lr":  # eye landmarks stay on their eye sphere
             centre = self._eye_centre(L, side)
             scale = state.eye_scale["lr".index(side)]
-            for child in EYE_CHILDREN:
-                c = self._index[f"{child}_{side}"]
+            for child in self._eye_children[f"en_{side}"]:
+                c = self._index[child]
                 rest = np.linalg.norm(self.deformer.L0[c] - self.deformer.eye_centre0[side])
                 rel = L[c] - centre
                 n = np.linalg.norm(rel)
@@ -251,72 +391,73 @@ class Model:
         en = self._index[f"en_{side}"]
         return self.deformer.eye_centre0[side] + (L[en] - self.deformer.L0[en])
 
-    def _commit(self, new: State, operation: dict) -> None:
-        v = self.deformer.vertices(new.landmarks, new.offsets, new.eye_scale)
-        if not np.isfinite(v).all():
-            raise EditError(f"{operation['op']}: the edit gives non-finite vertices; "
-                            "nothing was changed")
-        del self._history[self._cursor + 1:]
-        del self._operations[self._cursor:]
-        self._history.append(new)
-        self._operations.append(operation)
-        self._cursor += 1
-        v.setflags(write=False)
-        self._vertex_cache = (new, v)
-        self._notify()
-
-    def move_landmark(self, name: str, xyz) -> None:
-        """Move a landmark to ``xyz`` (mm, absolute); its twin mirrors it when symmetric."""
-        self._landmark_index(name)
-        p = self._point(xyz, f"move_landmark({name!r})")
-        self._commit(self._moved(self.state, {name: p}),
-                     {"op": "move_landmark", "name": name, "xyz": p.tolist()})
-
-    def move_landmarks(self, targets: dict) -> None:
-        """Move several landmarks at once (one undo step): {name: (x, y, z) mm}."""
-        if not isinstance(targets, dict) or not targets:
-            raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
-        pts = {}
-        for name, xyz in targets.items():
-            self._landmark_index(name)
-            pts[name] = self._point(xyz, f"move_landmarks({name!r})")
-        self._commit(self._moved(self.state, pts),
-                     {"op": "move_landmarks",
-                      "targets": {n: p.tolist() for n, p in pts.items()}})
-
-    def edit(self, landmarks: dict | None = None, offsets: np.ndarray | None = None,
-             curves: tuple = (), inputs: dict | None = None) -> None:
-        """One undo step moving landmarks and setting control-point offsets (the sketch tool's
-        edit). ``offsets`` (n_cp, 3) mm replaces the offsets of the control points of
-        ``curves`` (and of their twins when symmetric). ``inputs`` (JSON-able) is recorded
-        with the operation (e.g. the sketch tool's strokes); replay uses the results."""
-        pts = {}
-        for name, xyz in (landmarks or {}).items():
-            self._landmark_index(name)
-            pts[name] = self._point(xyz, f"edit({name!r})")
-        state = self._moved(self.state, pts) if pts else self.state
+    def _with_offsets(self, state: State, rows: dict) -> np.ndarray:
+        """(n_cp, 3) offsets of ``state`` with each curve's rows replaced (and its twin's,
+        mirrored, when symmetric)."""
         D = state.offsets.copy()
-        if offsets is not None:
-            off = np.asarray(offsets, float)
-            if off.shape != D.shape or not np.isfinite(off).all():
-                raise EditError(f"edit: offsets must be finite with shape {D.shape}")
-            for cname in curves:
-                if cname not in self.harness.by_name:
-                    raise EditError(f"edit: unknown curve {cname!r}")
-                cp = self.harness[cname].cp
-                D[cp] = off[cp]
-                if state.symmetric and base_name(cname) not in state.asymmetric:
-                    twin = self.harness[self.harness[cname].twin]
-                    if twin.name != cname:
-                        D[twin.cp] = off[cp] * MIRROR
-        self._commit(replace(state, offsets=D),
-                     {"op": "edit", "targets": {n: p.tolist() for n, p in pts.items()},
-                      "curves": list(curves),
-                      "offsets": {c: D[self.harness[c].cp].tolist() for c in curves},
-                      **({"inputs": inputs} if inputs is not None else {})})
+        for cname, r in rows.items():
+            D[self.harness[cname].cp] = r
+            if state.symmetric and base_name(cname) not in state.asymmetric:
+                twin = self.harness[self.harness[cname].twin]
+                if twin.name != cname:
+                    D[twin.cp] = r * MIRROR
+        return D
 
-    def scale_eye(self, side: str, scale: float) -> None:
-        """Scale an eye (eyeball, fissure and crease) about its centre; 1 = as built."""
+    # ---- edits as values: operation record -> Edit -> commit --------------------------------
+    def edit_for(self, operation: dict, state: State | None = None) -> Edit:
+        """The Edit an operation record gives from ``state`` (default: the current one),
+        without changing the model. Records are the session's: ``{"op": "move_landmark",
+        "name", "xyz"}``, ``{"op": "move_landmarks", "targets"}``, ``{"op": "edit",
+        "targets", "curves", "offsets": {curve: rows}, "inputs"?}``, ``{"op": "scale_eye",
+        "side", "scale"}``, ``{"op": "set_symmetry", "on", "landmark"}``, ``{"op": "reset"}``.
+        Bad arguments raise EditError."""
+        state = self.state if state is None else state
+        if not isinstance(operation, dict) or operation.get("op") not in self._OPERATIONS:
+            kind = operation.get("op") if isinstance(operation, dict) else operation
+            raise EditError(f"unknown operation {kind!r}; operations are: "
+                            f"{', '.join(self._OPERATIONS)}")
+        kind = operation["op"]
+        try:
+            new, record = getattr(self, self._OPERATIONS[kind])(state, operation)
+        except KeyError as exc:
+            raise EditError(f"{kind}: the operation has no {exc.args[0]!r}") from None
+        return Edit(state, new, {"op": kind, **record})
+
+    _OPERATIONS = {"move_landmark": "_move_landmark_op", "move_landmarks": "_move_landmarks_op",
+                   "edit": "_edit_op", "scale_eye": "_scale_eye_op",
+                   "set_symmetry": "_set_symmetry_op", "reset": "_reset_op"}
+
+    def _move_landmark_op(self, state, op):
+        name = op["name"]
+        self._landmark_index(name)
+        p = self._point(op["xyz"], f"move_landmark({name!r})")
+        return self._moved(state, {name: p}), {"name": name, "xyz": p.tolist()}
+
+    def _move_landmarks_op(self, state, op):
+        if not isinstance(op["targets"], dict) or not op["targets"]:
+            raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
+        pts = self._targets(op["targets"], "move_landmarks")
+        return self._moved(state, pts), {"targets": {n: p.tolist() for n, p in pts.items()}}
+
+    def _edit_op(self, state, op):
+        pts = self._targets(op["targets"], "edit")
+        if not isinstance(op["curves"], (list, tuple)) or not isinstance(op["offsets"], dict):
+            raise EditError("edit: 'curves' must be a list of curve names and 'offsets' a "
+                            "{curve: rows} dict")
+        curves = list(op["curves"])
+        rows = self._curve_offsets(op["offsets"], "edit")
+        for cname in curves:
+            if cname not in self.harness.by_name:
+                raise EditError(f"edit: unknown curve {cname!r}")
+        new = self._proposed(state, pts, rows)
+        record = {"targets": {n: p.tolist() for n, p in pts.items()}, "curves": curves,
+                  "offsets": {c: new.offsets[self.harness[c].cp].tolist() for c in rows}}
+        if op.get("inputs") is not None:
+            record["inputs"] = op["inputs"]
+        return new, record
+
+    def _scale_eye_op(self, state, op):
+        side, scale = op["side"], op["scale"]
         if side not in ("l", "r"):
             raise EditError(f"scale_eye: side must be 'l' or 'r', not {side!r}")
         try:
@@ -325,30 +466,77 @@ class Model:
             raise EditError(f"scale_eye: scale must be a number, not {scale!r}") from None
         if not np.isfinite(s) or not 0.5 <= s <= 2.0:
             raise EditError(f"scale_eye: scale {s} is outside 0.5–2.0")
-        es = self.state.eye_scale.copy()
+        es = state.eye_scale.copy()
         sides = [side] + (["r" if side == "l" else "l"]
-                          if self.state.symmetric and "eye" not in self.state.asymmetric else [])
+                          if state.symmetric and "eye" not in state.asymmetric else [])
         for sd in sides:
             es["lr".index(sd)] = s
-        state = self._moved(replace(self.state, eye_scale=es), {})
-        self._commit(state, {"op": "scale_eye", "side": side, "scale": s})
+        return self._moved(replace(state, eye_scale=es), {}), {"side": side, "scale": s}
 
-    def set_symmetry(self, on: bool, landmark: str | None = None) -> None:
-        """Turn mirroring on or off for all edits, or (``landmark``) for one landmark pair."""
-        s = self.state
+    def _set_symmetry_op(self, state, op):
+        on, landmark = bool(op["on"]), op.get("landmark")
         if landmark is None:
-            new = replace(s, symmetric=bool(on))
+            new = replace(state, symmetric=on)
         else:
             self._landmark_index(landmark)
             base = base_name(landmark)
-            asym = s.asymmetric - {base} if on else s.asymmetric | {base}
-            new = replace(s, asymmetric=frozenset(asym))
-        self._commit(new, {"op": "set_symmetry", "on": bool(on), "landmark": landmark})
+            asym = state.asymmetric - {base} if on else state.asymmetric | {base}
+            new = replace(state, asymmetric=frozenset(asym))
+        return new, {"on": on, "landmark": landmark}
+
+    def _reset_op(self, state, op):
+        return replace(self._initial, symmetric=state.symmetric), {}
+
+    def apply(self, edit: Edit) -> None:
+        """Commit ``edit`` as one undo step (redo steps beyond it are dropped) and notify the
+        observers. Refused with EditError, leaving the model as it was, when the edit was
+        made for another State than the current one or gives non-finite vertices."""
+        if not isinstance(edit, Edit):
+            raise EditError(f"apply: give an Edit (from model.edit_for), not {edit!r:.60}")
+        op = edit.operation.get("op")
+        if edit.base is not self.state:
+            raise EditError(f"{op}: the edit was made for another state of the model (it has "
+                            "changed since); make it again from model.state")
+        if not np.isfinite(self.vertices_of(edit.state)).all():
+            raise EditError(f"{op}: the edit gives non-finite vertices; nothing was changed")
+        del self._history[self._cursor + 1:]
+        del self._operations[self._cursor:]
+        self._history.append(edit.state)
+        self._operations.append(dict(edit.operation))
+        self._cursor += 1
+        self._notify()
+
+    # ---- commands (each: one Edit, applied) -------------------------------------------------
+    def move_landmark(self, name: str, xyz) -> None:
+        """Move a landmark to ``xyz`` (mm, absolute); its twin mirrors it when symmetric."""
+        self.apply(self.edit_for({"op": "move_landmark", "name": name, "xyz": xyz}))
+
+    def move_landmarks(self, targets: dict) -> None:
+        """Move several landmarks at once (one undo step): {name: (x, y, z) mm}."""
+        self.apply(self.edit_for({"op": "move_landmarks", "targets": targets}))
+
+    def edit(self, landmarks: dict | None = None, offsets: np.ndarray | None = None,
+             curves: tuple = (), inputs: dict | None = None) -> None:
+        """One undo step moving landmarks and setting control-point offsets (the sketch tool's
+        edit). ``offsets`` (n_cp, 3) mm replaces the offsets of the control points of
+        ``curves`` (and of their twins when symmetric). ``inputs`` (JSON-able) is recorded
+        with the operation (e.g. the sketch tool's strokes); replay uses the results."""
+        targets = self._targets(landmarks or {}, "edit")
+        rows = self._full_offsets(offsets, curves, "edit")
+        self.apply(self.edit_for({"op": "edit", "targets": targets, "curves": list(curves),
+                                  "offsets": rows, "inputs": inputs}))
+
+    def scale_eye(self, side: str, scale: float) -> None:
+        """Scale an eye (eyeball, fissure and crease) about its centre; 1 = as built."""
+        self.apply(self.edit_for({"op": "scale_eye", "side": side, "scale": scale}))
+
+    def set_symmetry(self, on: bool, landmark: str | None = None) -> None:
+        """Turn mirroring on or off for all edits, or (``landmark``) for one landmark pair."""
+        self.apply(self.edit_for({"op": "set_symmetry", "on": on, "landmark": landmark}))
 
     def reset(self) -> None:
         """Back to the prototype as built (itself an undoable edit)."""
-        self._commit(replace(self._history[0], symmetric=self.state.symmetric),
-                     {"op": "reset"})
+        self.apply(self.edit_for({"op": "reset"}))
 
     # ---- history -------------------------------------------------------------------------
     @property
@@ -431,30 +619,10 @@ class Model:
             raise SessionError(f"{path}: bad session header: {exc}") from None
         for i, op in enumerate(ops):
             try:
-                model._replay(op)
+                model.apply(model.edit_for(op))
             except (EditError, KeyError, TypeError, ValueError) as exc:
                 raise SessionError(f"{path}: operation {i + 1} ({op!r:.80}) failed: {exc}") from None
         return model
-
-    def _replay(self, op: dict) -> None:
-        kind = op["op"]
-        if kind == "move_landmark":
-            self.move_landmark(op["name"], op["xyz"])
-        elif kind == "move_landmarks":
-            self.move_landmarks(op["targets"])
-        elif kind == "edit":
-            D = self.state.offsets.copy()
-            for c, rows in op["offsets"].items():
-                D[self.harness[c].cp] = np.asarray(rows, float)
-            self.edit(op["targets"], D, tuple(op["curves"]), inputs=op.get("inputs"))
-        elif kind == "scale_eye":
-            self.scale_eye(op["side"], op["scale"])
-        elif kind == "set_symmetry":
-            self.set_symmetry(op["on"], op["landmark"])
-        elif kind == "reset":
-            self.reset()
-        else:
-            raise ValueError(f"unknown operation {kind!r}")
 
     def __repr__(self) -> str:
         return (f"Model({self.prototype.name!r}, params={self._params_spec!r}, "

@@ -1,0 +1,301 @@
+"""Fitting: a sketch stroke -> landmark targets and control-point offsets of one curve.
+
+Thesis §6.3.1-6.3.2 and §7.2. Anchor rule: the stroke starts at whichever end landmark of
+the selection is nearer the pen, and is moved so that it starts exactly there (the anchor
+stays put); with a single landmark there is no curve fit and the landmark moves to the
+stroke's centre (arc-length centroid). The selected landmarks are mapped one-to-one and in
+order onto the stroke's identifiable points (ends to ends, ``strokes.analyse``) minimising a
+weighted error: normalised distance (most weight), relative position along the curve,
+extremum type and axis; the optimal order-preserving assignment is found by dynamic
+programming (``assign``). The landmarks move in the plane to their points; the stroke is
+split at them, each piece resampled by arc length against the matching piece of the curve,
+and the curve's control points are solved (least squares, the rest of the curve held with a
+taper) so the curve lies on the stroke (``fit_curve``). Moved points keep their depth.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import views as V
+from ..deform import smootherstep
+from ..errors import SketchError
+from ..regularise import second_differences
+from .selection import fmt
+from .strokes import analyse, arclength, polyline_distance
+
+PIN_WEIGHT = 10.0  # per landmark, against 1 per stroke sample (~16 per knot span)
+REG = 1e-3
+# weights of the landmark-mapping error (thesis §6.3.1: distance is the most important)
+W_DISTANCE, W_POSITION, W_TYPE, W_AXIS = 1.0, 0.6, 0.25, 0.25
+W_SKIP = 0.6  # leaving an identifiable landmark unmapped (when no stroke point fits it)
+
+
+@dataclass
+class SketchResult:
+    """What one sketch did. Plane coordinates are (u, v) of ``view``."""
+
+    view: str
+    curve: str | None
+    selected: tuple
+    anchor: str | None
+    shift: np.ndarray                 # (2,) translation applied to the stroke (anchor rule)
+    stroke: np.ndarray                # (n, 2) the drawn stroke in the plane, after the shift
+    smoothed: np.ndarray              # (m, 2) the resampled, smoothed stroke the fit used
+    mapped: dict                      # landmark -> (2,) plane point it was mapped to
+    targets: dict                     # landmark -> (3,) world position asked of the model
+    features: tuple = field(default=())
+    section: tuple | None = None      # (u_start, u_end) of the fitted part of ``curve``
+
+
+def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
+          reach: float):
+    """The fit of the selection (``selected`` names along ``curve_name``) to the plane stroke
+    ``uv`` (n, 2) on the model as it is now, without editing it: (SketchResult, offsets
+    (n_cp, 3) mm, or None for a single landmark). SketchError when the stroke starts more
+    than ``reach`` mm from the selection or has too few identifiable points."""
+    state = model.state
+    idx = {n: i for i, n in enumerate(model.landmark_names)}
+    L_now = state.landmarks
+    smooth, s, feats, h = analyse(uv)
+    if len(selected) == 1:
+        name = selected[0]
+        seg = np.linalg.norm(np.diff(smooth, axis=0), axis=1)
+        mid = 0.5 * (smooth[1:] + smooth[:-1])
+        centre = (mid * seg[:, None]).sum(axis=0) / seg.sum()
+        target = V.with_plane(L_now[idx[name]], centre, view)
+        return SketchResult(view, None, (name,), None, np.zeros(2), uv, smooth,
+                            {name: centre}, {name: target}, tuple(feats)), None
+    curve = model.harness[curve_name]
+    # mapping units: coincident landmarks (same vertex) move as one
+    units = []
+    for n in selected:
+        if not any(n in model.coincident(m) for m in units):
+            units.append(n)
+    uu = dict(zip(curve.landmarks, curve.landmark_u))
+    P = V.project(L_now[[idx[n] for n in units]], view)
+    # anchor rule: the stroke starts at the end landmark nearer the pen
+    reverse = np.linalg.norm(P[-1] - uv[0]) < np.linalg.norm(P[0] - uv[0])
+    order = units[::-1] if reverse else units
+    Po = P[::-1] if reverse else P
+    shift = Po[0] - smooth[0]
+    if np.linalg.norm(shift) > reach:
+        raise SketchError(f"the sketch stroke starts {np.linalg.norm(shift):.0f} mm from "
+                          f"the nearer end of the selection ({order[0]!r}); start it on "
+                          f"{units[0]!r} or {units[-1]!r} (within {reach:g} mm)")
+    smooth = smooth + shift
+    stroke = uv + shift
+    k = len(order)
+    # the current curve section in the plane, oriented like the stroke
+    cp_now = model.control_points[curve.cp]
+    u_units = np.array([uu[n] for n in order])
+    if curve.closed:
+        u_units = unwrap(u_units)
+    sample = np.linspace(u_units[0], u_units[-1], 400)
+    cur = V.project(_eval(curve, sample, cp_now), view)
+    sc = arclength(cur)
+    at = np.clip(np.searchsorted(sample * np.sign(u_units[-1] - u_units[0]),
+                                 u_units * np.sign(u_units[-1] - u_units[0])),
+                 0, len(sample) - 1)
+    rel_curve = sc[at] / max(sc[-1], 1e-9)
+    # which inner landmarks are identifiable: at a bend or extremum of the current curve
+    # (the others, e.g. in-between landmarks on a smooth stretch, keep their relative
+    # position between their neighbours — thesis §7.8's skipped-landmark problem)
+    _, _, cur_feats, _ = analyse(cur, denoise=False)
+    cur_inner = [f for f in cur_feats if f.kind in ("max", "min")]
+    near = max(2.5, 0.06 * sc[-1])
+    ident, kind_c, axis_c = [], {}, {}
+    for j in range(1, k - 1):
+        if cur_inner:
+            f = min(cur_inner, key=lambda f: abs(f.s - sc[at[j]]))
+            if abs(f.s - sc[at[j]]) <= near:
+                ident.append(j)
+                kind_c[j], axis_c[j] = f.kind, f.axis
+    inner = [f for f in feats if f.kind in ("max", "min")]
+    if len(inner) < len(ident):
+        raise SketchError(
+            f"the sketch stroke has {len(inner) + 2} identifiable points (its ends and "
+            f"{len(inner)} bend(s)) but the selection needs {len(ident) + 2} "
+            f"({fmt(order[j] for j in [0, *ident, k - 1])} mark bends of the curve); "
+            "draw the shape with a clear bend for each of them, or select fewer "
+            "landmarks (thesis §7.8)")
+    choice = assign(Po[[0, *ident, k - 1]], rel_curve[[0, *ident, k - 1]],
+                    [None, *(kind_c[j] for j in ident), None],
+                    [None, *(axis_c[j] for j in ident), None], inner, smooth, s)
+    s_map = np.full(k, np.nan)
+    s_map[0], s_map[-1] = 0.0, s[-1]
+    for j, i in zip(ident, choice):
+        if i >= 0:
+            s_map[j] = s[i]
+    known = np.flatnonzero(np.isfinite(s_map))
+    s_map = np.interp(rel_curve, rel_curve[known], s_map[known])  # passive landmarks
+    s_map = np.maximum.accumulate(s_map)
+    pts_map = np.c_[np.interp(s_map, s, smooth[:, 0]), np.interp(s_map, s, smooth[:, 1])]
+    mapped = {n: pts_map[j] for j, n in enumerate(order)}
+    # coincident landmarks follow their unit; in-between landmarks are in the units
+    targets = {n: V.with_plane(L_now[idx[n]], mapped[n], view) for n in order}
+    moved = model.propose(targets, state=state)
+    cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
+    delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
+    offsets = state.offsets.copy()
+    offsets[curve.cp] += V.unproject(delta, view, 0.0)
+    section = (float(u_units[0] % 1.0 if curve.closed else u_units[0]),
+               float(u_units[-1] % 1.0 if curve.closed else u_units[-1]))
+    result = SketchResult(view, curve.name, tuple(selected), order[0], shift,
+                          stroke, smooth, mapped, targets, tuple(feats), section)
+    return result, offsets
+
+
+def assign(P, rel_curve, kind_c, axis_c, inner, smooth, s) -> list[int]:
+    """Order-preserving one-to-one map of the inner landmarks P[1:-1] onto the inner features,
+    minimising the weighted error (dynamic programming). Returns stroke indices (-1: the
+    landmark fits no feature and is placed by its relative position)."""
+    k = len(P)
+    if k <= 2:
+        return []
+    F = np.array([f.index for f in inner])
+    fp = smooth[F]
+    rel_f = s[F] / s[-1]
+    kinds = np.array([f.kind for f in inner])
+    axes = np.array([f.axis for f in inner])
+    cost = np.empty((k - 2, len(F)))
+    for j in range(1, k - 1):
+        d = np.linalg.norm(fp - P[j], axis=1)
+        cost[j - 1] = (W_DISTANCE * d / max(d.max(), 1e-9)
+                       + W_POSITION * np.abs(rel_f - rel_curve[j])
+                       + W_TYPE * (kinds != kind_c[j]) + W_AXIS * (axes != axis_c[j]))
+        cost[j - 1][~np.isfinite(cost[j - 1])] = np.inf
+    # best[j, i]: least cost of landmarks < j using only features < i; a landmark may also be
+    # left unassigned (W_SKIP; it then keeps its relative place between its neighbours)
+    n_j, n_f = cost.shape
+    best = np.full((n_j + 1, n_f + 1), np.inf)
+    best[0] = 0.0
+    how = np.full((n_j + 1, n_f + 1, 2), -1, int)  # (previous i, feature or -1 for skip)
+    for j in range(n_j):
+        for i in range(n_f + 1):
+            if i and best[j + 1, i - 1] < best[j + 1, i]:  # leave feature i-1 unused
+                best[j + 1, i], how[j + 1, i] = best[j + 1, i - 1], (-2, -2)
+            base = best[j, i]
+            if not np.isfinite(base):
+                continue
+            if base + W_SKIP < best[j + 1, i]:
+                best[j + 1, i], how[j + 1, i] = base + W_SKIP, (i, -1)
+            for f in range(i, n_f):
+                c = base + cost[j, f]
+                if c < best[j + 1, f + 1]:
+                    best[j + 1, f + 1], how[j + 1, f + 1] = c, (i, f)
+        for i in range(1, n_f + 1):  # propagate "unused" once more after assignments
+            if best[j + 1, i - 1] < best[j + 1, i]:
+                best[j + 1, i], how[j + 1, i] = best[j + 1, i - 1], (-2, -2)
+    out = []
+    i = n_f
+    for j in range(n_j, 0, -1):
+        while how[j, i, 0] == -2:
+            i -= 1
+        prev, f = how[j, i]
+        out.append(int(F[f]) if f >= 0 else -1)
+        i = prev
+    return out[::-1]
+
+
+def unwrap(u: np.ndarray) -> np.ndarray:
+    """Parameters along a loop made monotone in the direction they go (may exceed [0, 1])."""
+    out = [float(u[0])]
+    step = np.mod(u[-1] - u[0], 1.0)
+    forward = step <= 0.5 if len(u) == 2 else np.mod(u[1] - u[0], 1.0) <= 0.5
+    for x in u[1:]:
+        d = np.mod(x - out[-1], 1.0) if forward else -np.mod(out[-1] - x, 1.0)
+        out.append(out[-1] + d)
+    return np.array(out)
+
+
+def fit_curve(curve, cp_plane: np.ndarray, u_units: np.ndarray, s_mapped: np.ndarray,
+              smooth: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(n_control, 2) in-plane control-point change that puts the curve's section
+    [u_units[0], u_units[-1]] on the stroke.
+
+    Piece j of the curve (between landmarks j and j+1) is first matched by arc length to the
+    stroke between its mapped points (thesis §6.3.2); the landmarks' parameters go exactly to
+    their points; the rest of the curve is held where the landmark move put it, with a taper
+    near the section so the curve can turn into the stroke. The landmarks' parameters are
+    pulled to their points with a moderate weight (PIN_WEIGHT): pinning them exactly makes a
+    coarse curve overshoot between them (the landmarks themselves move exactly)."""
+    n = len(cp_plane)
+    lo_u, hi_u = min(u_units[0], u_units[-1]), max(u_units[0], u_units[-1])
+    span = 1.0 / max(n - 3, 1)
+    pieces = [np.linspace(u_units[j], u_units[j + 1],
+                          max(12, int(abs(u_units[j + 1] - u_units[j]) / span * 16)))
+              for j in range(len(u_units) - 1)]
+    cur_all = _eval(curve, np.concatenate(pieces), cp_plane)
+    targets, start = [], 0
+    for j, uq in enumerate(pieces):
+        cur = cur_all[start:start + len(uq)]
+        start += len(uq)
+        f = arclength(cur)
+        f = f / f[-1] if f[-1] > 0 else np.linspace(0, 1, len(uq))
+        st = s_mapped[j] + f * (s_mapped[j + 1] - s_mapped[j])
+        targets.append(np.c_[np.interp(st, s, smooth[:, 0]), np.interp(st, s, smooth[:, 1])])
+    marks = np.c_[np.interp(s_mapped, s, smooth[:, 0]), np.interp(s_mapped, s, smooth[:, 1])]
+    # the rest of the curve stays where the landmark move put it
+    if curve.closed:
+        rest = np.linspace(hi_u, lo_u + 1.0, max(64, int((1 - (hi_u - lo_u)) / span * 8)))
+        dist = np.minimum(rest - hi_u, lo_u + 1.0 - rest)[1:-1]
+        uo = rest[1:-1]
+    else:
+        uo = np.linspace(0, 1, 401)
+        uo = uo[(uo < lo_u) | (uo > hi_u)]
+        dist = np.where(uo < lo_u, lo_u - uo, uo - hi_u)
+    fixed_u = np.r_[u_units, uo]
+    fixed_t = np.vstack([marks, _eval(curve, uo, cp_plane)]) if len(uo) else marks
+    fixed_w = np.r_[np.full(len(u_units), PIN_WEIGHT),
+                    0.02 + 0.98 * smootherstep(dist / (1.5 * span))]
+    d2 = second_differences(n, curve.closed)
+    reg = REG * d2.T @ d2 + 1e-9 * np.eye(n)
+    T = np.vstack(targets)
+    B_in = _basis(curve, np.concatenate(pieces))
+    B_f = _basis(curve, fixed_u)
+    BW_f = B_f.T * fixed_w
+    lhs = B_in.T @ B_in + BW_f @ B_f + reg
+    return np.linalg.solve(lhs, B_in.T @ T + BW_f @ fixed_t) - cp_plane
+
+
+def _basis(curve, u) -> np.ndarray:
+    return curve.basis(np.mod(u, 1.0) if curve.closed else u).toarray()
+
+
+def _eval(curve, u, cp_plane):
+    return curve.basis(np.mod(u, 1.0) if curve.closed else u) @ cp_plane
+
+
+def fit_errors(model, result: SketchResult, samples: int = 400) -> dict:
+    """Fidelity of a sketch on the model as it is now, in the view plane (mm): the fitted curve
+    section's distance to the drawn (shifted) stroke (curve_max, curve_median), each
+    landmark's distance from its mapped point (landmarks, landmark_max) and the largest gap
+    between a landmark and the curve at its parameter (curve_landmark_max)."""
+    view = result.view
+    lm = {n: float(np.linalg.norm(V.project(model.landmark_position(n), view) - p))
+          for n, p in result.mapped.items()}
+    out = {"landmarks": lm, "landmark_max": max(lm.values()) if lm else 0.0}
+    if result.curve is None:
+        out.update(curve_max=0.0, curve_median=0.0)
+        return out
+    curve = model.harness[result.curve]
+    a, b = result.section
+    if curve.closed and result.section is not None:
+        uu = dict(zip(curve.landmarks, curve.landmark_u))
+        order = [n for n in result.mapped]
+        u = unwrap(np.array([uu[n] for n in order]))
+        a, b = u[0], u[-1]
+    uq = np.linspace(a, b, samples)
+    pts = V.project(curve.evaluate(np.mod(uq, 1.0) if curve.closed else uq,
+                                   model.control_points[curve.cp]), view)
+    d = polyline_distance(pts, result.stroke)
+    uu = dict(zip(curve.landmarks, curve.landmark_u))
+    names = list(result.mapped)
+    on = curve.evaluate(np.array([uu[n] for n in names]), model.control_points[curve.cp])
+    gap = np.linalg.norm(V.project(on, view) - V.project(
+        np.array([model.landmark_position(n) for n in names]), view), axis=1)
+    out.update(curve_max=float(d.max()), curve_median=float(np.median(d)),
+               curve_landmark_max=float(gap.max()))
+    return out

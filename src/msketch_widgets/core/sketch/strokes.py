@@ -1,0 +1,210 @@
+"""Strokes: checked input -> plane polyline -> resampled, smoothed, identifiable points.
+
+Thesis §6.3.1: the stroke is resampled by arc length and smoothed (Savitzky-Golay) so that
+hand jitter is not taken for extrema. Its identifiable points (``Feature``) are its ends
+plus its curvature extrema and coordinate extrema (scipy ``find_peaks`` with scale-free
+prominence and turning-angle thresholds), each with a type (convex/concave) and the
+canonical axis nearest its normal. Plane coordinates are (u, v) of a view (``core/views.py``), mm.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .. import views as V
+from ..errors import SketchError
+
+MAX_POINTS = 100_000
+
+
+@dataclass(frozen=True)
+class Feature:
+    """An identifiable point of a stroke: index into the resampled stroke, arc length (mm),
+    kind ('start', 'end', 'max', 'min': convex or concave turn), axis (0 = u, 1 = v: the
+    canonical axis nearest the normal)."""
+
+    index: int
+    s: float
+    kind: str
+    axis: int
+
+
+def plane_stroke(points, view: str, outline: tuple, margin: float, what: str) -> np.ndarray:
+    """(n, 2) plane polyline of a stroke with consecutive duplicates removed, or SketchError.
+
+    ``points``: (n, 3) world mm (the view's depth is dropped) or (n, 2) plane points;
+    ``outline``: (lo (2,), hi (2,)) the model's box in the plane, which the stroke may leave
+    by at most ``margin`` mm; ``what`` names the stroke in messages ("highlight", "sketch")."""
+    hint = (f"give the {what} stroke as an (n, 3) array of world points in mm "
+            f"(or (n, 2) {view}-view plane points), n ≥ 2")
+    if points is None:
+        raise SketchError(f"the {what} stroke is empty; {hint}")
+    try:
+        n = len(points)
+    except TypeError:
+        raise SketchError(f"the {what} stroke is not a sequence of points; {hint}") from None
+    if n > MAX_POINTS:
+        raise SketchError(f"the {what} stroke has {n} points, more than {MAX_POINTS}; "
+                          "resample it (e.g. keep every k-th point) before passing it")
+    if n == 0:
+        raise SketchError(f"the {what} stroke is empty; {hint}")
+    try:
+        p = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise SketchError(f"the {what} stroke has non-numeric points; {hint}") from None
+    if p.ndim != 2 or p.shape[1] not in (2, 3):
+        raise SketchError(f"the {what} stroke has shape {p.shape}; {hint}")
+    if not np.isfinite(p).all():
+        bad = int((~np.isfinite(p)).any(axis=1).sum())
+        raise SketchError(f"the {what} stroke has {bad} point(s) with NaN or inf; drop "
+                          "them (every coordinate must be a finite number in mm)")
+    if n == 1:
+        raise SketchError(f"the {what} stroke is a single point; draw a line of at least "
+                          "two distinct points")
+    uv = V.project(p, view) if p.shape[1] == 3 else p.copy()
+    keep = np.r_[True, np.any(np.abs(np.diff(uv, axis=0)) > 1e-9, axis=1)]
+    uv = uv[keep]
+    if len(uv) < 2:
+        raise SketchError(f"all points of the {what} stroke are the same point in the "
+                          f"{view} view; draw a line, not a dot")
+    lo, hi = outline
+    off = np.maximum(lo - margin - uv, 0) + np.maximum(uv - hi - margin, 0)
+    if off.max() > 0:
+        raise SketchError(f"the {what} stroke goes {off.max():.0f} mm beyond the model's "
+                          f"outline in the {view} view; draw on the model (within "
+                          f"{margin:.0f} mm of it)")
+    return uv
+
+
+def polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """(n,) distance from each 2D point (n, 2) to the polyline ``poly`` (m, 2), mm."""
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    L2 = np.where(L2 > 0, L2, 1.0)
+    rel = points[:, None, :] - a[None]
+    t = np.clip(np.einsum("nmj,mj->nm", rel, ab) / L2, 0.0, 1.0)
+    d = rel - t[..., None] * ab[None]
+    return np.sqrt(np.einsum("nmj,nmj->nm", d, d)).min(axis=1)
+
+
+def arclength(p: np.ndarray) -> np.ndarray:
+    """(n,) cumulative arc length of the polyline ``p`` (n, d), from 0."""
+    return np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
+
+
+def resample(p: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2) points evenly spaced by arc length along ``p`` (m, 2), and their arc lengths (n,)."""
+    s = arclength(p)
+    t = np.linspace(0.0, s[-1], n)
+    return np.c_[np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])], t
+
+
+@lru_cache(maxsize=64)
+def _coeffs(window: int, deriv: int) -> np.ndarray:
+    from scipy.signal import savgol_coeffs  # scipy.signal loads scipy.stats: only when drawing
+
+    return savgol_coeffs(window, 3, deriv=deriv, use="conv")
+
+
+def savgol(x: np.ndarray, window: int, deriv: int = 0, h: float = 1.0) -> np.ndarray:
+    """Savitzky-Golay filter (cubic) of ``x`` (n, d) along axis 0, samples ``h`` apart, the
+    ends extended by point reflection (2·x0 − mirrored samples) so straight and curved ends
+    keep their direction."""
+    from scipy.ndimage import convolve1d
+
+    half = window // 2
+    pad = np.concatenate([2 * x[:1] - x[half:0:-1], x, 2 * x[-1:] - x[-2:-half - 2:-1]])
+    out = convolve1d(pad, _coeffs(window, deriv), axis=0, mode="nearest")
+    return out[half:half + len(x)] / h ** deriv
+
+
+def odd_window(width_mm: float, h: float, n: int) -> int:
+    """An odd filter window of about ``width_mm`` for ``n`` samples ``h`` mm apart (5 ≤ it < n)."""
+    w = int(round(width_mm / h)) | 1
+    return max(5, min(w, n - 1 if (n - 1) % 2 else n - 2))
+
+
+def analyse(uv: np.ndarray, denoise: bool = True):
+    """Resample by arc length, smooth, and find the identifiable points (``denoise=False``
+    for polylines without jitter, e.g. a curve of the harness).
+
+    Returns (smoothed (m, 2), arc length (m,), features, spacing h)."""
+    from scipy.signal import find_peaks
+
+    # jitter inflates the arc length of the raw polyline: measure it after a first light
+    # smoothing (a window of ~1 % of the points), then resample uniformly on that
+    pre = uv
+    if denoise:
+        # the true length is estimated from a decimated copy (jitter averages out); each pass
+        # smooths over ~1.5 % of it (≥ 1 mm) and re-measures, until the length settles
+        k = max(1, len(uv) // 40)
+        true_len = arclength(np.vstack([uv[::k], uv[-1:]]))[-1]
+        for _ in range(3):
+            raw_len = arclength(pre)[-1]
+            m0 = int(np.clip(np.ceil(raw_len / 0.25), 64, 2000)) + 1
+            pre, _ = resample(pre, m0)
+            w_true = float(np.clip(0.015 * true_len, 1.0, 6.0))
+            pre = savgol(pre, odd_window(w_true * m0 / max(true_len, 1e-9), 1.0, m0))
+            pre[0], pre[-1] = uv[0], uv[-1]
+            new_len = arclength(pre)[-1]
+            if new_len < 1.03 * true_len or new_len > 0.98 * raw_len:
+                break
+            true_len = min(true_len, new_len) if new_len > true_len else true_len
+    length = arclength(pre)[-1]
+    m = int(np.clip(np.ceil(length / 0.4), 64, 1200)) + 1
+    pts, s = resample(pre, m)
+    h = s[1] - s[0]
+    # light smoothing for the geometry (fidelity), heavier for finding extrema (no slips)
+    w_geo = odd_window(float(np.clip(0.02 * length, 1.2, 8.0)), h, m)
+    w_feat = odd_window(float(np.clip(0.07 * length, 3.0, 30.0)), h, m)
+    smooth = savgol(pts, w_geo)
+    smooth[0], smooth[-1] = pts[0], pts[-1]
+    d1 = savgol(pts, w_feat, 1, h)
+    d2 = savgol(pts, w_feat, 2, h)
+    speed = np.maximum(np.linalg.norm(d1, axis=1), 1e-9)
+    kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed ** 3
+    normal = np.c_[-d1[:, 1], d1[:, 0]] / speed[:, None]
+    edge = max(w_feat // 2, 2)
+    found: dict[int, float] = {}
+    # curvature extrema: a real bend turns the tangent by ≥ ~10° and is sharper than the stroke
+    ak = np.abs(kappa)
+    peaks, props = find_peaks(ak, prominence=1.0 / max(length, 1e-9), width=1)
+    for p, lb, rb in zip(peaks, props["left_ips"], props["right_ips"]):
+        lo, hi = int(np.floor(lb)), int(np.ceil(rb)) + 1
+        turn = float(np.trapezoid(ak[lo:hi], s[lo:hi])) if hi - lo > 1 else 0.0
+        if turn >= 0.18 and ak[p] * length >= 2.0:
+            found[int(p)] = ak[p] * length
+    # coordinate extrema (the most anterior/lowest/… point: Farkas's landmark definitions)
+    feat_pts = savgol(pts, w_feat)
+    prom = max(0.5, 0.02 * length)
+    for a in (0, 1):
+        for sign in (1.0, -1.0):
+            for p in find_peaks(sign * feat_pts[:, a], prominence=prom)[0]:
+                found.setdefault(int(p), 0.0)
+    keep = sorted(p for p in found if edge <= p <= m - 1 - edge)
+    # one feature per bend: same-sign neighbours closer than 1.5 windows are one bend (noise
+    # splits a bend's curvature peak), placed at the |curvature|-weighted centre of the run
+    runs: list[list[int]] = []
+    for p in keep:
+        if runs and p - runs[-1][-1] < max(int(1.5 * w_feat), 4) \
+                and np.sign(kappa[p]) == np.sign(kappa[runs[-1][-1]]):
+            runs[-1].append(p)
+        else:
+            runs.append([p])
+    merged = []
+    for run in runs:
+        if len(run) == 1:
+            merged.append(run[0])
+            continue
+        idx = np.arange(run[0], run[-1] + 1)
+        w = ak[idx] * (np.sign(kappa[idx]) == np.sign(kappa[run[0]]))
+        merged.append(int(round(float((idx * w).sum() / max(w.sum(), 1e-12)))))
+    feats = [Feature(0, 0.0, "start", int(np.argmax(np.abs(normal[0]))))]
+    for p in merged:
+        feats.append(Feature(p, float(s[p]), "max" if kappa[p] > 0 else "min",
+                             int(np.argmax(np.abs(normal[p])))))
+    feats.append(Feature(m - 1, float(s[-1]), "end", int(np.argmax(np.abs(normal[-1])))))
+    return smooth, s, feats, h
