@@ -8,7 +8,9 @@ times (ms) of
   (target: ≤ 10 ms), each repeat undone so every repeat starts from the same state;
 * its parts: highlight alone, the fit alone (``tool.preview``: no model edit), the
   deformation (one ``Deformer.vertices``) and the report;
-* a same-run baseline: one ``model.vertices`` recompute, and the ratio step / baseline.
+* a same-run baseline: one ``model.vertices`` recompute, and the ratio step / baseline;
+* what the widget asks after a pen-up: ``model.report()`` + ``model.landmark_limits()``
+  called twice on each new State (derived data is computed once per State, then copied).
 """
 from __future__ import annotations
 
@@ -59,6 +61,17 @@ def main() -> None:
     def fit():
         tool.preview(stroke)
 
+    def report_and_limits_twice():
+        model.move_landmark("prn", model.landmark_position("prn"))   # a new State
+        for _ in range(2):
+            model.report()
+            model.landmark_limits()
+        model.undo()
+
+    def new_state():
+        model.move_landmark("prn", model.landmark_position("prn"))
+        model.undo()
+
     def deform():
         s = model.state
         model.deformer.vertices(s.landmarks, s.offsets, s.eye_scale)
@@ -68,15 +81,18 @@ def main() -> None:
     t_high = median_ms(highlight, args.repeat)
     t_fit = median_ms(fit, args.repeat)
     t_def = median_ms(deform, args.repeat)
-    t_rep = median_ms(model.report, args.repeat)
+    reporter = msk.Reporter(model.params, model.landmark_names)   # what model.report() runs
+    t_rep = median_ms(lambda: reporter.report(model.state.landmarks, model.k), args.repeat)
+    t_twice = median_ms(report_and_limits_twice, args.repeat) - median_ms(new_state, args.repeat)
     print(f"prototype {args.prototype}, stroke {len(stroke)} points, "
           f"selection {tool.selected} on {tool.curve!r}")
     print(f"highlight + sketch + deform + report: {t_step:7.2f} ms median  (target ≤ 10 ms)")
     print(f"  highlight alone                   : {t_high:7.2f} ms")
     print(f"  fit alone (preview, no edit)      : {t_fit:7.2f} ms")
     print(f"  deform (one model.vertices)       : {t_def:7.2f} ms   <- baseline")
-    print(f"  report                            : {t_rep:7.2f} ms")
+    print(f"  report (Reporter.report, uncached): {t_rep:7.2f} ms")
     print(f"ratio step / baseline: {t_step / t_def:.1f}×")
+    print(f"report + landmark limits, twice on a new State: {t_twice:7.2f} ms")
 
 
 if __name__ == "__main__":

@@ -153,6 +153,40 @@ def test_one_pen_alternates_phases(model):
     assert tool.phase == "highlight"
 
 
+def test_phase_is_a_checked_state(model):
+    tool = SketchTool(model, "left")
+    with pytest.raises(SketchError, match="nothing is selected"):
+        tool.phase = "sketch"
+    with pytest.raises(SketchError, match="highlight, sketch"):
+        tool.phase = "draw"
+    tool.select(["se", "sn"])
+    tool.phase = "highlight"                     # back to highlighting, selection kept
+    assert tool.phase == "highlight" and tool.selected[0] == "se"
+    tool.phase = "sketch"
+    assert tool.phase == "sketch"
+
+
+def test_propose_returns_the_edit_sketch_applies(model):
+    tool = SketchTool(model, "left")
+    tool.highlight(through(model, ["se", "sn"], "left"))
+    stroke = sample(displaced_section(model, "left", "profile", "se", "sn", 3.0), "smooth",
+                    "left")
+    state = model.state
+    edit, result = tool.propose(stroke)
+    assert model.state is state and edit.base is state and tool.phase == "sketch"
+    assert edit.operation["op"] == "edit" and edit.operation["inputs"]["tool"] == "sketch"
+    assert edit.operation["curves"] == ["profile"] and result.curve == "profile"
+    applied = tool.sketch(stroke)
+    assert np.array_equal(model.state.landmarks, edit.state.landmarks)
+    assert np.array_equal(model.state.offsets, edit.state.offsets)
+    assert model.operations[-1] == edit.operation
+    assert {n: p.tolist() for n, p in applied.targets.items()} == edit.operation["targets"]
+    model.undo()
+    model.move_landmark("gn", model.landmark_position("gn") + [0, -1, 0])
+    with pytest.raises(msk.EditError, match="another state"):
+        model.apply(edit)                        # the model moved on since the proposal
+
+
 # ---- fitting fidelity ------------------------------------------------------------------------
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("section", SECTIONS, ids=lambda s: f"{s[0]}-{s[2]}-{s[3]}")
