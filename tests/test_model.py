@@ -194,6 +194,8 @@ def test_derived_geometry_is_computed_once_per_state(model, monkeypatch):
     monkeypatch.setattr(d, "control_points", control)
     cp = model.control_points
     assert model.control_points is cp and control.calls == 1
+    folded = model.folded_faces()
+    assert model.folded_faces() is folded and not folded.flags.writeable
     model.undo()
     assert model.vertices is not v and vertices.calls == 2
     model.redo()

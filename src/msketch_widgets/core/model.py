@@ -136,27 +136,30 @@ class Model:
         """(n_cp, 3) harness control points of ``state``, mm (read-only, computed once per
         State): CP' = sculpt(C0 + A·(L − L0) + D), or with ``sculpted=False`` the linear
         CP = C0 + A·(L − L0) + D before the volume spheres push it out (DESIGN.md)."""
-        if sculpted:
-            def compute():
-                return self.deformer.control_points(state.landmarks, state.offsets,
-                                                    state.eye_scale)
-        else:
-            d = self.deformer
+        d = self.deformer
 
-            def compute():
-                return d.C0 + d.A @ (state.landmarks - d.L0) + state.offsets
-        cp = self._derived.get(state, "control_points" if sculpted else "linear_control_points",
-                               compute)
-        cp.setflags(write=False)
-        return cp
+        def compute():
+            if sculpted:
+                cp = d.control_points(state.landmarks, state.offsets, state.eye_scale)
+            else:
+                cp = d.C0 + d.A @ (state.landmarks - d.L0) + state.offsets
+            cp.setflags(write=False)
+            return cp
+        return self._derived.get(state, "control_points" if sculpted else "linear_control_points",
+                                 compute)
 
     def folded_faces(self) -> np.ndarray:
         """Indices (k,) into ``prototype.faces`` of the triangles the edits have turned over:
         normal more than 90° from the prototype's (a modeller's flipped faces). Empty for a
-        fold-free shape."""
-        now = face_normals(self.vertices, self.prototype.faces)
-        turned = np.einsum("ij,ij->i", now, self._rest_normals)
-        return np.flatnonzero(turned < 0)
+        fold-free shape (read-only; computed once per State)."""
+        state = self.state
+
+        def compute():
+            now = face_normals(self.vertices_of(state), self.prototype.faces)
+            turned = np.flatnonzero(np.einsum("ij,ij->i", now, self._rest_normals) < 0)
+            turned.setflags(write=False)
+            return turned
+        return self._derived.get(state, "folded_faces", compute)
 
     @property
     def landmarks(self) -> pd.DataFrame:
@@ -255,7 +258,7 @@ class Model:
 
     def violations(self) -> pd.DataFrame:
         """The report's rows out of limits, largest |z| first."""
-        return _violations(self._report())
+        return _violations(self.report())
 
     def styled_report(self):
         """The report as a pandas Styler (violations red, sorted by |z|)."""
@@ -300,12 +303,16 @@ class Model:
             out[name] = self._point(xyz, f"{what}({name!r})")
         return out
 
-    def _curve_offsets(self, rows: dict, what: str) -> dict[str, np.ndarray]:
-        """{curve: (n_control, 3) mm} checked: known curves, finite rows of the right shape."""
-        out = {}
-        for cname, r in rows.items():
+    def _check_curves(self, curves, what: str) -> None:
+        for cname in curves:
             if cname not in self.harness.by_name:
                 raise EditError(f"{what}: unknown curve {cname!r}")
+
+    def _curve_offsets(self, rows: dict, what: str) -> dict[str, np.ndarray]:
+        """{curve: (n_control, 3) mm} checked: known curves, finite rows of the right shape."""
+        self._check_curves(rows, what)
+        out = {}
+        for cname, r in rows.items():
             shape = (len(self.harness[cname].cp), 3)
             try:
                 r = np.asarray(r, dtype=float)
@@ -319,9 +326,7 @@ class Model:
 
     def _full_offsets(self, offsets, curves, what: str) -> dict[str, np.ndarray]:
         """The rows of the (n_cp, 3) ``offsets`` array for ``curves`` ({} when None)."""
-        for cname in curves:
-            if cname not in self.harness.by_name:
-                raise EditError(f"{what}: unknown curve {cname!r}")
+        self._check_curves(curves, what)
         if offsets is None:
             return {}
         off = np.asarray(offsets, float)
@@ -445,10 +450,8 @@ class Model:
             raise EditError("edit: 'curves' must be a list of curve names and 'offsets' a "
                             "{curve: rows} dict")
         curves = list(op["curves"])
+        self._check_curves(curves, "edit")
         rows = self._curve_offsets(op["offsets"], "edit")
-        for cname in curves:
-            if cname not in self.harness.by_name:
-                raise EditError(f"edit: unknown curve {cname!r}")
         new = self._proposed(state, pts, rows)
         record = {"targets": {n: p.tolist() for n, p in pts.items()}, "curves": curves,
                   "offsets": {c: new.offsets[self.harness[c].cp].tolist() for c in rows}}
