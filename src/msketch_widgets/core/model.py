@@ -1,21 +1,19 @@
 """The editable model: an immutable prototype plus a small State, with undo, redo and sessions.
 
-An edit is a value: ``model.edit_for(operation)`` turns a JSON-able operation record into an
-``Edit`` (the new State + the normalised record) without changing anything, and
-``model.apply(edit)`` checks and commits it as one undo step. Every command
-(``move_landmark``, ``edit``, ``scale_eye``, ``set_symmetry``, ``reset``), session replay and
-the sketch tool go that one way. The history is a list of States, so undo and redo are exact
-(the mesh is recomputed from the State, bit-identical every time); a session is the JSON list
-of the operations that produced the current State, and loading applies them again.
+Edits are values (``core/edits.py``): ``model.edit_for(operation)`` turns a JSON-able
+operation record into an ``Edit`` without changing anything, and ``model.apply(edit)`` checks
+and commits it as one undo step. Every command (``move_landmark``, ``edit``, ``scale_eye``,
+``set_symmetry``, ``reset``), session replay and the sketch tool go that one way. The
+history is a list of States, so undo and redo are exact (the mesh is recomputed from the
+State, bit-identical every time); a session (``core/session.py``) is the list of operations
+that produced the current State.
 
-Derived data (vertices, control points, report, limits) is cached per State
+Derived data (vertices, control points, folded faces, report, limits) is cached per State
 (``core/state_cache.py``): computed at most once, never stale, since a State never changes.
 """
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -23,49 +21,18 @@ import numpy as np
 import pandas as pd
 
 from .deform import Deformer
+from .edits import Edit, EditRules, State
 from .errors import EditError, MeasurementError, SessionError
-from .fileio import atomic_write
 from .geometry import face_normals
 from .harness import shipped_harness
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
+from .session import read_session, session_dict, write_session
 from .state_cache import StateCache
-from .symmetry import MIDLINE, MIRROR, base_name, twin_name
 
-SESSION_FORMAT = "msketch-session"
-SESSION_VERSION = 1
 DEFAULT_PARAMS = "3dfn-european-female"
-EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
-
-
-@dataclass(frozen=True, eq=False)
-class Edit:
-    """One undo step as a value: ``state`` (the State it gives) proposed on ``base`` (the
-    State it was made from), and ``operation``, the JSON-able record sessions store (``op``
-    plus its normalised arguments). Make one with ``Model.edit_for``; ``Model.apply``
-    commits it."""
-
-    base: "State"
-    state: "State"
-    operation: dict
-
-
-@dataclass(frozen=True, eq=False)
-class State:
-    """Everything that changes. landmarks (n_lm, 3) mm; offsets (n_cp, 3) mm added to the
-    harness control points; eye_scale (2,) left, right; symmetric: edits mirror to twins
-    except for the landmark base names in ``asymmetric``."""
-
-    landmarks: np.ndarray
-    offsets: np.ndarray
-    eye_scale: np.ndarray
-    symmetric: bool = True
-    asymmetric: frozenset = frozenset()
-
-    def __post_init__(self):
-        for a in (self.landmarks, self.offsets, self.eye_scale):
-            a.setflags(write=False)
+__all__ = ["Model", "State", "Edit", "deformer_for", "DEFAULT_PARAMS"]
 
 
 @lru_cache(maxsize=4)
@@ -89,20 +56,11 @@ class Model:
         self.deformer = deformer_for(prototype)
         self.harness = self.deformer.harness
         self.landmark_names = list(self.deformer.names)
-        self._index = self.deformer.index
-        lm_vertex = prototype.landmarks["vertex"]
-        # landmarks on the same vertex move together (e.g. stomion and stomion inferius)
-        by_vertex: dict[int, list[str]] = {}
-        for n, v in lm_vertex.items():
-            by_vertex.setdefault(int(v), []).append(n)
-        self._coincident = {n: tuple(by_vertex[int(v)]) for n, v in lm_vertex.items()}
-        self._eye_children = {f"en_{s}": tuple(f"{c}_{s}" for c in EYE_CHILDREN) for s in "lr"}
+        self._rules = EditRules(self.deformer, prototype)
         self._params_spec = params
         self._reporter = Reporter(params, self.landmark_names)
         self._k = self._check_k(k)
-        self._initial = State(self.deformer.L0.copy(), np.zeros_like(self.deformer.C0),
-                              np.ones(2))
-        self._history: list[State] = [self._initial]
+        self._history: list[State] = [self._rules.initial]
         self._operations: list[dict] = []
         self._cursor = 0
         self._derived = StateCache()
@@ -170,27 +128,7 @@ class Model:
 
     def landmark_position(self, name: str) -> np.ndarray:
         """(3,) current position of landmark ``name``, mm (a copy)."""
-        return self.state.landmarks[self._landmark_index(name)].copy()
-
-    # ---- which landmarks move together ----------------------------------------------------
-    def coincident(self, name: str) -> tuple:
-        """The landmarks on the same prototype vertex as ``name`` (itself included, in
-        prototype order): they always move as one (e.g. stomion and stomion inferius)."""
-        self._landmark_index(name)
-        return self._coincident[name]
-
-    def moves_with(self, name: str, state: State | None = None) -> tuple:
-        """Every landmark a move of ``name`` also moves in ``state`` (default: the current
-        one), ``name`` first: its coincident landmarks, the eye landmarks when it is an
-        ``en``, and the mirror twin's when the State is symmetric for it."""
-        self._landmark_index(name)
-        state = self.state if state is None else state
-        moved = [name]
-        for n in self._mirrored(state, {name: np.zeros(3)}):
-            for m in self._coincident[n] + self._eye_children.get(n, ()):
-                if m not in moved:
-                    moved.append(m)
-        return tuple(moved)
+        return self.state.landmarks[self._rules.index(name)].copy()
 
     # ---- parameters and the report (cached per State, k and parameter sets) ----------------
     _BY_PARAMS = ("report", "limits")   # cache kinds that depend on params and k
@@ -272,67 +210,17 @@ class Model:
         """Per landmark: the box it should stay in, whether it is inside, and the fix (a copy)."""
         return self._limits()[1].copy()
 
-    # ---- proposing edits (pure) -------------------------------------------------------------
-    def _landmark_index(self, name) -> int:
-        if not isinstance(name, str) or name not in self._index:
-            raise EditError(f"unknown landmark {name!r}; the prototype has: "
-                            f"{', '.join(self.landmark_names[:12])}, … (see model.landmarks)")
-        return self._index[name]
+    # ---- pure queries about edits ------------------------------------------------------------
+    def coincident(self, name: str) -> tuple:
+        """The landmarks on the same prototype vertex as ``name`` (itself included, in
+        prototype order): they always move as one (e.g. stomion and stomion inferius)."""
+        return self._rules.coincident(name)
 
-    @staticmethod
-    def _point(xyz, what: str) -> np.ndarray:
-        try:
-            p = np.asarray(xyz, dtype=float)
-        except (TypeError, ValueError):
-            raise EditError(f"{what}: give three numbers (x, y, z) in mm, not {xyz!r}") from None
-        if p.shape != (3,):
-            raise EditError(f"{what}: give three numbers (x, y, z) in mm, got shape {p.shape}")
-        if not np.isfinite(p).all():
-            raise EditError(f"{what}: coordinates must be finite numbers, got {p.tolist()}")
-        return p
-
-    def _targets(self, targets, what: str) -> dict[str, np.ndarray]:
-        """{name: (3,) mm} checked: known landmarks, three finite numbers each."""
-        if targets is None:
-            return {}
-        if not isinstance(targets, dict):
-            raise EditError(f"{what}: give landmark targets as a {{name: (x, y, z)}} dict")
-        out = {}
-        for name, xyz in targets.items():
-            self._landmark_index(name)
-            out[name] = self._point(xyz, f"{what}({name!r})")
-        return out
-
-    def _check_curves(self, curves, what: str) -> None:
-        for cname in curves:
-            if cname not in self.harness.by_name:
-                raise EditError(f"{what}: unknown curve {cname!r}")
-
-    def _curve_offsets(self, rows: dict, what: str) -> dict[str, np.ndarray]:
-        """{curve: (n_control, 3) mm} checked: known curves, finite rows of the right shape."""
-        self._check_curves(rows, what)
-        out = {}
-        for cname, r in rows.items():
-            shape = (len(self.harness[cname].cp), 3)
-            try:
-                r = np.asarray(r, dtype=float)
-            except (TypeError, ValueError):
-                r = None
-            if r is None or r.shape != shape or not np.isfinite(r).all():
-                raise EditError(f"{what}: the offsets of curve {cname!r} must be finite "
-                                f"numbers with shape {shape}")
-            out[cname] = r
-        return out
-
-    def _full_offsets(self, offsets, curves, what: str) -> dict[str, np.ndarray]:
-        """The rows of the (n_cp, 3) ``offsets`` array for ``curves`` ({} when None)."""
-        self._check_curves(curves, what)
-        if offsets is None:
-            return {}
-        off = np.asarray(offsets, float)
-        if off.shape != self.deformer.C0.shape or not np.isfinite(off).all():
-            raise EditError(f"{what}: offsets must be finite with shape {self.deformer.C0.shape}")
-        return {c: off[self.harness[c].cp] for c in curves}
+    def moves_with(self, name: str, state: State | None = None) -> tuple:
+        """Every landmark a move of ``name`` also moves in ``state`` (default: the current
+        one), ``name`` first: its coincident landmarks, the eye landmarks when it is an
+        ``en``, and the mirror twin's when the State is symmetric for it."""
+        return self._rules.moves_with(name, self.state if state is None else state)
 
     def propose(self, targets: dict | None = None, offsets: np.ndarray | None = None,
                 curves: tuple = (), state: State | None = None) -> State:
@@ -341,155 +229,20 @@ class Model:
         (default: the current one). Pure: the model is unchanged. What follows the targets
         (``moves_with``, the eye sphere, the sculpt spheres) follows; with symmetry the
         twins' landmarks and curves mirror them."""
-        state = self.state if state is None else state
-        return self._proposed(state, self._targets(targets, "propose"),
-                              self._full_offsets(offsets, curves, "propose"))
+        r = self._rules
+        return r.propose(self.state if state is None else state,
+                         r.targets(targets, "propose"), r.rows_of(offsets, curves, "propose"))
 
-    def _proposed(self, state: State, targets: dict, rows: dict) -> State:
-        """``propose`` on checked arguments: landmarks first, then the curves' offsets."""
-        if targets:
-            state = self._moved(state, targets)
-        if rows:
-            state = replace(state, offsets=self._with_offsets(state, rows))
-        return state
-
-    def _mirrored(self, state: State, targets: dict) -> dict:
-        """``targets`` plus their mirror twins' (symmetry; midline targets held on x = 0)."""
-        todo = dict(targets)
-        if state.symmetric:
-            for name, p in targets.items():
-                if base_name(name) in state.asymmetric:
-                    continue
-                twin = twin_name(name)
-                if twin == name:
-                    todo[name] = p * MIDLINE  # midline stays on x = 0
-                elif twin not in targets:
-                    todo[twin] = p * MIRROR
-        return todo
-
-    def _moved(self, state: State, targets: dict[str, np.ndarray]) -> State:
-        """A new State with landmarks moved to ``targets`` plus what follows them: coincident
-        landmarks, eye children of ``en``, mirror twins (symmetry), the eye-sphere constraint."""
-        L = state.landmarks.copy()
-        todo = self._mirrored(state, targets)
-        for name, p in todo.items():
-            i = self._index[name]
-            delta = p - L[i]
-            for other in self._coincident[name]:
-                L[self._index[other]] = p
-            for c in self._eye_children.get(name, ()):
-                if c not in todo:
-                    L[self._index[c]] += delta
-        for side in "lr":  # eye landmarks stay on their eye sphere
-            centre = self._eye_centre(L, side)
-            scale = state.eye_scale["lr".index(side)]
-            for child in self._eye_children[f"en_{side}"]:
-                c = self._index[child]
-                rest = np.linalg.norm(self.deformer.L0[c] - self.deformer.eye_centre0[side])
-                rel = L[c] - centre
-                n = np.linalg.norm(rel)
-                if n > 0:
-                    L[c] = centre + rel * (rest * scale / n)
-        return replace(state, landmarks=self.deformer.constrain_landmarks(L, state.eye_scale))
-
-    def _eye_centre(self, L: np.ndarray, side: str) -> np.ndarray:
-        en = self._index[f"en_{side}"]
-        return self.deformer.eye_centre0[side] + (L[en] - self.deformer.L0[en])
-
-    def _with_offsets(self, state: State, rows: dict) -> np.ndarray:
-        """(n_cp, 3) offsets of ``state`` with each curve's rows replaced (and its twin's,
-        mirrored, when symmetric)."""
-        D = state.offsets.copy()
-        for cname, r in rows.items():
-            D[self.harness[cname].cp] = r
-            if state.symmetric and base_name(cname) not in state.asymmetric:
-                twin = self.harness[self.harness[cname].twin]
-                if twin.name != cname:
-                    D[twin.cp] = r * MIRROR
-        return D
-
-    # ---- edits as values: operation record -> Edit -> commit --------------------------------
     def edit_for(self, operation: dict, state: State | None = None) -> Edit:
         """The Edit an operation record gives from ``state`` (default: the current one),
         without changing the model. Records are the session's: ``{"op": "move_landmark",
         "name", "xyz"}``, ``{"op": "move_landmarks", "targets"}``, ``{"op": "edit",
-        "targets", "curves", "offsets": {curve: rows}, "inputs"?}``, ``{"op": "scale_eye",
-        "side", "scale"}``, ``{"op": "set_symmetry", "on", "landmark"}``, ``{"op": "reset"}``.
-        Bad arguments raise EditError."""
-        state = self.state if state is None else state
-        if not isinstance(operation, dict) or operation.get("op") not in self._OPERATIONS:
-            kind = operation.get("op") if isinstance(operation, dict) else operation
-            raise EditError(f"unknown operation {kind!r}; operations are: "
-                            f"{', '.join(self._OPERATIONS)}")
-        kind = operation["op"]
-        try:
-            new, record = getattr(self, self._OPERATIONS[kind])(state, operation)
-        except KeyError as exc:
-            raise EditError(f"{kind}: the operation has no {exc.args[0]!r}") from None
-        return Edit(state, new, {"op": kind, **record})
+        "targets", "curves", "offsets": {curve: (n_control, 3) rows}, "inputs"?}``,
+        ``{"op": "scale_eye", "side", "scale"}``, ``{"op": "set_symmetry", "on",
+        "landmark"}``, ``{"op": "reset"}``. Bad arguments raise EditError."""
+        return self._rules.edit_for(self.state if state is None else state, operation)
 
-    _OPERATIONS = {"move_landmark": "_move_landmark_op", "move_landmarks": "_move_landmarks_op",
-                   "edit": "_edit_op", "scale_eye": "_scale_eye_op",
-                   "set_symmetry": "_set_symmetry_op", "reset": "_reset_op"}
-
-    def _move_landmark_op(self, state, op):
-        name = op["name"]
-        self._landmark_index(name)
-        p = self._point(op["xyz"], f"move_landmark({name!r})")
-        return self._moved(state, {name: p}), {"name": name, "xyz": p.tolist()}
-
-    def _move_landmarks_op(self, state, op):
-        if not isinstance(op["targets"], dict) or not op["targets"]:
-            raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
-        pts = self._targets(op["targets"], "move_landmarks")
-        return self._moved(state, pts), {"targets": {n: p.tolist() for n, p in pts.items()}}
-
-    def _edit_op(self, state, op):
-        pts = self._targets(op["targets"], "edit")
-        if not isinstance(op["curves"], (list, tuple)) or not isinstance(op["offsets"], dict):
-            raise EditError("edit: 'curves' must be a list of curve names and 'offsets' a "
-                            "{curve: rows} dict")
-        curves = list(op["curves"])
-        self._check_curves(curves, "edit")
-        rows = self._curve_offsets(op["offsets"], "edit")
-        new = self._proposed(state, pts, rows)
-        record = {"targets": {n: p.tolist() for n, p in pts.items()}, "curves": curves,
-                  "offsets": {c: new.offsets[self.harness[c].cp].tolist() for c in rows}}
-        if op.get("inputs") is not None:
-            record["inputs"] = op["inputs"]
-        return new, record
-
-    def _scale_eye_op(self, state, op):
-        side, scale = op["side"], op["scale"]
-        if side not in ("l", "r"):
-            raise EditError(f"scale_eye: side must be 'l' or 'r', not {side!r}")
-        try:
-            s = float(scale)
-        except (TypeError, ValueError):
-            raise EditError(f"scale_eye: scale must be a number, not {scale!r}") from None
-        if not np.isfinite(s) or not 0.5 <= s <= 2.0:
-            raise EditError(f"scale_eye: scale {s} is outside 0.5–2.0")
-        es = state.eye_scale.copy()
-        sides = [side] + (["r" if side == "l" else "l"]
-                          if state.symmetric and "eye" not in state.asymmetric else [])
-        for sd in sides:
-            es["lr".index(sd)] = s
-        return self._moved(replace(state, eye_scale=es), {}), {"side": side, "scale": s}
-
-    def _set_symmetry_op(self, state, op):
-        on, landmark = bool(op["on"]), op.get("landmark")
-        if landmark is None:
-            new = replace(state, symmetric=on)
-        else:
-            self._landmark_index(landmark)
-            base = base_name(landmark)
-            asym = state.asymmetric - {base} if on else state.asymmetric | {base}
-            new = replace(state, asymmetric=frozenset(asym))
-        return new, {"on": on, "landmark": landmark}
-
-    def _reset_op(self, state, op):
-        return replace(self._initial, symmetric=state.symmetric), {}
-
+    # ---- the one commit -----------------------------------------------------------------------
     def apply(self, edit: Edit) -> None:
         """Commit ``edit`` as one undo step (redo steps beyond it are dropped) and notify the
         observers. Refused with EditError, leaving the model as it was, when the edit was
@@ -524,10 +277,11 @@ class Model:
         edit). ``offsets`` (n_cp, 3) mm replaces the offsets of the control points of
         ``curves`` (and of their twins when symmetric). ``inputs`` (JSON-able) is recorded
         with the operation (e.g. the sketch tool's strokes); replay uses the results."""
-        targets = self._targets(landmarks or {}, "edit")
-        rows = self._full_offsets(offsets, curves, "edit")
-        self.apply(self.edit_for({"op": "edit", "targets": targets, "curves": list(curves),
-                                  "offsets": rows, "inputs": inputs}))
+        r = self._rules
+        self.apply(self.edit_for({"op": "edit", "targets": r.targets(landmarks, "edit"),
+                                  "curves": list(curves),
+                                  "offsets": r.rows_of(offsets, curves, "edit"),
+                                  "inputs": inputs}))
 
     def scale_eye(self, side: str, scale: float) -> None:
         """Scale an eye (eyeball, fissure and crease) about its centre; 1 = as built."""
@@ -584,43 +338,23 @@ class Model:
 
     # ---- sessions ------------------------------------------------------------------------
     def session(self) -> dict:
-        from .. import __version__
-
-        params = self._params_spec
-        params = [str(p) for p in params] if isinstance(params, (list, tuple)) else str(params)
-        return {"format": SESSION_FORMAT, "version": SESSION_VERSION,
-                "package_version": __version__, "prototype": self.prototype.name,
-                "params": params, "k": self.k, "operations": self.operations}
+        """The JSON-able session: prototype, parameter sets, k and the operations."""
+        return session_dict(self.prototype.name, self._params_spec, self.k, self.operations)
 
     def save_session(self, path) -> Path:
         """Write the session as JSON, atomically (``fileio.atomic_write``: an existing file keeps
         its permissions; ``ExportError`` names the file when it cannot be written)."""
-        return atomic_write(Path(path), json.dumps(self.session(), indent=1))
+        return write_session(path, self.session())
 
     @classmethod
     def load_session(cls, path) -> "Model":
         """Replay a saved session into a new Model (bit-identical vertices)."""
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise SessionError(f"{path}: no such session file") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise SessionError(f"{path}: not a session (invalid or truncated JSON: {exc})") from None
-        if not isinstance(data, dict) or data.get("format") != SESSION_FORMAT:
-            raise SessionError(f"{path}: not an msketch session (no 'format': "
-                               f"'{SESSION_FORMAT}')")
-        if data.get("version") != SESSION_VERSION:
-            raise SessionError(f"{path}: session version {data.get('version')!r} is not "
-                               f"supported (this package reads version {SESSION_VERSION})")
-        ops = data.get("operations")
-        if not isinstance(ops, list):
-            raise SessionError(f"{path}: 'operations' must be a list")
+        data = read_session(path)
         try:
             model = cls(data["prototype"], params=data["params"], k=float(data["k"]))
         except (KeyError, TypeError, ValueError) as exc:
             raise SessionError(f"{path}: bad session header: {exc}") from None
-        for i, op in enumerate(ops):
+        for i, op in enumerate(data["operations"]):
             try:
                 model.apply(model.edit_for(op))
             except (EditError, KeyError, TypeError, ValueError) as exc:

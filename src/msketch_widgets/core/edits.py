@@ -1,0 +1,287 @@
+"""What an edit does to a State: the rules of editing one prototype, as pure functions.
+
+A ``State`` holds everything that changes; an ``Edit`` is one undo step as a value (the
+State it gives, the State it was made from, the JSON-able operation record sessions store).
+``EditRules`` (one per Model) turns targets into States (``propose``) and operation records
+into Edits (``edit_for``), applying what follows a moved landmark (DESIGN.md, "Coincident
+landmarks"): landmarks on the same vertex move as one, the eye landmarks follow ``en`` and
+stay on the eye sphere, landmarks are pushed out of the sculpt spheres, and with symmetry
+the mirror twins (landmarks and curves) follow. Nothing here changes a Model; ``Model.apply``
+commits.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .errors import EditError
+from .symmetry import MIDLINE, MIRROR, base_name, twin_name
+
+EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """Everything that changes. landmarks (n_lm, 3) mm; offsets (n_cp, 3) mm added to the
+    harness control points; eye_scale (2,) left, right; symmetric: edits mirror to twins
+    except for the landmark base names in ``asymmetric``."""
+
+    landmarks: np.ndarray
+    offsets: np.ndarray
+    eye_scale: np.ndarray
+    symmetric: bool = True
+    asymmetric: frozenset = frozenset()
+
+    def __post_init__(self):
+        for a in (self.landmarks, self.offsets, self.eye_scale):
+            a.setflags(write=False)
+
+
+@dataclass(frozen=True, eq=False)
+class Edit:
+    """One undo step as a value: ``state`` (the State it gives) proposed on ``base`` (the
+    State it was made from), and ``operation``, the JSON-able record sessions store (``op``
+    plus its normalised arguments). Make one with ``Model.edit_for``; ``Model.apply``
+    commits it."""
+
+    base: State
+    state: State
+    operation: dict
+
+
+class EditRules:
+    """The editing rules of one prototype (its Deformer's landmarks, eyes, spheres and
+    harness). ``initial``: the State as built."""
+
+    def __init__(self, deformer, prototype):
+        self.deformer = deformer
+        self.harness = deformer.harness
+        self.names = list(deformer.names)
+        self._index = deformer.index
+        by_vertex: dict[int, list[str]] = {}
+        for n, v in prototype.landmarks["vertex"].items():
+            by_vertex.setdefault(int(v), []).append(n)
+        self._coincident = {n: tuple(by_vertex[int(v)])
+                            for n, v in prototype.landmarks["vertex"].items()}
+        self._eye_children = {f"en_{s}": tuple(f"{c}_{s}" for c in EYE_CHILDREN) for s in "lr"}
+        self.initial = State(deformer.L0.copy(), np.zeros_like(deformer.C0), np.ones(2))
+
+    # ---- checked arguments --------------------------------------------------------------------
+    def index(self, name) -> int:
+        """Row of landmark ``name`` in State.landmarks; EditError for an unknown name."""
+        if not isinstance(name, str) or name not in self._index:
+            raise EditError(f"unknown landmark {name!r}; the prototype has: "
+                            f"{', '.join(self.names[:12])}, … (see model.landmarks)")
+        return self._index[name]
+
+    @staticmethod
+    def point(xyz, what: str) -> np.ndarray:
+        """(3,) float mm from ``xyz``; EditError (prefixed ``what``) unless three finite numbers."""
+        try:
+            p = np.asarray(xyz, dtype=float)
+        except (TypeError, ValueError):
+            raise EditError(f"{what}: give three numbers (x, y, z) in mm, not {xyz!r}") from None
+        if p.shape != (3,):
+            raise EditError(f"{what}: give three numbers (x, y, z) in mm, got shape {p.shape}")
+        if not np.isfinite(p).all():
+            raise EditError(f"{what}: coordinates must be finite numbers, got {p.tolist()}")
+        return p
+
+    def targets(self, targets, what: str) -> dict[str, np.ndarray]:
+        """{name: (3,) mm} checked: known landmarks, three finite numbers each ({} for None)."""
+        if targets is None:
+            return {}
+        if not isinstance(targets, dict):
+            raise EditError(f"{what}: give landmark targets as a {{name: (x, y, z)}} dict")
+        out = {}
+        for name, xyz in targets.items():
+            self.index(name)
+            out[name] = self.point(xyz, f"{what}({name!r})")
+        return out
+
+    def check_curves(self, curves, what: str) -> None:
+        for cname in curves:
+            if cname not in self.harness.by_name:
+                raise EditError(f"{what}: unknown curve {cname!r}")
+
+    def rows_of(self, offsets, curves, what: str) -> dict[str, np.ndarray]:
+        """{curve: (n_control, 3) mm}: the rows of the (n_cp, 3) ``offsets`` for ``curves``
+        ({} when ``offsets`` is None)."""
+        self.check_curves(curves, what)
+        if offsets is None:
+            return {}
+        off = np.asarray(offsets, float)
+        if off.shape != self.deformer.C0.shape or not np.isfinite(off).all():
+            raise EditError(f"{what}: offsets must be finite with shape {self.deformer.C0.shape}")
+        return {c: off[self.harness[c].cp] for c in curves}
+
+    def _curve_rows(self, rows, what: str) -> dict[str, np.ndarray]:
+        """{curve: (n_control, 3) mm} checked: known curves, finite rows of the right shape."""
+        self.check_curves(rows, what)
+        out = {}
+        for cname, r in rows.items():
+            shape = (len(self.harness[cname].cp), 3)
+            try:
+                r = np.asarray(r, dtype=float)
+            except (TypeError, ValueError):
+                r = None
+            if r is None or r.shape != shape or not np.isfinite(r).all():
+                raise EditError(f"{what}: the offsets of curve {cname!r} must be finite "
+                                f"numbers with shape {shape}")
+            out[cname] = r
+        return out
+
+    # ---- which landmarks move together ------------------------------------------------------
+    def coincident(self, name: str) -> tuple:
+        """The landmarks on the same prototype vertex as ``name``, itself included."""
+        self.index(name)
+        return self._coincident[name]
+
+    def moves_with(self, name: str, state: State) -> tuple:
+        """Every landmark a move of ``name`` also moves in ``state``, ``name`` first."""
+        self.index(name)
+        moved = [name]
+        for n in self._mirrored(state, {name: np.zeros(3)}):
+            for m in self._coincident[n] + self._eye_children.get(n, ()):
+                if m not in moved:
+                    moved.append(m)
+        return tuple(moved)
+
+    # ---- States from targets -----------------------------------------------------------------
+    def propose(self, state: State, targets: dict, rows: dict) -> State:
+        """The State from ``state`` with landmarks moved to checked ``targets`` (what follows
+        them follows), then the offsets of the curves in ``rows`` replaced."""
+        if targets:
+            state = self._moved(state, targets)
+        if rows:
+            state = replace(state, offsets=self._with_offsets(state, rows))
+        return state
+
+    def _mirrored(self, state: State, targets: dict) -> dict:
+        """``targets`` plus their mirror twins' (symmetry; midline targets held on x = 0)."""
+        todo = dict(targets)
+        if state.symmetric:
+            for name, p in targets.items():
+                if base_name(name) in state.asymmetric:
+                    continue
+                twin = twin_name(name)
+                if twin == name:
+                    todo[name] = p * MIDLINE  # midline stays on x = 0
+                elif twin not in targets:
+                    todo[twin] = p * MIRROR
+        return todo
+
+    def _moved(self, state: State, targets: dict[str, np.ndarray]) -> State:
+        """A new State with landmarks moved to ``targets`` plus what follows them: coincident
+        landmarks, eye children of ``en``, mirror twins (symmetry), the eye-sphere constraint."""
+        d = self.deformer
+        L = state.landmarks.copy()
+        todo = self._mirrored(state, targets)
+        for name, p in todo.items():
+            delta = p - L[self._index[name]]
+            for other in self._coincident[name]:
+                L[self._index[other]] = p
+            for c in self._eye_children.get(name, ()):
+                if c not in todo:
+                    L[self._index[c]] += delta
+        for side in "lr":  # eye landmarks stay on their eye sphere
+            en = self._index[f"en_{side}"]
+            centre = d.eye_centre0[side] + (L[en] - d.L0[en])
+            scale = state.eye_scale["lr".index(side)]
+            for child in self._eye_children[f"en_{side}"]:
+                c = self._index[child]
+                rest = np.linalg.norm(d.L0[c] - d.eye_centre0[side])
+                rel = L[c] - centre
+                n = np.linalg.norm(rel)
+                if n > 0:
+                    L[c] = centre + rel * (rest * scale / n)
+        return replace(state, landmarks=d.constrain_landmarks(L, state.eye_scale))
+
+    def _with_offsets(self, state: State, rows: dict) -> np.ndarray:
+        """(n_cp, 3) offsets of ``state`` with each curve's rows replaced (and its twin's,
+        mirrored, when symmetric)."""
+        D = state.offsets.copy()
+        for cname, r in rows.items():
+            D[self.harness[cname].cp] = r
+            if state.symmetric and base_name(cname) not in state.asymmetric:
+                twin = self.harness[self.harness[cname].twin]
+                if twin.name != cname:
+                    D[twin.cp] = r * MIRROR
+        return D
+
+    # ---- Edits from operation records ------------------------------------------------------
+    def edit_for(self, state: State, operation: dict) -> Edit:
+        """The Edit the operation record gives from ``state`` (records: ``Model.edit_for``)."""
+        if not isinstance(operation, dict) or operation.get("op") not in self.OPERATIONS:
+            kind = operation.get("op") if isinstance(operation, dict) else operation
+            raise EditError(f"unknown operation {kind!r}; operations are: "
+                            f"{', '.join(self.OPERATIONS)}")
+        kind = operation["op"]
+        try:
+            new, record = getattr(self, self.OPERATIONS[kind])(state, operation)
+        except KeyError as exc:
+            raise EditError(f"{kind}: the operation has no {exc.args[0]!r}") from None
+        return Edit(state, new, {"op": kind, **record})
+
+    OPERATIONS = {"move_landmark": "_move_landmark", "move_landmarks": "_move_landmarks",
+                  "edit": "_edit", "scale_eye": "_scale_eye", "set_symmetry": "_set_symmetry",
+                  "reset": "_reset"}
+
+    def _move_landmark(self, state, op):
+        name = op["name"]
+        self.index(name)
+        p = self.point(op["xyz"], f"move_landmark({name!r})")
+        return self._moved(state, {name: p}), {"name": name, "xyz": p.tolist()}
+
+    def _move_landmarks(self, state, op):
+        if not isinstance(op["targets"], dict) or not op["targets"]:
+            raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
+        pts = self.targets(op["targets"], "move_landmarks")
+        return self._moved(state, pts), {"targets": {n: p.tolist() for n, p in pts.items()}}
+
+    def _edit(self, state, op):
+        pts = self.targets(op["targets"], "edit")
+        if not isinstance(op["curves"], (list, tuple)) or not isinstance(op["offsets"], dict):
+            raise EditError("edit: 'curves' must be a list of curve names and 'offsets' a "
+                            "{curve: rows} dict")
+        curves = list(op["curves"])
+        self.check_curves(curves, "edit")
+        rows = self._curve_rows(op["offsets"], "edit")
+        new = self.propose(state, pts, rows)
+        record = {"targets": {n: p.tolist() for n, p in pts.items()}, "curves": curves,
+                  "offsets": {c: new.offsets[self.harness[c].cp].tolist() for c in rows}}
+        if op.get("inputs") is not None:
+            record["inputs"] = op["inputs"]
+        return new, record
+
+    def _scale_eye(self, state, op):
+        side, scale = op["side"], op["scale"]
+        if side not in ("l", "r"):
+            raise EditError(f"scale_eye: side must be 'l' or 'r', not {side!r}")
+        try:
+            s = float(scale)
+        except (TypeError, ValueError):
+            raise EditError(f"scale_eye: scale must be a number, not {scale!r}") from None
+        if not np.isfinite(s) or not 0.5 <= s <= 2.0:
+            raise EditError(f"scale_eye: scale {s} is outside 0.5–2.0")
+        es = state.eye_scale.copy()
+        sides = [side] + (["r" if side == "l" else "l"]
+                          if state.symmetric and "eye" not in state.asymmetric else [])
+        for sd in sides:
+            es["lr".index(sd)] = s
+        return self._moved(replace(state, eye_scale=es), {}), {"side": side, "scale": s}
+
+    def _set_symmetry(self, state, op):
+        on, landmark = bool(op["on"]), op.get("landmark")
+        if landmark is None:
+            new = replace(state, symmetric=on)
+        else:
+            self.index(landmark)
+            base = base_name(landmark)
+            asym = state.asymmetric - {base} if on else state.asymmetric | {base}
+            new = replace(state, asymmetric=frozenset(asym))
+        return new, {"on": on, "landmark": landmark}
+
+    def _reset(self, state, op):
+        return replace(self.initial, symmetric=state.symmetric), {}
