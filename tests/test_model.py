@@ -33,15 +33,13 @@ def replayed(model) -> msk.Model:
     return fresh
 
 
-class Counter:
-    """Wrap a function, counting its calls."""
-
-    def __init__(self, fn):
-        self.fn, self.calls = fn, 0
-
-    def __call__(self, *args, **kwargs):
-        self.calls += 1
-        return self.fn(*args, **kwargs)
+def counting(fn):
+    """``fn`` wrapped to count its calls in ``.calls`` (also as a method of a class)."""
+    def wrapper(*args, **kwargs):
+        wrapper.calls += 1
+        return fn(*args, **kwargs)
+    wrapper.calls, wrapper.fn = 0, fn
+    return wrapper
 
 
 # ---- pure queries ----------------------------------------------------------------------------
@@ -184,13 +182,13 @@ def test_edit_without_offsets_keeps_them(model):
 # ---- per-State cache -------------------------------------------------------------------------
 def test_derived_geometry_is_computed_once_per_state(model, monkeypatch):
     d = model.deformer
-    vertices = Counter(d.vertices)
+    vertices = counting(d.vertices)
     monkeypatch.setattr(d, "vertices", vertices)
     model.move_landmark("prn", model.landmark_position("prn") + [0, 0, 1.0])
     assert vertices.calls == 1                             # the commit's finiteness check
     v = model.vertices
     assert model.vertices is v and vertices.calls == 1 and not v.flags.writeable
-    control = Counter(d.control_points)
+    control = counting(d.control_points)
     monkeypatch.setattr(d, "control_points", control)
     cp = model.control_points
     assert model.control_points is cp and control.calls == 1
@@ -205,10 +203,10 @@ def test_derived_geometry_is_computed_once_per_state(model, monkeypatch):
 
 
 def test_report_and_limits_are_computed_once_per_state(model, monkeypatch):
-    report = Counter(report_module.Reporter.report)
-    limits = Counter(report_module.Reporter.limits)
-    monkeypatch.setattr(report_module.Reporter, "report", lambda self, *a, **k: report(self, *a, **k))
-    monkeypatch.setattr(report_module.Reporter, "limits", lambda self, *a, **k: limits(self, *a, **k))
+    report = counting(report_module.Reporter.report)
+    limits = counting(report_module.Reporter.limits)
+    monkeypatch.setattr(report_module.Reporter, "report", report)
+    monkeypatch.setattr(report_module.Reporter, "limits", limits)
     model.move_landmark("prn", model.landmark_position("prn") + [0, 0, 4.0])
     r1, r2 = model.report(), model.report()
     model.violations(), model.styled_report()
