@@ -63,7 +63,7 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
         name = selected[0]
         seg = np.linalg.norm(np.diff(smooth, axis=0), axis=1)
         mid = 0.5 * (smooth[1:] + smooth[:-1])
-        centre = (mid * seg[:, None]).sum(axis=0) / seg.sum()
+        centre = (mid * seg[:, None]).sum(axis=0) / seg.sum()  # the arc-length centroid
         target = V.with_plane(L_now[idx[name]], centre, view)
         return SketchResult(view, None, (name,), None, np.zeros(2), uv, smooth,
                             {name: centre}, {name: target}, tuple(feats)), None
@@ -73,7 +73,6 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     for n in selected:
         if not any(n in model.coincident(m) for m in units):
             units.append(n)
-    uu = dict(zip(curve.landmarks, curve.landmark_u))
     P = V.project(L_now[[idx[n] for n in units]], view)
     # anchor rule: the stroke starts at the end landmark nearer the pen
     reverse = np.linalg.norm(P[-1] - uv[0]) < np.linalg.norm(P[0] - uv[0])
@@ -85,13 +84,35 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
                           f"the nearer end of the selection ({order[0]!r}); start it on "
                           f"{units[0]!r} or {units[-1]!r} (within {reach:g} mm)")
     smooth = smooth + shift
-    stroke = uv + shift
-    k = len(order)
-    # the current curve section in the plane, oriented like the stroke
-    cp_now = model.control_points[curve.cp]
+    uu = dict(zip(curve.landmarks, curve.landmark_u))
     u_units = np.array([uu[n] for n in order])
     if curve.closed:
         u_units = unwrap(u_units)
+    s_map = _mapped_arclength(curve, model.control_points[curve.cp], view, u_units, order,
+                              Po, feats, smooth, s)
+    pts_map = np.c_[np.interp(s_map, s, smooth[:, 0]), np.interp(s_map, s, smooth[:, 1])]
+    mapped = {n: pts_map[j] for j, n in enumerate(order)}
+    # coincident landmarks follow their unit; in-between landmarks are in the units
+    targets = {n: V.with_plane(L_now[idx[n]], mapped[n], view) for n in order}
+    moved = model.propose(targets, state=state)
+    cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
+    delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
+    offsets = state.offsets.copy()
+    offsets[curve.cp] += V.unproject(delta, view, 0.0)
+    section = (float(u_units[0] % 1.0 if curve.closed else u_units[0]),
+               float(u_units[-1] % 1.0 if curve.closed else u_units[-1]))
+    result = SketchResult(view, curve.name, tuple(selected), order[0], shift,
+                          uv + shift, smooth, mapped, targets, tuple(feats), section)
+    return result, offsets
+
+
+def _mapped_arclength(curve, cp_now, view, u_units, order, Po, feats, smooth, s) -> np.ndarray:
+    """(k,) arc length along the (shifted, smoothed) stroke each of the k landmarks ``order``
+    (plane positions ``Po``, parameters ``u_units`` on ``curve`` with control points
+    ``cp_now``) maps to: the ends to the ends, the identifiable inner landmarks to stroke
+    features (``assign``), the others by their relative place along the curve."""
+    k = len(order)
+    # the current curve section in the plane, oriented like the stroke
     sample = np.linspace(u_units[0], u_units[-1], 400)
     cur = V.project(_eval(curve, sample, cp_now), view)
     sc = arclength(cur)
@@ -130,21 +151,7 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
             s_map[j] = s[i]
     known = np.flatnonzero(np.isfinite(s_map))
     s_map = np.interp(rel_curve, rel_curve[known], s_map[known])  # passive landmarks
-    s_map = np.maximum.accumulate(s_map)
-    pts_map = np.c_[np.interp(s_map, s, smooth[:, 0]), np.interp(s_map, s, smooth[:, 1])]
-    mapped = {n: pts_map[j] for j, n in enumerate(order)}
-    # coincident landmarks follow their unit; in-between landmarks are in the units
-    targets = {n: V.with_plane(L_now[idx[n]], mapped[n], view) for n in order}
-    moved = model.propose(targets, state=state)
-    cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
-    delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
-    offsets = state.offsets.copy()
-    offsets[curve.cp] += V.unproject(delta, view, 0.0)
-    section = (float(u_units[0] % 1.0 if curve.closed else u_units[0]),
-               float(u_units[-1] % 1.0 if curve.closed else u_units[-1]))
-    result = SketchResult(view, curve.name, tuple(selected), order[0], shift,
-                          stroke, smooth, mapped, targets, tuple(feats), section)
-    return result, offsets
+    return np.maximum.accumulate(s_map)
 
 
 def assign(P, rel_curve, kind_c, axis_c, inner, smooth, s) -> list[int]:
