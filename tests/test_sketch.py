@@ -13,7 +13,8 @@ import pytest
 
 import msketch_widgets as msk
 from msketch_widgets.core import views as V
-from msketch_widgets.core.sketch import SketchError, SketchTool, _polyline_distance, fit_errors
+from msketch_widgets.core.sketch import SketchError, SketchTool, fit_errors
+from msketch_widgets.core.sketch.strokes import polyline_distance
 
 sys.path.insert(0, str(Path(__file__).parent))
 from sketch_strokes import (KINDS, SECTIONS, curve_points, displaced_section,  # noqa: E402
@@ -152,6 +153,40 @@ def test_one_pen_alternates_phases(model):
     assert tool.phase == "highlight"
 
 
+def test_phase_is_a_checked_state(model):
+    tool = SketchTool(model, "left")
+    with pytest.raises(SketchError, match="nothing is selected"):
+        tool.phase = "sketch"
+    with pytest.raises(SketchError, match="highlight, sketch"):
+        tool.phase = "draw"
+    tool.select(["se", "sn"])
+    tool.phase = "highlight"                     # back to highlighting, selection kept
+    assert tool.phase == "highlight" and tool.selected[0] == "se"
+    tool.phase = "sketch"
+    assert tool.phase == "sketch"
+
+
+def test_propose_returns_the_edit_sketch_applies(model):
+    tool = SketchTool(model, "left")
+    tool.highlight(through(model, ["se", "sn"], "left"))
+    stroke = sample(displaced_section(model, "left", "profile", "se", "sn", 3.0), "smooth",
+                    "left")
+    state = model.state
+    edit, result = tool.propose(stroke)
+    assert model.state is state and edit.base is state and tool.phase == "sketch"
+    assert edit.operation["op"] == "edit" and edit.operation["inputs"]["tool"] == "sketch"
+    assert edit.operation["curves"] == ["profile"] and result.curve == "profile"
+    applied = tool.sketch(stroke)
+    assert np.array_equal(model.state.landmarks, edit.state.landmarks)
+    assert np.array_equal(model.state.offsets, edit.state.offsets)
+    assert model.operations[-1] == edit.operation
+    assert {n: p.tolist() for n, p in applied.targets.items()} == edit.operation["targets"]
+    model.undo()
+    model.move_landmark("gn", model.landmark_position("gn") + [0, -1, 0])
+    with pytest.raises(msk.EditError, match="another state"):
+        model.apply(edit)                        # the model moved on since the proposal
+
+
 # ---- fitting fidelity ------------------------------------------------------------------------
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("section", SECTIONS, ids=lambda s: f"{s[0]}-{s[2]}-{s[3]}")
@@ -169,11 +204,12 @@ def test_fidelity(model, section, kind, amplitude):
     assert err["landmark_max"] <= 1e-3, err
     drawn = V.project(stroke, view) + result.shift
     mapped = np.array(list(result.mapped.values()))   # mapped points lie on the stroke
-    assert _polyline_distance(mapped, drawn).max() <= 1.0
+    assert polyline_distance(mapped, drawn).max() <= 1.0
     # depth kept: the moved landmarks and the curve's control points keep their depth
     for name in result.targets:
         assert V.depth(model.landmark_position(name), view) == pytest.approx(
-            V.depth(model._history[0].landmarks[model._index[name]], view), abs=1e-9)
+            V.depth(model.prototype.vertices[model.prototype.landmarks.loc[name, "vertex"]],
+                    view), abs=1e-9)
 
 
 def test_anchor_rule_reversed_stroke(model):

@@ -1,14 +1,19 @@
 """The editable model: an immutable prototype plus a small State, with undo, redo and sessions.
 
-An edit is a pure function State -> State; the history is a list of States, so undo and redo
-are exact (the mesh is recomputed from the State, bit-identical every time). A session is the
-JSON list of the operations that produced the current State; loading replays them.
+Edits are values (``core/edits.py``): ``model.edit_for(operation)`` turns a JSON-able
+operation record into an ``Edit`` without changing anything, and ``model.apply(edit)`` checks
+and commits it as one undo step. Every command (``move_landmark``, ``edit``, ``scale_eye``,
+``set_symmetry``, ``reset``), session replay and the sketch tool go that one way. The
+history is a list of States, so undo and redo are exact (the mesh is recomputed from the
+State, bit-identical every time); a session (``core/session.py``) is the list of operations
+that produced the current State.
+
+Derived data (vertices, control points, folded faces, report, limits) is cached per State
+(``core/state_cache.py``): computed at most once, never stale, since a State never changes.
 """
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -17,35 +22,17 @@ import pandas as pd
 
 from .cache import load_deformer
 from .deform import Deformer
+from .edits import Edit, EditRules, State
 from .errors import EditError, MeasurementError, SessionError
-from .fileio import atomic_write
 from .geometry import face_normals
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
-from .symmetry import MIDLINE, MIRROR, base_name, twin_name
+from .session import read_session, session_dict, write_session
+from .state_cache import StateCache
 
-SESSION_FORMAT = "msketch-session"
-SESSION_VERSION = 1
 DEFAULT_PARAMS = "3dfn-european-female"
-EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
-
-
-@dataclass(frozen=True, eq=False)
-class State:
-    """Everything that changes. landmarks (n_lm, 3) mm; offsets (n_cp, 3) mm added to the
-    harness control points; eye_scale (2,) left, right; symmetric: edits mirror to twins
-    except for the landmark base names in ``asymmetric``."""
-
-    landmarks: np.ndarray
-    offsets: np.ndarray
-    eye_scale: np.ndarray
-    symmetric: bool = True
-    asymmetric: frozenset = frozenset()
-
-    def __post_init__(self):
-        for a in (self.landmarks, self.offsets, self.eye_scale):
-            a.setflags(write=False)
+__all__ = ["Model", "State", "Edit", "deformer_for", "DEFAULT_PARAMS"]
 
 
 @lru_cache(maxsize=4)
@@ -70,25 +57,18 @@ class Model:
         self.deformer = deformer_for(prototype)
         self.harness = self.deformer.harness
         self.landmark_names = list(self.deformer.names)
-        self._index = self.deformer.index
-        lm_vertex = prototype.landmarks["vertex"]
-        # landmarks on the same vertex move together (e.g. stomion and stomion inferius)
-        by_vertex: dict[int, list[str]] = {}
-        for n, v in lm_vertex.items():
-            by_vertex.setdefault(int(v), []).append(n)
-        self._coincident = {n: tuple(by_vertex[int(v)]) for n, v in lm_vertex.items()}
+        self._rules = EditRules(self.deformer, prototype)
         self._params_spec = params
         self._reporter = Reporter(params, self.landmark_names)
         self._k = self._check_k(k)
-        initial = State(self.deformer.L0.copy(), np.zeros_like(self.deformer.C0), np.ones(2))
-        self._history: list[State] = [initial]
+        self._history: list[State] = [self._rules.initial]
         self._operations: list[dict] = []
         self._cursor = 0
-        self._vertex_cache: tuple[State, np.ndarray] | None = None
+        self._derived = StateCache()
         self._rest_normals = face_normals(prototype.vertices, prototype.faces)  # (F, 3)
         self._listeners: list = []
 
-    # ---- state and derived geometry --------------------------------------------------------
+    # ---- state and derived geometry (cached per State) --------------------------------------
     @property
     def state(self) -> State:
         return self._history[self._cursor]
@@ -96,26 +76,49 @@ class Model:
     @property
     def vertices(self) -> np.ndarray:
         """(N, 3) current mesh vertices, mm (read-only)."""
-        s = self.state
-        if self._vertex_cache is None or self._vertex_cache[0] is not s:
-            v = self.deformer.vertices(s.landmarks, s.offsets, s.eye_scale)
+        return self.vertices_of(self.state)
+
+    def vertices_of(self, state: State) -> np.ndarray:
+        """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State)."""
+        def compute():
+            v = self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale)
             v.setflags(write=False)
-            self._vertex_cache = (s, v)
-        return self._vertex_cache[1]
+            return v
+        return self._derived.get(state, "vertices", compute)
+
+    @property
+    def control_points(self) -> np.ndarray:
+        """(n_cp, 3) current harness control points, mm (read-only)."""
+        return self.control_points_of(self.state)
+
+    def control_points_of(self, state: State, *, sculpted: bool = True) -> np.ndarray:
+        """(n_cp, 3) harness control points of ``state``, mm (read-only, computed once per
+        State): CP' = sculpt(C0 + A·(L − L0) + D), or with ``sculpted=False`` the linear
+        CP = C0 + A·(L − L0) + D before the volume spheres push it out (DESIGN.md)."""
+        d = self.deformer
+
+        def compute():
+            if sculpted:
+                cp = d.control_points(state.landmarks, state.offsets, state.eye_scale)
+            else:
+                cp = d.C0 + d.A @ (state.landmarks - d.L0) + state.offsets
+            cp.setflags(write=False)
+            return cp
+        return self._derived.get(state, "control_points" if sculpted else "linear_control_points",
+                                 compute)
 
     def folded_faces(self) -> np.ndarray:
         """Indices (k,) into ``prototype.faces`` of the triangles the edits have turned over:
         normal more than 90° from the prototype's (a modeller's flipped faces). Empty for a
-        fold-free shape."""
-        now = face_normals(self.vertices, self.prototype.faces)
-        turned = np.einsum("ij,ij->i", now, self._rest_normals)
-        return np.flatnonzero(turned < 0)
+        fold-free shape (read-only; computed once per State)."""
+        state = self.state
 
-    @property
-    def control_points(self) -> np.ndarray:
-        """(n_cp, 3) current harness control points, mm."""
-        s = self.state
-        return self.deformer.control_points(s.landmarks, s.offsets, s.eye_scale)
+        def compute():
+            now = face_normals(self.vertices_of(state), self.prototype.faces)
+            turned = np.flatnonzero(np.einsum("ij,ij->i", now, self._rest_normals) < 0)
+            turned.setflags(write=False)
+            return turned
+        return self._derived.get(state, "folded_faces", compute)
 
     @property
     def landmarks(self) -> pd.DataFrame:
@@ -125,9 +128,12 @@ class Model:
                             columns=["x", "y", "z"])
 
     def landmark_position(self, name: str) -> np.ndarray:
-        return self.state.landmarks[self._landmark_index(name)].copy()
+        """(3,) current position of landmark ``name``, mm (a copy)."""
+        return self.state.landmarks[self._rules.index(name)].copy()
 
-    # ---- parameters and the report --------------------------------------------------------
+    # ---- parameters and the report (cached per State, k and parameter sets) ----------------
+    _BY_PARAMS = ("report", "limits")   # cache kinds that depend on params and k
+
     @property
     def params(self):
         return self._params_spec
@@ -136,6 +142,7 @@ class Model:
     def params(self, spec) -> None:
         self._reporter = Reporter(spec, self.landmark_names)  # raises before changing anything
         self._params_spec = spec
+        self._derived.drop(self._BY_PARAMS)
         self._notify()
 
     @property
@@ -149,6 +156,7 @@ class Model:
         value = self._check_k(value)
         if value != self._k:
             self._k = value
+            self._derived.drop(self._BY_PARAMS)
             self._notify()
 
     @staticmethod
@@ -165,17 +173,27 @@ class Model:
     def parameter_sets(self) -> tuple:
         return self._reporter.sets
 
-    def _mesh(self):
-        """The current body for tangential (surface) distances; None when no set has one."""
+    def _mesh(self, state: State):
+        """The body of ``state`` for tangential (surface) distances; None when no set has one."""
         if not self._reporter.has_tangential:
             return None
         body = self.prototype.groups["body"]
-        return (self.vertices[body], self.prototype.body_faces,
+        return (self.vertices_of(state)[body], self.prototype.body_faces,
                 self.prototype.landmarks["vertex"].to_numpy())
 
+    def _report(self) -> pd.DataFrame:
+        s = self.state
+        return self._derived.get(s, "report", lambda: self._reporter.report(
+            s.landmarks, self.k, self._mesh(s)))
+
+    def _limits(self) -> tuple:
+        s = self.state
+        return self._derived.get(s, "limits", lambda: self._reporter.limits(
+            s.landmarks, self.k, self._mesh(s)))
+
     def report(self) -> pd.DataFrame:
-        """One row per parameter (sides expanded): value, limits, z, ok, …"""
-        return self._reporter.report(self.state.landmarks, self.k, self._mesh())
+        """One row per parameter (sides expanded): value, limits, z, ok, … (a copy)."""
+        return self._report().copy()
 
     def violations(self) -> pd.DataFrame:
         """The report's rows out of limits, largest |z| first."""
@@ -186,104 +204,73 @@ class Model:
         return style_report(self.report())
 
     def parameter_limits(self) -> pd.DataFrame:
-        return self._reporter.limits(self.state.landmarks, self.k, self._mesh())[0]
+        """Per parameter and landmark: the slab or region the landmark should stay in (a copy)."""
+        return self._limits()[0].copy()
 
     def landmark_limits(self) -> pd.DataFrame:
-        """Per landmark: the box it should stay in, whether it is inside, and the fix."""
-        return self._reporter.limits(self.state.landmarks, self.k, self._mesh())[1]
+        """Per landmark: the box it should stay in, whether it is inside, and the fix (a copy)."""
+        return self._limits()[1].copy()
 
-    # ---- edits ---------------------------------------------------------------------------
-    def _landmark_index(self, name) -> int:
-        if not isinstance(name, str) or name not in self._index:
-            raise EditError(f"unknown landmark {name!r}; the prototype has: "
-                            f"{', '.join(self.landmark_names[:12])}, … (see model.landmarks)")
-        return self._index[name]
+    # ---- pure queries about edits ------------------------------------------------------------
+    def coincident(self, name: str) -> tuple:
+        """The landmarks on the same prototype vertex as ``name`` (itself included, in
+        prototype order): they always move as one (e.g. stomion and stomion inferius)."""
+        return self._rules.coincident(name)
 
-    @staticmethod
-    def _point(xyz, what: str) -> np.ndarray:
-        try:
-            p = np.asarray(xyz, dtype=float)
-        except (TypeError, ValueError):
-            raise EditError(f"{what}: give three numbers (x, y, z) in mm, not {xyz!r}") from None
-        if p.shape != (3,):
-            raise EditError(f"{what}: give three numbers (x, y, z) in mm, got shape {p.shape}")
-        if not np.isfinite(p).all():
-            raise EditError(f"{what}: coordinates must be finite numbers, got {p.tolist()}")
-        return p
+    def moves_with(self, name: str, state: State | None = None) -> tuple:
+        """Every landmark a move of ``name`` also moves in ``state`` (default: the current
+        one), ``name`` first: its coincident landmarks, the eye landmarks when it is an
+        ``en``, and the mirror twin's when the State is symmetric for it."""
+        return self._rules.moves_with(name, self.state if state is None else state)
 
-    def _moved(self, state: State, targets: dict[str, np.ndarray]) -> State:
-        """A new State with landmarks moved to ``targets`` plus what follows them: coincident
-        landmarks, eye children of ``en``, mirror twins (symmetry), the eye-sphere constraint."""
-        L = state.landmarks.copy()
-        todo = dict(targets)
-        if state.symmetric:
-            for name, p in targets.items():
-                if base_name(name) in state.asymmetric:
-                    continue
-                twin = twin_name(name)
-                if twin == name:
-                    todo[name] = p * MIDLINE  # midline stays on x = 0
-                elif twin not in targets:
-                    todo[twin] = p * MIRROR
-        for name, p in todo.items():
-            i = self._index[name]
-            delta = p - L[i]
-            for other in self._coincident[name]:
-                L[self._index[other]] = p
-            if base_name(name) == "en":
-                side = name[-1]
-                for child in EYE_CHILDREN:
-                    c = f"{child}_{side}"
-                    if c not in todo:
-                        L[self._index[c]] += delta
-        for side in "lr":  # eye landmarks stay on their eye sphere
-            centre = self._eye_centre(L, side)
-            scale = state.eye_scale["lr".index(side)]
-            for child in EYE_CHILDREN:
-                c = self._index[f"{child}_{side}"]
-                rest = np.linalg.norm(self.deformer.L0[c] - self.deformer.eye_centre0[side])
-                rel = L[c] - centre
-                n = np.linalg.norm(rel)
-                if n > 0:
-                    L[c] = centre + rel * (rest * scale / n)
-        return replace(state, landmarks=self.deformer.constrain_landmarks(L, state.eye_scale))
+    def propose(self, targets: dict | None = None, offsets: np.ndarray | None = None,
+                curves: tuple = (), state: State | None = None) -> State:
+        """The State that moving landmarks to ``targets`` ({name: (x, y, z) mm}) and setting
+        the control-point ``offsets`` ((n_cp, 3) mm) of ``curves`` would give from ``state``
+        (default: the current one). Pure: the model is unchanged. What follows the targets
+        (``moves_with``, the eye sphere, the sculpt spheres) follows; with symmetry the
+        twins' landmarks and curves mirror them."""
+        r = self._rules
+        return r.propose(self.state if state is None else state,
+                         r.targets(targets, "propose"), r.rows_of(offsets, curves, "propose"))
 
-    def _eye_centre(self, L: np.ndarray, side: str) -> np.ndarray:
-        en = self._index[f"en_{side}"]
-        return self.deformer.eye_centre0[side] + (L[en] - self.deformer.L0[en])
+    def edit_for(self, operation: dict, state: State | None = None) -> Edit:
+        """The Edit an operation record gives from ``state`` (default: the current one),
+        without changing the model. Records are the session's: ``{"op": "move_landmark",
+        "name", "xyz"}``, ``{"op": "move_landmarks", "targets"}``, ``{"op": "edit",
+        "targets", "curves", "offsets": {curve: (n_control, 3) rows}, "inputs"?}``,
+        ``{"op": "scale_eye", "side", "scale"}``, ``{"op": "set_symmetry", "on",
+        "landmark"}``, ``{"op": "reset"}``. Bad arguments raise EditError."""
+        return self._rules.edit_for(self.state if state is None else state, operation)
 
-    def _commit(self, new: State, operation: dict) -> None:
-        v = self.deformer.vertices(new.landmarks, new.offsets, new.eye_scale)
-        if not np.isfinite(v).all():
-            raise EditError(f"{operation['op']}: the edit gives non-finite vertices; "
-                            "nothing was changed")
+    # ---- the one commit -----------------------------------------------------------------------
+    def apply(self, edit: Edit) -> None:
+        """Commit ``edit`` as one undo step (redo steps beyond it are dropped) and notify the
+        observers. Refused with EditError, leaving the model as it was, when the edit was
+        made for another State than the current one or gives non-finite vertices."""
+        if not isinstance(edit, Edit):
+            raise EditError(f"apply: give an Edit (from model.edit_for), not {edit!r:.60}")
+        op = edit.operation.get("op")
+        if edit.base is not self.state:
+            raise EditError(f"{op}: the edit was made for another state of the model (it has "
+                            "changed since); make it again from model.state")
+        if not np.isfinite(self.vertices_of(edit.state)).all():
+            raise EditError(f"{op}: the edit gives non-finite vertices; nothing was changed")
         del self._history[self._cursor + 1:]
         del self._operations[self._cursor:]
-        self._history.append(new)
-        self._operations.append(operation)
+        self._history.append(edit.state)
+        self._operations.append(dict(edit.operation))
         self._cursor += 1
-        v.setflags(write=False)
-        self._vertex_cache = (new, v)
         self._notify()
 
+    # ---- commands (each: one Edit, applied) -------------------------------------------------
     def move_landmark(self, name: str, xyz) -> None:
         """Move a landmark to ``xyz`` (mm, absolute); its twin mirrors it when symmetric."""
-        self._landmark_index(name)
-        p = self._point(xyz, f"move_landmark({name!r})")
-        self._commit(self._moved(self.state, {name: p}),
-                     {"op": "move_landmark", "name": name, "xyz": p.tolist()})
+        self.apply(self.edit_for({"op": "move_landmark", "name": name, "xyz": xyz}))
 
     def move_landmarks(self, targets: dict) -> None:
         """Move several landmarks at once (one undo step): {name: (x, y, z) mm}."""
-        if not isinstance(targets, dict) or not targets:
-            raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
-        pts = {}
-        for name, xyz in targets.items():
-            self._landmark_index(name)
-            pts[name] = self._point(xyz, f"move_landmarks({name!r})")
-        self._commit(self._moved(self.state, pts),
-                     {"op": "move_landmarks",
-                      "targets": {n: p.tolist() for n, p in pts.items()}})
+        self.apply(self.edit_for({"op": "move_landmarks", "targets": targets}))
 
     def edit(self, landmarks: dict | None = None, offsets: np.ndarray | None = None,
              curves: tuple = (), inputs: dict | None = None) -> None:
@@ -291,65 +278,23 @@ class Model:
         edit). ``offsets`` (n_cp, 3) mm replaces the offsets of the control points of
         ``curves`` (and of their twins when symmetric). ``inputs`` (JSON-able) is recorded
         with the operation (e.g. the sketch tool's strokes); replay uses the results."""
-        pts = {}
-        for name, xyz in (landmarks or {}).items():
-            self._landmark_index(name)
-            pts[name] = self._point(xyz, f"edit({name!r})")
-        state = self._moved(self.state, pts) if pts else self.state
-        D = state.offsets.copy()
-        if offsets is not None:
-            off = np.asarray(offsets, float)
-            if off.shape != D.shape or not np.isfinite(off).all():
-                raise EditError(f"edit: offsets must be finite with shape {D.shape}")
-            for cname in curves:
-                if cname not in self.harness.by_name:
-                    raise EditError(f"edit: unknown curve {cname!r}")
-                cp = self.harness[cname].cp
-                D[cp] = off[cp]
-                if state.symmetric and base_name(cname) not in state.asymmetric:
-                    twin = self.harness[self.harness[cname].twin]
-                    if twin.name != cname:
-                        D[twin.cp] = off[cp] * MIRROR
-        self._commit(replace(state, offsets=D),
-                     {"op": "edit", "targets": {n: p.tolist() for n, p in pts.items()},
-                      "curves": list(curves),
-                      "offsets": {c: D[self.harness[c].cp].tolist() for c in curves},
-                      **({"inputs": inputs} if inputs is not None else {})})
+        r = self._rules
+        self.apply(self.edit_for({"op": "edit", "targets": r.targets(landmarks, "edit"),
+                                  "curves": list(curves),
+                                  "offsets": r.rows_of(offsets, curves, "edit"),
+                                  "inputs": inputs}))
 
     def scale_eye(self, side: str, scale: float) -> None:
         """Scale an eye (eyeball, fissure and crease) about its centre; 1 = as built."""
-        if side not in ("l", "r"):
-            raise EditError(f"scale_eye: side must be 'l' or 'r', not {side!r}")
-        try:
-            s = float(scale)
-        except (TypeError, ValueError):
-            raise EditError(f"scale_eye: scale must be a number, not {scale!r}") from None
-        if not np.isfinite(s) or not 0.5 <= s <= 2.0:
-            raise EditError(f"scale_eye: scale {s} is outside 0.5–2.0")
-        es = self.state.eye_scale.copy()
-        sides = [side] + (["r" if side == "l" else "l"]
-                          if self.state.symmetric and "eye" not in self.state.asymmetric else [])
-        for sd in sides:
-            es["lr".index(sd)] = s
-        state = self._moved(replace(self.state, eye_scale=es), {})
-        self._commit(state, {"op": "scale_eye", "side": side, "scale": s})
+        self.apply(self.edit_for({"op": "scale_eye", "side": side, "scale": scale}))
 
     def set_symmetry(self, on: bool, landmark: str | None = None) -> None:
         """Turn mirroring on or off for all edits, or (``landmark``) for one landmark pair."""
-        s = self.state
-        if landmark is None:
-            new = replace(s, symmetric=bool(on))
-        else:
-            self._landmark_index(landmark)
-            base = base_name(landmark)
-            asym = s.asymmetric - {base} if on else s.asymmetric | {base}
-            new = replace(s, asymmetric=frozenset(asym))
-        self._commit(new, {"op": "set_symmetry", "on": bool(on), "landmark": landmark})
+        self.apply(self.edit_for({"op": "set_symmetry", "on": on, "landmark": landmark}))
 
     def reset(self) -> None:
         """Back to the prototype as built (itself an undoable edit)."""
-        self._commit(replace(self._history[0], symmetric=self.state.symmetric),
-                     {"op": "reset"})
+        self.apply(self.edit_for({"op": "reset"}))
 
     # ---- history -------------------------------------------------------------------------
     @property
@@ -394,68 +339,28 @@ class Model:
 
     # ---- sessions ------------------------------------------------------------------------
     def session(self) -> dict:
-        from .. import __version__
-
-        params = self._params_spec
-        params = [str(p) for p in params] if isinstance(params, (list, tuple)) else str(params)
-        return {"format": SESSION_FORMAT, "version": SESSION_VERSION,
-                "package_version": __version__, "prototype": self.prototype.name,
-                "params": params, "k": self.k, "operations": self.operations}
+        """The JSON-able session: prototype, parameter sets, k and the operations."""
+        return session_dict(self.prototype.name, self._params_spec, self.k, self.operations)
 
     def save_session(self, path) -> Path:
         """Write the session as JSON, atomically (``fileio.atomic_write``: an existing file keeps
         its permissions; ``ExportError`` names the file when it cannot be written)."""
-        return atomic_write(Path(path), json.dumps(self.session(), indent=1))
+        return write_session(path, self.session())
 
     @classmethod
     def load_session(cls, path) -> "Model":
         """Replay a saved session into a new Model (bit-identical vertices)."""
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise SessionError(f"{path}: no such session file") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise SessionError(f"{path}: not a session (invalid or truncated JSON: {exc})") from None
-        if not isinstance(data, dict) or data.get("format") != SESSION_FORMAT:
-            raise SessionError(f"{path}: not an msketch session (no 'format': "
-                               f"'{SESSION_FORMAT}')")
-        if data.get("version") != SESSION_VERSION:
-            raise SessionError(f"{path}: session version {data.get('version')!r} is not "
-                               f"supported (this package reads version {SESSION_VERSION})")
-        ops = data.get("operations")
-        if not isinstance(ops, list):
-            raise SessionError(f"{path}: 'operations' must be a list")
+        data = read_session(path)
         try:
             model = cls(data["prototype"], params=data["params"], k=float(data["k"]))
         except (KeyError, TypeError, ValueError) as exc:
             raise SessionError(f"{path}: bad session header: {exc}") from None
-        for i, op in enumerate(ops):
+        for i, op in enumerate(data["operations"]):
             try:
-                model._replay(op)
+                model.apply(model.edit_for(op))
             except (EditError, KeyError, TypeError, ValueError) as exc:
                 raise SessionError(f"{path}: operation {i + 1} ({op!r:.80}) failed: {exc}") from None
         return model
-
-    def _replay(self, op: dict) -> None:
-        kind = op["op"]
-        if kind == "move_landmark":
-            self.move_landmark(op["name"], op["xyz"])
-        elif kind == "move_landmarks":
-            self.move_landmarks(op["targets"])
-        elif kind == "edit":
-            D = self.state.offsets.copy()
-            for c, rows in op["offsets"].items():
-                D[self.harness[c].cp] = np.asarray(rows, float)
-            self.edit(op["targets"], D, tuple(op["curves"]), inputs=op.get("inputs"))
-        elif kind == "scale_eye":
-            self.scale_eye(op["side"], op["scale"])
-        elif kind == "set_symmetry":
-            self.set_symmetry(op["on"], op["landmark"])
-        elif kind == "reset":
-            self.reset()
-        else:
-            raise ValueError(f"unknown operation {kind!r}")
 
     def __repr__(self) -> str:
         return (f"Model({self.prototype.name!r}, params={self._params_spec!r}, "
