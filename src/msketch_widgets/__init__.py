@@ -18,7 +18,8 @@ from .core.measure import SurfaceGeodesic
 from .core.report import (LandmarkMesh, Reporter, landmark_limits, parameter_limits, report,
                           style_report, violations)
 
-from .core.model import Model, State
+from .core.model import Model
+from .core.edits import Edit, State
 from .core.harness import Harness
 from .core.export import export_glb, export_obj, export_report_csv, save_session
 
@@ -39,7 +40,7 @@ __all__ = ["MSketchError", "EditError", "ExportError", "HarnessTableError",
            "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
            "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
-           "violations", "Model", "State", "Harness", "__version__", *_LAZY]
+           "violations", "Model", "State", "Edit", "Harness", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):

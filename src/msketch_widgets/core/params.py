@@ -121,7 +121,9 @@ def parameter_set_path(name: str) -> Path:
     return p
 
 
-def _resolve(path_or_name) -> Path:
+def parameter_set_file(path_or_name) -> Path:
+    """The file a set is read from: a shipped set's name (``"3dfn-european-female"``) or a
+    path to a CSV file. An unknown name raises ParameterFileError listing the shipped sets."""
     if isinstance(path_or_name, Path):
         return path_or_name
     s = str(path_or_name)
@@ -142,7 +144,7 @@ def load_parameter_set(path_or_name, known_landmarks: Iterable[str] | None = Non
     DataFrame/Series whose index holds them); default ``LANDMARK_NAMES``. Every landmark a
     row names must be among them.
     """
-    path = _resolve(path_or_name)
+    path = parameter_set_file(path_or_name)
     if known_landmarks is None:
         known = frozenset(LANDMARK_NAMES)
     elif hasattr(known_landmarks, "index") and not isinstance(known_landmarks, (list, tuple)):

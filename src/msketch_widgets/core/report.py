@@ -17,7 +17,7 @@ import pandas as pd
 
 from .errors import MeasurementError
 from .landmark_mesh import LandmarkMesh
-from .params import ParameterSet, _resolve, load_parameter_set
+from .params import ParameterSet, load_parameter_set, parameter_set_file
 from .reporter import REPORT_COLUMNS, Reporter
 
 __all__ = ["REPORT_COLUMNS", "LandmarkMesh", "Reporter", "reporter", "report", "violations",
@@ -62,7 +62,7 @@ _LOADED: dict = {}
 
 def _load_cached(spec) -> ParameterSet:
     """Load a set by name or path once; reloaded when the file changes (mtime, size)."""
-    path = _resolve(spec)
+    path = parameter_set_file(spec)
     try:
         st = path.stat()
         key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
