@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import msketch_widgets as msk
+from msketch_widgets.core.appearance import SKIN_TONES
 from msketch_widgets.widgets import overlays as O
 from msketch_widgets.widgets.projection import CANONICAL, Camera, look_quaternion
 from msketch_widgets.widgets.throttle import LatestWins
@@ -99,7 +100,7 @@ def test_highlight_then_sketch_moves_landmarks_as_drawn_and_undo_restores(widget
     assert np.array_equal(new[:, 0], L0.loc[sel, "x"].to_numpy())  # depth kept
     assert not np.allclose(m.report()["value"].to_numpy(), r0, equal_nan=True)
     assert "Sketch applied" in widget.status.value
-    widget.undo_button.click()
+    widget.controls.undo_button.click()
     assert np.array_equal(m.landmarks.to_numpy(), L0.to_numpy())
 
 
@@ -133,7 +134,7 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     gentle = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -3, 6]
     widget.stroke(_dense(widget.to_canvas(gentle)))
     assert "Sketch applied" in widget.status.value and "over" not in widget.status.value
-    widget.undo_button.click()
+    widget.controls.undo_button.click()
     widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
     sel = widget.selected
     hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 10]
@@ -141,7 +142,7 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     n = m.folded_faces().size
     assert m.can_undo and n > 0
     assert f"turns {n} triangle(s) of the mesh over near" in widget.status.value, widget.status.value
-    widget.undo_button.click()
+    widget.controls.undo_button.click()
     assert m.folded_faces().size == 0
 
 
@@ -163,43 +164,44 @@ def test_bad_scripted_input_is_refused_by_name_and_changes_nothing(widget, call,
 def test_errors_show_in_the_status_line(widget):
     widget.stroke([(5, 5), (6, 6)])          # far from every landmark
     assert "SketchError" in widget.status.value and widget.phase == "highlight"
-    widget.sets.value = ()
+    widget.controls.sets.value = ()
     assert "at least one parameter set" in widget.status.value
-    widget.export_name.value = "../escape"
-    widget.exports.children[1].click()       # the OBJ button
+    widget.controls.export_name.value = "../escape"
+    widget.controls.exports.children[1].click()       # the OBJ button
     assert "ExportError" in widget.status.value and "plain file name" in widget.status.value
 
 
 def test_controls_change_the_model(widget):
     m = widget.model
-    widget.symmetry.value = False
+    widget.controls.symmetry.value = False
     assert m.state.symmetric is False and m.can_undo
-    widget.k_slider.value = 2.0
-    assert m.k == 2.0 and "k = 2.0" in widget.report_summary.value
-    widget.sets.value = ("3dfn-european-male",)
+    widget.controls.k_slider.value = 2.0
+    assert m.k == 2.0 and "k = 2.0" in widget.panel.summary.value
+    widget.controls.sets.value = ("3dfn-european-male",)
     assert m.params == "3dfn-european-male"
-    widget.reset_button.click()
-    widget.skin.value = "dark"
-    assert widget.view3d.skin.startswith("#")
-    widget.iris.value = "green"
+    widget.controls.reset_button.click()
+    widget.controls.skin.value = "dark"
+    assert widget.scene.mesh.skin == SKIN_TONES["dark"]
+    widget.controls.iris.value = "green"
 
 
 def test_report_rows_sorted_by_abs_z_and_row_click_draws_limits(widget):
     rep = widget.model.report()
     z = np.abs(rep["z"].to_numpy())
-    names = [k[0] for k in widget._row_keys]
+    names = [k[0] for k in widget.panel.row_keys]
     assert names[0] == rep["parameter"].iloc[int(np.nanargmax(z))]
-    assert len(widget.report_rows.children) == len(rep)
+    assert len(widget.panel.rows) == len(rep)
     bad = int((~rep["ok"]).sum())
-    assert sum(b.style.button_color == "#fbdada" for b in widget.report_rows.children) == bad
-    widget._rows[0].click()
-    assert widget._selected_row is not None and len(widget.view3d.limits.children) > 0
-    widget._rows[0].click()
-    assert widget._selected_row is None and len(widget.view3d.limits.children) == 0
+    assert sum(b.style.button_color == "#fbdada" for b in widget.panel.rows) == bad
+    widget.panel.rows[0].click()
+    assert widget.panel.selected == widget.panel.row_keys[0] and widget.scene.limits.count > 0
+    widget.panel.rows[0].click()
+    assert widget.panel.selected is None and widget.scene.limits.count == 0
 
 
 def test_landmark_colours(widget):
-    col = widget.view3d._marker_attrs["color"].array.reshape(len(widget.model.landmark_names), -1, 3)[:, 0]
+    attrs = widget.scene.markers.geometry.attributes
+    col = attrs["color"].array.reshape(len(widget.model.landmark_names), -1, 3)[:, 0]
     ok = O.landmark_status(widget.model.report(), widget.model.landmark_names)
     assert np.allclose(col[ok], O.OK_RGB) and np.allclose(col[~ok], O.BAD_RGB)
     assert (~ok).any()
@@ -208,7 +210,7 @@ def test_landmark_colours(widget):
 def test_exports_next_to_the_notebook(widget, tmp_path):
     for kind, name in [("obj", "model-sketch.obj"), ("glb", "model-sketch.glb"),
                        ("csv", "model-sketch-report.csv"), ("json", "model-sketch-session.json")]:
-        widget._export(kind)
+        widget.controls.export_buttons[kind].click()
         assert (tmp_path / name).stat().st_size > 100, kind
         assert name in widget.status.value
     import trimesh
@@ -217,9 +219,9 @@ def test_exports_next_to_the_notebook(widget, tmp_path):
 
 
 def test_harness_toggle(widget):
-    widget.harness_toggle.value = True
-    pos = widget.view3d._harness_geometry.attributes["position"].array
-    assert widget.view3d.harness.visible and len(pos) == 2 * 63 * len(widget.model.harness.by_name)
+    widget.controls.harness_toggle.value = True
+    pos = widget.scene.harness.segments
+    assert widget.scene.harness.visible and len(pos) == 2 * 63 * len(widget.model.harness.by_name)
 
 
 # ---------------------------------------------------------------- throttle

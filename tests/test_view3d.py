@@ -9,6 +9,9 @@ view3d = pytest.importorskip("msketch_widgets.widgets.view3d")
 
 import msketch_widgets as msk  # noqa: E402
 from msketch_widgets.core import geometry  # noqa: E402
+from msketch_widgets.core.views import VIEWS  # noqa: E402
+from msketch_widgets.widgets import stage  # noqa: E402
+from msketch_widgets.widgets.projection import view_quaternion  # noqa: E402
 
 
 def _rotate(q, v):
@@ -47,26 +50,31 @@ def test_isolated_vertex_gets_a_unit_normal():
     ("top", (0, -1, 0), (0, 0, -1)), ("bottom", (0, 1, 0), (0, 0, 1)),
 ])
 def test_view_quaternion_looks_at_the_figure(view, look, up):
-    q = view3d.view_quaternion(view)
+    q = view_quaternion(view)
     assert np.isclose(np.linalg.norm(q), 1.0)
     assert np.allclose(_rotate(q, (0, 0, -1)), look, atol=1e-12)
     assert np.allclose(_rotate(q, (0, 1, 0)), up, atol=1e-12)
 
 
 def test_unknown_view_is_rejected():
-    with pytest.raises(ValueError, match="unknown view"):
-        view3d.view_basis("diagonal")
+    for bad in ("diagonal", None):
+        with pytest.raises(msk.ViewError, match="unknown view"):
+            view_quaternion(bad)
+        with pytest.raises(msk.ViewError, match="unknown view"):
+            msk.prototype_view(msk.load_prototype(), view=bad)
+    with pytest.raises(msk.ViewError, match="unknown view"):   # no perspective camera here
+        stage.check_view("perspective", VIEWS)
 
 
 def test_frame_view_fits_a_tall_box_by_height_and_a_wide_one_by_width():
     tall = np.array([[-100, 0, -50], [100, 1600, 50.0]])
-    c, hw, hh, depth = view3d.frame_view(tall, "front", aspect=0.75, margin=1.0)
+    c, hw, hh, depth = stage.frame_view(tall, "front", aspect=0.75, margin=1.0)
     assert np.allclose(c, [0, 800, 0]) and np.isclose(hh, 800) and np.isclose(hw, 600)
     assert np.isclose(depth, 50)
     wide = np.array([[-900, 0, -50], [900, 1600, 50.0]])
-    _, hw, hh, _ = view3d.frame_view(wide, "front", aspect=0.75, margin=1.0)
+    _, hw, hh, _ = stage.frame_view(wide, "front", aspect=0.75, margin=1.0)
     assert np.isclose(hw, 900) and np.isclose(hh, 1200)
-    _, hw, hh, depth = view3d.frame_view(wide, "left", aspect=0.75, margin=1.0)
+    _, hw, hh, depth = stage.frame_view(wide, "left", aspect=0.75, margin=1.0)
     assert np.isclose(hh, 800) and np.isclose(depth, 900)
 
 
@@ -97,7 +105,7 @@ def test_prototype_view_frames_the_whole_figure(proto):
     cam = w.camera
     # the figure is centred on the origin (OrbitControls orbit the origin)
     lo, hi = proto.vertices.min(axis=0), proto.vertices.max(axis=0)
-    assert np.allclose(np.array(w._figure.position), -(lo + hi) / 2)
+    assert np.allclose(np.array(w.stage.figure.position), -(lo + hi) / 2)
     assert cam.top - cam.bottom >= hi[1] - lo[1] and cam.right - cam.left >= hi[0] - lo[0]
     assert np.isclose((cam.right - cam.left) / (cam.top - cam.bottom), 480 / 640)
     assert cam.position[2] > (hi[2] - lo[2]) / 2 and cam.near < cam.position[2] - (hi[2] - lo[2])

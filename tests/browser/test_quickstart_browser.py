@@ -20,7 +20,7 @@ import pytest
 from PIL import Image
 from scipy.ndimage import binary_dilation
 
-from msketch_widgets.widgets.view3d import BACKGROUND
+from msketch_widgets.widgets.stage import BACKGROUND
 
 from pen import (PEN_CANVAS, TIMING_JS, densify, ink_latencies, kernel_exec, kernel_json,
                  pen_stroke, redraw_latency, reset_timing, timing, touch_stroke, wait_kernel)

@@ -9,26 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .appearance import part_colour, rgba255
 from .errors import ExportError
 from .fileio import atomic_write
 from .geometry import vertex_normals
-
-# Part colours used in the GLB (RGBA 0-255); the body colour can be chosen per export.
-PART_RGBA = {
-    "body": (217, 164, 136, 255),
-    "eye_l": (240, 240, 235, 255), "eye_r": (240, 240, 235, 255),
-    "teeth_upper": (243, 239, 226, 255), "teeth_lower": (243, 239, 226, 255),
-    "tongue": (184, 95, 102, 255),
-    "eyelashes_l": (43, 29, 23, 255), "eyelashes_r": (43, 29, 23, 255),
-}
-
-
-def _hex_rgba(color) -> tuple:
-    if isinstance(color, str):
-        h = color.lstrip("#")
-        return tuple(int(h[i:i + 2], 16) for i in (0, 2, 4)) + (255,)
-    return tuple(int(c) for c in color)
-
 
 def _parts(model):
     proto = model.prototype
@@ -68,9 +52,8 @@ def export_glb(model, path, body_color=None) -> Path:
         used = np.unique(tri)
         remap = np.full(len(v), -1)
         remap[used] = np.arange(len(used))
-        rgba = PART_RGBA.get(name, PART_RGBA["body"])
-        if name == "body" and body_color is not None:
-            rgba = _hex_rgba(body_color)
+        rgba = rgba255(body_color if name == "body" and body_color is not None
+                       else part_colour(name))
         material = trimesh.visual.material.PBRMaterial(baseColorFactor=rgba, roughnessFactor=0.7,
                                                        metallicFactor=0.0)
         mesh = trimesh.Trimesh(v[used], remap[tri], process=False,

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..core.views import VIEWS, view_basis
+from ..core.views import VIEWS, check_view, view_basis
 
 # Canonical views: camera direction (from the centre towards the camera) and screen up,
 # from the one table in core.views.
@@ -172,18 +172,10 @@ def _arc_fractions(poly: np.ndarray) -> np.ndarray:
     return s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(poly))
 
 
-def look_quaternion(back, up=(0.0, 1.0, 0.0)) -> tuple[float, float, float, float]:
-    """Quaternion (x, y, z, w) of a camera whose local +Z is ``back`` (pointing from the
-    target to the camera) and whose screen up is as close to ``up`` as possible."""
-    b = np.asarray(back, float)
-    b = b / np.linalg.norm(b)
-    u = np.asarray(up, float)
-    r = np.cross(u, b)
-    if np.linalg.norm(r) < 1e-9:
-        r = np.cross([0.0, 0.0, 1.0] if abs(b[2]) < 0.9 else [1.0, 0.0, 0.0], b)
-    r /= np.linalg.norm(r)
-    u = np.cross(b, r)
-    m = np.column_stack([r, u, b])
+def matrix_quaternion(m) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w) (three.js order) of a 3x3 rotation matrix ``m`` (columns:
+    the rotated x, y, z axes); the inverse of ``quaternion_matrix``."""
+    m = np.asarray(m, float)
     tr = m[0, 0] + m[1, 1] + m[2, 2]
     if tr > 0:
         s = np.sqrt(tr + 1.0) * 2
@@ -202,3 +194,22 @@ def look_quaternion(back, up=(0.0, 1.0, 0.0)) -> tuple[float, float, float, floa
         w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
         y, z = (m[1, 2] + m[2, 1]) / s, s / 4
     return float(x), float(y), float(z), float(w)
+
+
+def look_quaternion(back, up=(0.0, 1.0, 0.0)) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a camera whose local +Z is ``back`` (pointing from the
+    target to the camera) and whose screen up is as close to ``up`` as possible."""
+    b = np.asarray(back, float)
+    b = b / np.linalg.norm(b)
+    u = np.asarray(up, float)
+    r = np.cross(u, b)
+    if np.linalg.norm(r) < 1e-9:
+        r = np.cross([0.0, 0.0, 1.0] if abs(b[2]) < 0.9 else [1.0, 0.0, 0.0], b)
+    r /= np.linalg.norm(r)
+    return matrix_quaternion(np.column_stack([r, np.cross(b, r), b]))
+
+
+def view_quaternion(view: str) -> tuple[float, float, float, float]:
+    """Camera orientation (x, y, z, w) of a canonical view (three.js cameras look down -Z)."""
+    back, up = CANONICAL[check_view(view)]
+    return look_quaternion(back, up)

@@ -1,19 +1,23 @@
-"""``ModelSketchWidget``: the notebook tool (thesis §6.2, §7.1, §8).
+"""``ModelSketchWidget``: the notebook tool (thesis §6.2, §7.1, §8), a thin controller.
 
-A 3D view of a Model with a transparent pen layer stacked exactly over it (one GridBox cell),
-view buttons, the live report beside it, edit and export controls and a status line.
+A 3D scene of a Model (``scene``: ``SketchView``) with a transparent pen layer (``pen``:
+``PenLayer``) stacked exactly over it, the controls (``controls``), the live report beside
+it (``panel``: ``ReportPanel``) and a status line. The widget holds a Model and the core
+``SketchTool``; it redraws from the Model when the Model says it changed
+(``model.observe``) and owns no geometry logic.
 
 One pen, two strokes: drag through landmarks and lift (highlight: they turn yellow), then draw
-their new shape and lift (sketch): the core sketch tool moves them, the mesh and the report
-follow. The widget holds a Model and redraws from it; it never owns geometry logic.
+their new shape and lift (sketch): the tool moves them, the mesh and the report follow.
 
     w = ModelSketchWidget(model)   # or ModelSketchWidget() for the female prototype
     w.view = "left"                # front, back, left, right, top, bottom, perspective
+    w.k = 2.0                      # the Model's limits at mean ± 2 SD (the report redraws)
     w.to_canvas(points)            # world mm -> pen-layer pixels for the current view
 
-Pitfalls handled (see the browser recipe): ipycanvas draws only from callbacks (Voila drops
-later drawing if anything is drawn while the notebook executes); geometry updates are
-throttled, latest wins; the whole BufferGeometry ``attributes`` dict is replaced.
+``view``, ``phase`` and ``k`` are traits: bad values are refused (ViewError, SketchError,
+MeasurementError) and ``w.observe(fn, "view")`` hears changes. A redraw sends the mesh first
+(what the pen-up latency is about); markers, harness, report and limits follow one throttle
+interval later, latest wins, each computed once.
 """
 from __future__ import annotations
 
@@ -24,20 +28,23 @@ from pathlib import Path
 
 import ipywidgets as W
 import numpy as np
-from ipycanvas import Canvas
+import traitlets
 
 from ..core import export as X
+from ..core.errors import MeasurementError, SketchError
 from ..core.model import Model
 from ..core.params import list_parameter_sets
+from ..core.sketch import SketchTool
+from ..core.views import VIEWS
 from . import overlays as O
-from .sketch_view import ALL_VIEWS, IRIS_COLOURS, SKIN_TONES, SketchView
+from .controls import EXPORTS, Controls
+from .pen import PenLayer, pen_pixels
+from .report_panel import ReportPanel
+from .sketch_view import SketchView, focus_points
+from .stage import check_view
 from .throttle import LatestWins
 
-from ..core.errors import SketchError
-from ..core.sketch import SketchTool
-
-INK = {"highlight": dict(color="rgba(255, 120, 0, 0.45)", width=10),
-       "sketch": dict(color="rgba(20, 90, 230, 0.95)", width=3)}
+PHASES = ("highlight", "sketch")
 MODE_TEXT = {
     "highlight": ("Highlight", "drag the pen through the landmarks to change, then lift"),
     "sketch": ("Sketch", "draw the new shape of the yellow landmarks, then lift"),
@@ -60,127 +67,134 @@ CSS = """
 .msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; overflow: hidden;
   text-overflow: ellipsis; padding: 0 6px; }
 """
-# numbers first, the name last: a narrow report (JupyterLab with its sidebar open) cuts the
-# name short (ellipsis; the tooltip has it whole), never the z-score
-ROW_FMT = "{mark} {z:>6} {value:>7} {mean:>7}  {name}"
-REPORT_WIDTH = (340, 416)     # px: the report shrinks to the first before it wraps below the view
-MAX_ROWS = 200
-
-
-def _fmt(x, spec=".1f"):
-    return "–" if x is None or not np.isfinite(x) else format(x, spec)
-
-
-def _pen_pixels(pixels) -> np.ndarray:
-    """(n, 2) finite pen-layer pixel positions, or SketchError naming what is wrong."""
-    px = np.asarray(pixels, dtype=float)
-    if px.ndim != 2 or px.shape[1] != 2 or not len(px):
-        raise SketchError(f"a stroke is an (n, 2) array of pen-layer pixels (x, y), n >= 1; "
-                          f"got shape {px.shape}")
-    bad = np.flatnonzero(~np.isfinite(px).all(axis=1))
-    if bad.size:
-        raise SketchError(f"stroke point {bad[0]} is {px[bad[0]].tolist()}: pen-layer pixels "
-                          "must be finite numbers")
-    return px
 
 
 class ModelSketchWidget(W.VBox):
-    """The sketching widget. Attributes: ``model``, ``tool`` (the core SketchTool),
-    ``view3d`` (SketchView), ``canvas`` (the pen layer), ``status`` (status line),
-    ``timings`` (kernel-side milliseconds per pen-up)."""
+    """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
+    ``pen``, ``panel``, ``controls``, ``status``; ``timings``: kernel-side milliseconds per
+    pen-up (``handler_ms`` the pen-up handler, ``overlays_ms`` the redraw that follows)."""
+
+    view = traitlets.Any("front", help="the view: front, back, left, right, top, bottom or "
+                                       "perspective")
+    phase = traitlets.Any("highlight", help="the next stroke: 'highlight' (select) or "
+                                            "'sketch' (reshape the selection)")
+    k = traitlets.Any(1.0, help="the Model's k: limits at mean ± k·SD (> 0)")
 
     def __init__(self, model: Model | None = None, view: str = "front", *, width: int = 480,
                  height: int = 560, focus: str = "head", export_dir=None,
                  throttle: float = 0.05, **kwargs):
-        self.model = Model() if model is None else model
+        check_view(view)
+        self.model = m = Model() if model is None else model
         self.export_dir = Path(export_dir) if export_dir is not None else Path(os.getcwd())
         self.width, self.height = int(width), int(height)
         self.timings: list[dict] = []
-        self._stroke: list | None = None
-        self._selected_row: tuple | None = None
-        self._syncing = False
-        self._throttle = LatestWins(throttle, on_error=self._error)
-        # the rest of a redraw (landmarks, report, limits) waits one interval after the mesh
+        self.last_stroke = self.last_error = self.last_export = None
+        self._mesh_throttle = LatestWins(throttle, on_error=self._error)
         self._rest = LatestWins(throttle, on_error=self._error, leading=False)
-        self.tool = None
+        self._drawn_state = m.state        # the State whose mesh the scene shows
+        self._ok = np.ones(len(m.landmark_names), bool)
+        self._timing: dict | None = None   # the pen-up being timed
 
-        self.view3d = SketchView(self.model, view=view, width=width, height=height, focus=focus)
-        self.view3d.layout.grid_area = "stack"
-        self.canvas = Canvas(width=self.width, height=self.height,
-                             layout=W.Layout(grid_area="stack", width=f"{self.width}px",
-                                             height=f"{self.height}px"))
-        self.canvas.add_class("msk-pen")
-        self.stack = W.GridBox([self.view3d, self.canvas], layout=W.Layout(
+        self.scene = SketchView(m.prototype, m.vertices, len(m.landmark_names),
+                                *focus_points(focus, m.landmarks, m.vertices),
+                                width=self.width, height=self.height)
+        self.pen = PenLayer(self.width, self.height, guard=self._guard)
+        self.pen.on_stroke(self._guard(self._on_stroke))
+        self.scene.layout.grid_area = self.pen.layout.grid_area = "stack"
+        stack = W.GridBox([self.scene, self.pen], layout=W.Layout(
             grid_template_areas='"stack"', grid_template_rows=f"{self.height}px",
             grid_template_columns=f"{self.width}px", width=f"{self.width}px",
             height=f"{self.height}px"))
-        self.stack.add_class("msk-stack")
+        stack.add_class("msk-stack")
+        current = [m.params] if isinstance(m.params, str) else [str(p) for p in m.params]
+        self.controls = c = Controls("front", focus, m.state.symmetric, list_parameter_sets(),
+                                     current, m.k)
+        self.panel = ReportPanel(self.height, above=(c.sets, c.k_slider), guard=self._guard)
         self.mode = W.HTML()
         self.mode.add_class("msk-mode")
         self.status = W.HTML(value="")
         self.status.add_class("msk-status")
-
-        self._build_toolbar(view)
-        self._build_controls()
-        self._build_report_panel()
-        left = W.VBox([self.toolbar, self.mode, self.stack, self.controls, self.exports],
+        left = W.VBox([c.toolbar, self.mode, stack, c.edits, c.exports],
                       layout=W.Layout(width=f"{self.width + 8}px",
                                       min_width=f"{self.width + 8}px", flex="0 0 auto"))
-        body = W.HBox([left, self.report_panel], layout=W.Layout(align_items="flex-start",
-                                                                 flex_flow="row wrap"))
+        body = W.HBox([left, self.panel], layout=W.Layout(align_items="flex-start",
+                                                          flex_flow="row wrap"))
         super().__init__([W.HTML(f"<style>{CSS}</style>"), body, self.status], **kwargs)
         self.add_class("msk-sketch-widget")
 
-        self.canvas.on_mouse_down(self._guard(self._pen_down))
-        self.canvas.on_mouse_move(self._guard(self._pen_move))
-        self.canvas.on_mouse_up(self._guard(self._pen_up))
-        self.canvas.on_mouse_out(self._guard(self._pen_out))
-        self.canvas.on_touch_start(self._guard(lambda t: t and self._pen_down(*t[0])))
-        self.canvas.on_touch_move(self._guard(lambda t: t and self._pen_move(*t[0])))
-        self.canvas.on_touch_end(self._guard(lambda t: self._pen_up(*(t[0] if t else
-                                                                      (None, None)))))
-        self._new_tool()
-        self.model.observe(self._on_model_change)
-        self._redraw()
-        self._rest.flush()
+        self.tool = SketchTool(m, "front")
+        self._wire_controls()
+        self.k = m.k
+        self.view = view
+        m.observe(self._on_model_change)
+        self._draw_overlays()
         self._set_mode()
         self._info("Ready: drag the pen through landmarks, lift, then draw their new shape.")
 
+    # ================================================================== traits
+    @traitlets.validate("view")
+    def _check_view(self, proposal):
+        return check_view(proposal["value"])
+
+    @traitlets.observe("view")
+    def _on_view(self, change):
+        self.scene.set_view(change["new"])
+        self.controls.view_buttons.value = change["new"]
+        self._drop_selection()
+
+    @traitlets.validate("phase")
+    def _check_phase(self, proposal):
+        phase = proposal["value"]
+        if phase not in PHASES:
+            raise SketchError(f"unknown phase {phase!r}; choose one of {PHASES}")
+        if phase == "sketch" and not self.tool.selected:
+            raise SketchError("nothing is selected: draw a highlight stroke through the "
+                              "landmarks to reshape first")
+        return phase
+
+    @traitlets.observe("phase")
+    def _on_phase(self, change):
+        if change["new"] != self.tool.phase:   # set from outside: make the tool follow
+            if change["new"] == "highlight":
+                self.tool.clear()
+            else:
+                self.tool.select(self.tool.selected)
+            self.pen.clear()
+            self._draw_selection()
+        self.pen.ink = change["new"]
+        self._set_mode()
+
+    @traitlets.validate("k")
+    def _check_k(self, proposal):
+        self.model.k = proposal["value"]   # the Model refuses a bad k, and notifies
+        return self.model.k
+
+    @traitlets.observe("k")
+    def _on_k(self, change):
+        s = self.controls.k_slider
+        s.min, s.max = min(s.min, change["new"]), max(s.max, change["new"])
+        s.value = change["new"]
+
     # ================================================================== public API
     @property
-    def view(self) -> str:
-        return self.view3d.view
-
-    @view.setter
-    def view(self, name: str) -> None:
-        if name not in ALL_VIEWS:
-            raise ValueError(f"unknown view {name!r}; choose one of {ALL_VIEWS}")
-        self.view3d.set_view(name)
-        if self.view_buttons.value != name:
-            self._syncing = True
-            try:
-                self.view_buttons.value = name
-            finally:
-                self._syncing = False
-        self._new_tool()
-        self.canvas.clear()
-        self._set_mode()
-        self._update_selection()
+    def selected(self) -> list:
+        """Names of the landmarks selected by the last highlight stroke."""
+        return list(self.tool.selected)
 
     @property
     def sketch_view(self) -> str:
         """The canonical view strokes are taken in (the nearest one in perspective)."""
-        if self.view in ALL_VIEWS[:6] and not self.orbit.value:
+        if self.view in VIEWS and not self.controls.orbit.value:
             return self.view
-        return self.view3d.snapshot().nearest_view()
+        return self.scene.snapshot().nearest_view()
 
     def to_canvas(self, points) -> np.ndarray:
         """World points ((n, 3) or (3,) mm) -> pen-layer pixels (n, 2) for the current view."""
         p = np.asarray(points, dtype=float)
         if p.shape[-1:] != (3,) or p.ndim > 2 or not np.isfinite(p).all():
-            raise ValueError(f"to_canvas takes world points in mm, (n, 3) or (3,) finite "
-                             f"numbers; got shape {p.shape}")
-        out = self.view3d.snapshot().to_canvas(p.reshape(-1, 3))
+            raise SketchError(f"to_canvas takes world points in mm, (n, 3) or (3,) finite "
+                              f"numbers; got shape {p.shape}")
+        out = self.scene.snapshot().to_canvas(p.reshape(-1, 3))
         return out[0] if p.ndim == 1 else out
 
     def from_canvas(self, pixels) -> np.ndarray:
@@ -188,163 +202,50 @@ class ModelSketchWidget(W.VBox):
         point at the depth of what the pen is drawn over (``Camera.from_canvas_over``): while
         sketching, the selection, redrawn along the stroke; otherwise the pickable landmark
         nearest on screen."""
-        pixels = _pen_pixels(pixels)
-        cam, view = self.view3d.snapshot(), self.sketch_view
-        tool_ready = self.tool is not None and self.tool.view == view
+        pixels = pen_pixels(pixels)
+        cam, view = self.scene.snapshot(), self.sketch_view
+        tool_ready = self.tool.view == view
         sketching = tool_ready and self.phase == "sketch" and bool(self.selected)
         if sketching:
             marks = self.model.landmarks.loc[self.selected].to_numpy()
         else:
-            marks = self.model.landmarks.to_numpy()
+            marks = self.model.state.landmarks
             if tool_ready and self.tool.visible().any():
                 marks = marks[self.tool.visible()]
         return cam.from_canvas_over(pixels, marks, view, along=sketching)
 
     def stroke(self, pixels) -> None:
         """Feed a whole stroke of pen-layer pixels, as the pen would (scripted demos)."""
-        pts = [tuple(p) for p in _pen_pixels(pixels).tolist()]
-        self._pen_down(*pts[0])
-        for p in pts[1:-1]:
-            self._pen_move(*p)
-        self._pen_up(*pts[-1])
-
-    @property
-    def selected(self) -> list:
-        """Names of the landmarks selected by the last highlight stroke."""
-        sel = getattr(self.tool, "selected", None)
-        if sel is None:
-            return []
-        if isinstance(sel, dict):
-            return list(sel)
-        return [s if isinstance(s, str) else self.model.landmark_names[int(s)] for s in sel]
-
-    @property
-    def phase(self) -> str:
-        return str(getattr(self.tool, "phase", "highlight"))
+        self.pen.feed(pixels)
 
     def select_row(self, parameter: str | None, set_name: str | None = None) -> None:
-        """Show the limits of one report row (``None`` clears)."""
-        if parameter is None:
-            self._selected_row = None
-        else:
-            rep = self.model.report()
-            rows = rep[rep["parameter"] == parameter]
-            if set_name is not None:
-                rows = rows[rows["set"] == set_name]
-            if rows.empty:
-                raise ValueError(f"no report row {parameter!r}")
-            self._selected_row = (parameter, rows["set"].iloc[0])
-        self._update_report_panel()
-        self._update_limits()
+        """Show the limits of one report row (``None`` clears); MeasurementError if none."""
+        self.panel.select(parameter, set_name)
 
     def flush(self) -> None:
         """Send a pending (throttled) redraw now."""
-        self._throttle.flush()
+        self._mesh_throttle.flush()
         self._rest.flush()
 
-    # ================================================================== building
-    def _build_toolbar(self, view):
-        self.view_buttons = W.ToggleButtons(
-            options=[("Persp." if v == "perspective" else v.capitalize(), v) for v in ALL_VIEWS],
-            value=view, tooltips=[f"{v} view" + (" (orbiting; strokes go to the nearest "
-                                                 "canonical plane)" if v == "perspective"
-                                                 else "") for v in ALL_VIEWS],
-            style=W.ToggleButtonsStyle(button_width="64px"))
-        self.view_buttons.add_class("msk-views")
-        self.view_buttons.observe(self._guard(self._on_view_button), "value")
-        self.orbit = W.ToggleButton(value=False, description="Orbit", icon="arrows",
-                                    tooltip="Orbit: drags turn the 3D view (the pen is off)",
-                                    layout=W.Layout(width="80px"))
-        self.orbit.observe(self._guard(self._on_orbit), "value")
-        self.harness_toggle = W.ToggleButton(value=False, description="Harness",
-                                             tooltip="Show the sketch harness as a line drawing",
-                                             layout=W.Layout(width="86px"))
-        self.harness_toggle.observe(self._guard(
-            lambda ch: self.view3d.show_harness(ch["new"])), "value")
-        self.focus_buttons = W.ToggleButtons(options=[("Head", "head"), ("Body", "body")],
-                                             value=self.view3d.focus,
-                                             tooltips=["Frame the head", "Frame the whole body"],
-                                             style=W.ToggleButtonsStyle(button_width="58px"))
-        self.focus_buttons.observe(self._guard(self._on_focus), "value")
-        self.cancel_button = W.Button(description="Cancel stroke", tooltip="Drop the selection "
-                                      "and start again with a highlight stroke",
-                                      layout=W.Layout(width="110px"))
-        self.cancel_button.on_click(self._guard(lambda _: self._cancel_selection()))
-        self.toolbar = W.VBox([self.view_buttons,
-                               W.HBox([self.orbit, self.harness_toggle, self.focus_buttons,
-                                       self.cancel_button])])
-
-    def _button(self, description, tooltip, handler, width="74px", icon=""):
-        b = W.Button(description=description, tooltip=tooltip, icon=icon,
-                     layout=W.Layout(width=width))
-        b.on_click(self._guard(lambda _: handler()))
-        return b
-
-    def _build_controls(self):
-        m = self.model
-        self.undo_button = self._button("Undo", "Undo the last edit", m.undo)
-        self.redo_button = self._button("Redo", "Redo the edit undone last", m.redo)
-        self.reset_button = self._button("Reset", "Back to the prototype (undoable)", m.reset)
-        self.symmetry = W.ToggleButton(value=bool(m.state.symmetric), description="Symmetry",
-                                       tooltip="Mirror edits to the other side",
-                                       layout=W.Layout(width="92px"))
-        self.symmetry.observe(self._guard(self._on_symmetry), "value")
-        self.skin = W.Dropdown(options=list(SKIN_TONES), value="medium", description="Skin",
-                               layout=W.Layout(width="150px"),
-                               style={"description_width": "34px"})
-        self.skin.observe(self._guard(lambda ch: self.view3d.set_skin(ch["new"])), "value")
-        self.iris = W.Dropdown(options=list(IRIS_COLOURS), value="blue-grey",
-                               description="Iris", layout=W.Layout(width="150px"),
-                               style={"description_width": "30px"})
-        self.iris.observe(self._guard(lambda ch: self.view3d.set_iris(ch["new"])), "value")
-        self.controls = W.VBox([W.HBox([self.undo_button, self.redo_button, self.reset_button,
-                                        self.symmetry]),
-                                W.HBox([self.skin, self.iris])])
-        self.export_name = W.Text(value="model-sketch", description="Save as",
-                                  layout=W.Layout(width="196px"),
-                                  style={"description_width": "54px"})
-        self.exports = W.HBox([
-            self.export_name,
-            self._button("OBJ", "Export the mesh as OBJ next to the notebook",
-                         lambda: self._export("obj"), "62px"),
-            self._button("GLB", "Export the mesh as GLB (glTF) next to the notebook",
-                         lambda: self._export("glb"), "62px"),
-            self._button("CSV", "Export the report as CSV next to the notebook",
-                         lambda: self._export("csv"), "62px"),
-            self._button("Session", "Save the session (replayable edits) as JSON",
-                         lambda: self._export("json"), "82px"),
-        ])
-
-    def _build_report_panel(self):
-        sets = list_parameter_sets()
-        current = self.model.params
-        current = [current] if isinstance(current, str) else [str(c) for c in current]
-        self.sets = W.SelectMultiple(options=sorted(set(sets) | set(current)), value=current,
-                                     rows=4, description="Sets",
-                                     layout=W.Layout(width="98%"),
-                                     style={"description_width": "40px"})
-        self.sets.observe(self._guard(self._on_sets), "value")
-        self.k_slider = W.FloatSlider(value=float(self.model.k), min=0.5, max=3.0, step=0.1,
-                                      description="SD × k", continuous_update=False,
-                                      readout_format=".1f", layout=W.Layout(width="98%"),
-                                      style={"description_width": "54px"})
-        self.k_slider.observe(self._guard(self._on_k), "value")
-        self.report_summary = W.HTML()
-        head = ROW_FMT.format(mark=" ", name="parameter", value="value",
-                              mean="mean", z="z")
-        self.report_head = W.HTML(f"<div class='msk-report-head'>{html.escape(head)}</div>")
-        self._rows: list[W.Button] = []
-        self._row_keys: list[tuple] = []
-        self.report_rows = W.VBox(layout=W.Layout(max_height=f"{self.height - 40}px",
-                                                  overflow="hidden auto", width="100%"))
-        self.report_rows.add_class("msk-report-rows")
-        self.row_detail = W.HTML()
-        self.report_panel = W.VBox([self.sets, self.k_slider, self.report_summary,
-                                    self.report_head, self.report_rows, self.row_detail],
-                                   layout=W.Layout(flex=f"1 1 {REPORT_WIDTH[0]}px",
-                                                   min_width=f"{REPORT_WIDTH[0]}px",
-                                                   max_width=f"{REPORT_WIDTH[1]}px"))
-        self.report_panel.add_class("msk-report")
+    # ================================================================== wiring
+    def _wire_controls(self) -> None:
+        c, m, g = self.controls, self.model, self._guard
+        c.view_buttons.observe(g(lambda ch: setattr(self, "view", ch["new"])), "value")
+        c.orbit.observe(g(self._on_orbit), "value")
+        c.harness_toggle.observe(g(lambda ch: self._draw_harness()), "value")
+        c.focus_buttons.observe(g(self._on_focus), "value")
+        c.cancel_button.on_click(g(lambda _: self._cancel()))
+        c.undo_button.on_click(g(lambda _: m.undo()))
+        c.redo_button.on_click(g(lambda _: m.redo()))
+        c.reset_button.on_click(g(lambda _: m.reset()))
+        c.symmetry.observe(g(self._on_symmetry), "value")
+        c.skin.observe(g(lambda ch: self.scene.mesh.set_skin(ch["new"])), "value")
+        c.iris.observe(g(lambda ch: self.scene.mesh.set_iris(ch["new"])), "value")
+        for kind, button in c.export_buttons.items():
+            button.on_click(g(lambda _, kind=kind: self._export(kind)))
+        c.sets.observe(g(self._on_sets), "value")
+        c.k_slider.observe(g(lambda ch: setattr(self, "k", float(ch["new"]))), "value")
+        self.panel.observe(g(lambda ch: self._draw_limits()), "selected")
 
     # ================================================================== status
     def _info(self, text: str) -> None:
@@ -352,12 +253,6 @@ class ModelSketchWidget(W.VBox):
 
     def _warn(self, text: str) -> None:
         self.status.value = f"<span style='color:#8a4b00'>&#9888; {html.escape(text)}</span>"
-
-    def _nearest_landmark(self, faces: np.ndarray) -> str:
-        """Name of the landmark nearest the centre of the given triangles (indices)."""
-        centre = self.model.vertices[self.model.prototype.faces[faces].ravel()].mean(axis=0)
-        lm = self.model.landmarks
-        return str(lm.index[np.argmin(np.linalg.norm(lm.to_numpy() - centre, axis=1))])
 
     def _error(self, exc) -> None:
         name = type(exc).__name__
@@ -374,87 +269,64 @@ class ModelSketchWidget(W.VBox):
                 self._error(exc)
         return run
 
-    # ================================================================== pen
-    def _new_tool(self):
-        """A tool for the current sketch plane; a change of plane drops the selection."""
-        if self.tool is None:
-            self.tool = SketchTool(self.model, self.sketch_view)
-        elif self.tool.view != self.sketch_view:
-            self.tool.view = self.sketch_view  # clears the selection
+    def _set_mode(self) -> None:
+        key = "orbit" if self.controls.orbit.value else self.phase
+        title, text = MODE_TEXT[key]
+        plane = f" · strokes in the {self.sketch_view} plane" if key != "orbit" else ""
+        self.mode.value = (f"<div class='msk-mode msk-mode-{key}' data-mode='{key}'>"
+                           f"<b>{title}</b>: {text}{plane}</div>")
+
+    # ================================================================== strokes
+    def _drop_selection(self) -> None:
+        """A tool for the current sketch plane with nothing selected; the ink goes."""
+        view = self.sketch_view
+        if self.tool.view != view:
+            self.tool.view = view      # clears the selection
         else:
             self.tool.clear()
+        self.phase = self.tool.phase
+        self.pen.clear()
+        self._set_mode()
+        self._draw_selection()
 
-    def _pen_down(self, x, y):
-        if self.orbit.value:
-            return
-        phase = self.phase
-        ink = INK.get(phase, INK["sketch"])
-        c = self.canvas
-        if phase == "highlight":
-            c.clear()
-        c.stroke_style = ink["color"]  # set here, never at build time (Voila)
-        c.line_width = ink["width"]
-        c.line_cap = "round"
-        c.line_join = "round"
-        self._stroke = [(float(x), float(y))]
-        self._t_down = time.perf_counter()
+    def _cancel(self) -> None:
+        self._drop_selection()
+        self._info("Selection dropped: start with a highlight stroke.")
 
-    def _pen_move(self, x, y):
-        s = self._stroke
-        if s is None:
-            return
-        x, y = float(x), float(y)
-        if (x - s[-1][0]) ** 2 + (y - s[-1][1]) ** 2 < 1.0:
-            return
-        self.canvas.stroke_line(s[-1][0], s[-1][1], x, y)
-        s.append((x, y))
-
-    def _pen_out(self, x, y):
-        if self._stroke is not None:
-            self._pen_up(x, y)
-
-    def _pen_up(self, x, y):
-        s, self._stroke = self._stroke, None
-        if s is None:
-            return
-        if x is not None and (x, y) != s[-1]:
-            s.append((float(x), float(y)))
+    def _on_stroke(self, pixels: np.ndarray) -> None:
+        """Pen-up: the stroke goes to the tool; a sketch edits the Model, whose observer
+        sends the mesh now and schedules the rest of the redraw."""
         t0 = time.perf_counter()
-        self._t_epoch = {"up": time.time()}
-        phase = self.phase
+        self._timing = timing = {"phase": self.phase, "points": len(pixels),
+                                 "epoch_up": time.time()}
         try:
-            if len(s) < 2:
+            if len(pixels) < 2:
                 raise SketchError("That stroke was a dot: drag the pen to draw a line.")
-            if self.tool is None:
-                raise SketchError("The sketch tool (msketch_widgets.core.sketch) is not "
-                                  "installed; edit with model.move_landmark(...) instead.")
             view = self.sketch_view
             if self.tool.view != view:   # orbited to another side: new plane, new selection
-                self._new_tool()
-                phase = self.phase
-            world = self.from_canvas(s)
-            self.last_stroke = {"pixels": np.asarray(s), "world": world, "view": view,
-                                "phase": phase}
+                self.tool.view = view
+                self.phase = self.tool.phase
+            world = self.from_canvas(pixels)
+            self.last_stroke = {"pixels": pixels, "world": world, "view": view,
+                                "phase": self.phase}
             self.tool.stroke(world)
         except Exception as exc:
-            self.canvas.clear()
+            self.pen.clear()
             self._error(exc)
-            self._after_stroke()
+            self.phase = self.tool.phase
+            self._draw_selection()
             return
-        t1 = time.perf_counter()
-        self._throttle.flush()
-        t2 = time.perf_counter()
-        self.timings.append({"phase": phase, "tool_ms": 1e3 * (t1 - t0),
-                             "redraw_ms": 1e3 * (t2 - t1), "points": len(s),
-                             **{f"epoch_{k}": v for k, v in self._t_epoch.items()}})
-        if phase == "highlight":
-            self.canvas.clear()   # the selection now shows as yellow spheres
+        timing["sketch_ms"] = 1e3 * (time.perf_counter() - t0)
+        self._mesh_throttle.flush()
+        self.pen.clear()         # a highlight shows as yellow spheres, a sketch as the mesh
+        self.phase = self.tool.phase
+        if timing["phase"] == "highlight":
             names = self.selected
+            self._draw_selection()
             self._info(f"Selected {len(names)} landmark(s): {', '.join(names)}. "
                        "Now draw their new shape.")
         else:
-            self.canvas.clear()
-            done = f"Sketch applied in the {view} view ({1e3 * (t1 - t0):.0f} ms)"
+            done = f"Sketch applied in the {view} view ({timing['sketch_ms']:.0f} ms)"
             folded = self.model.folded_faces()
             if folded.size:
                 self._warn(f"{done}, but it turns {folded.size} triangle(s) of the mesh over "
@@ -462,220 +334,122 @@ class ModelSketchWidget(W.VBox):
                            "change.")
             else:
                 self._info(f"{done}. Undo reverts it.")
-        self._after_stroke()
+        timing["handler_ms"] = 1e3 * (time.perf_counter() - t0)
+        self.timings.append(timing)
+        if not self._rest.pending:     # nothing left to time for this pen-up
+            self._timing = None
 
-    def _after_stroke(self):
-        self._set_mode()
-        self._update_selection()
-
-    def _cancel_selection(self):
-        self._new_tool()
-        self.canvas.clear()
-        self._after_stroke()
-        self._info("Selection dropped: start with a highlight stroke.")
-
-    def _set_mode(self):
-        key = "orbit" if self.orbit.value else ("highlight" if self.phase == "highlight"
-                                                 else "sketch")
-        title, text = MODE_TEXT[key]
-        plane = f" · strokes in the {self.sketch_view} plane" if key != "orbit" else ""
-        self.mode.value = (f"<div class='msk-mode msk-mode-{key}' data-mode='{key}'>"
-                           f"<b>{title}</b>: {text}{plane}</div>")
+    def _nearest_landmark(self, faces: np.ndarray) -> str:
+        """Name of the landmark nearest the centre of the given triangles (indices)."""
+        centre = self.model.vertices[self.model.prototype.faces[faces].ravel()].mean(axis=0)
+        lm = self.model.state.landmarks
+        return self.model.landmark_names[int(np.argmin(np.linalg.norm(lm - centre, axis=1)))]
 
     # ================================================================== control handlers
-    def _on_view_button(self, change):
-        if not self._syncing:
-            self.view = change["new"]
-
-    def _on_orbit(self, change):
-        if change["new"]:
-            self.canvas.add_class("msk-pen-off")
-        else:
-            self.canvas.remove_class("msk-pen-off")
-            self._new_tool()
-            self._update_marker_size()
+    def _on_orbit(self, change) -> None:
+        self.pen.enabled = not change["new"]
+        if not change["new"]:
+            self.scene.fit_markers()
+            self._drop_selection()
         self._set_mode()
 
-    def _on_focus(self, change):
-        self.view3d.set_focus(change["new"])
-        self._update_limits()
+    def _on_focus(self, change) -> None:
+        m = self.model
+        self.scene.set_focus(*focus_points(change["new"], m.landmarks, m.vertices))
 
-    def _on_symmetry(self, change):
-        if not self._syncing and bool(change["new"]) != bool(self.model.state.symmetric):
+    def _on_symmetry(self, change) -> None:
+        if bool(change["new"]) != bool(self.model.state.symmetric):
             self.model.set_symmetry(bool(change["new"]))
 
-    def _on_sets(self, change):
-        if self._syncing:
-            return
+    def _on_sets(self, change) -> None:
         value = list(change["new"])
         if not value:
-            self._error(ValueError("Choose at least one parameter set."))
-            return
-        self.model.params = value if len(value) > 1 else value[0]
-        self._selected_row = None
-        self._new_tool()
-        self._after_stroke()
+            raise MeasurementError("Choose at least one parameter set.")
+        spec = value if len(value) > 1 else value[0]
+        if spec != self.model.params:
+            self.panel.selected = None
+            self.model.params = spec
+            self._drop_selection()
 
-    def _on_k(self, change):
-        self.model.k = float(change["new"])
-        self._request_redraw()
-
-    def _export(self, kind):
-        name = (self.export_name.value or "model-sketch").strip()
+    def _export(self, kind: str) -> None:
+        name = (self.controls.export_name.value or "model-sketch").strip()
         if not name or "/" in name or "\\" in name or name.startswith("."):
             raise X.ExportError(f"'{name}' is not a plain file name (no folders, no leading dot)")
-        path = self.export_dir / {"obj": f"{name}.obj", "glb": f"{name}.glb",
-                                  "csv": f"{name}-report.csv",
-                                  "json": f"{name}-session.json"}[kind]
+        path = self.export_dir / EXPORTS[kind][3].format(name)
         if kind == "obj":
             X.export_obj(self.model, path)
         elif kind == "glb":
-            X.export_glb(self.model, path, body_color=self.view3d.skin)
+            X.export_glb(self.model, path, body_color=self.scene.mesh.skin)
         elif kind == "csv":
             X.export_report_csv(self.model, path)
         else:
             X.save_session(self.model, path)
-        size = path.stat().st_size
-        self._info(f"Saved {path.name} ({size / 1024:.0f} kB) in {path.parent}")
+        self._info(f"Saved {path.name} ({path.stat().st_size / 1024:.0f} kB) in {path.parent}")
         self.last_export = path
 
     # ================================================================== redraw
-    def _on_model_change(self, model):
-        self._request_redraw()
+    def _on_model_change(self, model) -> None:
+        self.k = model.k
+        c = self.controls
+        c.undo_button.disabled, c.redo_button.disabled = not model.can_undo, not model.can_redo
+        c.symmetry.value = bool(model.state.symmetric)
+        self._mesh_throttle.submit(self._draw_mesh)
 
-    def _request_redraw(self):
-        self._throttle.submit(self._redraw)
+    def _draw_mesh(self) -> None:
+        """The new shape, if the State changed; the rest of the redraw one interval later."""
+        state = self.model.state
+        if state is not self._drawn_state:
+            self.scene.mesh.set_vertices(self.model.vertices, recolour=False)
+            self._drawn_state = state
+            if self._timing is not None and "epoch_mesh_sent" not in self._timing:
+                self._timing["epoch_mesh_sent"] = time.time()
+        self._rest.submit(self._draw_overlays)
 
-    def _redraw(self):
-        """Mesh first (what the pen-up latency is about); the landmarks, report and limits
-        follow a moment later, so the page draws the new mesh before it works through them."""
-        t = time.time()
-        self.view3d.set_vertices(self.model.vertices)
-        if getattr(self, "_t_epoch", None) is not None and "mesh_sent" not in self._t_epoch:
-            self._t_epoch.update(redraw=t, mesh_sent=time.time())
-        self._rest.submit(self._redraw_rest)
-
-    def _redraw_rest(self):
+    def _draw_overlays(self) -> None:
+        """Report panel, landmark colours and positions, harness and limits, from the Model."""
+        t0 = time.perf_counter()
         rep = self.model.report()
-        self._report = rep
+        self.panel.update(rep, self.model.k)
         self._ok = O.landmark_status(rep, self.model.landmark_names)
-        self.view3d.set_landmarks(ok=self._ok, selected=self._selected_mask())
-        self.view3d.update_harness()
-        self._update_report_panel(rep)
-        self._update_buttons()
-        self._update_limits()
+        self._draw_selection()
+        self._draw_harness()
+        if self._timing is not None:
+            self._timing["overlays_ms"] = 1e3 * (time.perf_counter() - t0)
+            self._timing = None
 
-    def _selected_mask(self):
+    def _draw_selection(self) -> None:
+        """Landmark spheres (green in limits, red out, yellow selected) and the limits."""
         names = set(self.selected)
-        return np.array([n in names for n in self.model.landmark_names])
+        selected = np.array([n in names for n in self.model.landmark_names])
+        self.scene.markers.set(centres=self.model.state.landmarks,
+                               colors=O.marker_colors(self._ok, selected))
+        self._draw_limits()
 
-    def _update_selection(self):
-        self.view3d.set_landmarks(selected=self._selected_mask())
-        self._update_limits()
+    def _draw_harness(self) -> None:
+        harness = self.scene.harness
+        harness.visible = self.controls.harness_toggle.value
+        if harness.visible:
+            m = self.model
+            harness.set(O.harness_segments(m.harness.polylines(m.control_points)))
 
-    def _update_marker_size(self):
-        self.view3d.set_landmarks()
-
-    def _update_buttons(self):
-        m = self.model
-        self.undo_button.disabled = not m.can_undo
-        self.redo_button.disabled = not m.can_redo
-        if self.symmetry.value != bool(m.state.symmetric):
-            self._syncing = True
-            try:
-                self.symmetry.value = bool(m.state.symmetric)
-            finally:
-                self._syncing = False
-
-    def _update_report_panel(self, rep=None):
-        rep = self._report if rep is None else rep
-        order = np.argsort(-np.nan_to_num(np.abs(rep["z"].to_numpy(float)), nan=-1.0),
-                           kind="stable")
-        rep = rep.iloc[order[:MAX_ROWS]]
-        n_bad = int((~rep["ok"].astype(bool)).sum())
-        self.report_summary.value = (
-            f"<b>{len(rep)}</b> parameters, <b style='color:{'#b00020' if n_bad else '#1d6d1d'}'>"
-            f"{n_bad}</b> out of limits (k = {self.model.k:.1f} SD), sorted by |z|")
-        while len(self._rows) < len(rep):
-            b = W.Button(layout=W.Layout(width="98%", height="24px", margin="0"))
-            b.add_class("msk-row")
-            b.style.font_family = "monospace"
-            b.style.font_size = "12px"
-            i = len(self._rows)
-            b.on_click(self._guard(lambda _, i=i: self._on_row_click(i)))
-            self._rows.append(b)
-        keys = []
-        for b, (_, r) in zip(self._rows, rep.iterrows()):
-            ok = bool(r["ok"])
-            key = (r["parameter"], r["set"])
-            keys.append(key)
-            text = ROW_FMT.format(mark="✓" if ok else "✗", name=r["parameter"],
-                                  value=_fmt(r["value"]), mean=_fmt(r["mean"]),
-                                  z=_fmt(r["z"], "+.2f"))
-            tip = (f"{r['parameter']} ({r['set']}, {r['type']}): {_fmt(r['value'], '.2f')} "
-                   f"{r['unit']}; mean {_fmt(r['mean'], '.2f')} ± {_fmt(r['sd'], '.2f')}, "
-                   f"limits {_fmt(r['min'], '.2f')}–{_fmt(r['max'], '.2f')}, "
-                   f"percentile {_fmt(r['percentile'], '.0f')}")
-            colour = "#ffffff" if ok else "#fbdada"
-            with b.hold_sync():
-                if b.description != text:
-                    b.description = text
-                if b.tooltip != tip:
-                    b.tooltip = tip
-                if b.style.button_color != colour:
-                    b.style.button_color = colour
-                    b.style.text_color = "#222222" if ok else "#9b1c1c"
-            if key == self._selected_row:
-                b.add_class("msk-row-selected")
-            else:
-                b.remove_class("msk-row-selected")
-        self._row_keys = keys
-        if len(self.report_rows.children) != len(rep):
-            self.report_rows.children = tuple(self._rows[:len(rep)])
-        self._update_row_detail(rep)
-
-    def _update_row_detail(self, rep):
-        if self._selected_row is None:
-            self.row_detail.value = ("<i>Click a row to see its limits in the view.</i>")
-            return
-        hit = rep[(rep["parameter"] == self._selected_row[0]) &
-                  (rep["set"] == self._selected_row[1])]
-        if hit.empty:
-            self.row_detail.value = ""
-            return
-        r = hit.iloc[0]
-        lms = ", ".join(str(r[c]) for c in ("landmark1", "landmark2", "landmark3", "landmark4")
-                        if isinstance(r.get(c), str) and r.get(c))
-        self.row_detail.value = (
-            f"<b>{html.escape(str(r['parameter']))}</b> ({html.escape(str(r['type']))}; "
-            f"{html.escape(lms)}): value {_fmt(r['value'], '.2f')} {r['unit']}, limits "
-            f"{_fmt(r['min'], '.2f')}–{_fmt(r['max'], '.2f')}, violation "
-            f"{_fmt(r['violation'], '+.2f')}, z {_fmt(r['z'], '+.2f')}")
-
-    def _on_row_click(self, i):
-        key = self._row_keys[i] if i < len(self._row_keys) else None
-        self._selected_row = None if key == self._selected_row else key
-        self._update_report_panel()
-        self._update_limits()
-
-    def _update_limits(self):
+    def _draw_limits(self) -> None:
+        """Boxes of the selected landmarks, and the exact region of the selected row."""
         boxes, shapes = [], []
         names = self.selected
         if names:
             ll = self.model.landmark_limits()
-            for n in names:
-                if n in ll.index:
-                    r = ll.loc[n]
-                    boxes.append((r[["x_min", "y_min", "z_min"]].to_numpy(float),
-                                  r[["x_max", "y_max", "z_max"]].to_numpy(float),
-                                  r[["x", "y", "z"]].to_numpy(float)))
-        if self._selected_row is not None:
+            for n in (n for n in names if n in ll.index):
+                r = ll.loc[n]
+                boxes.append((r[["x_min", "y_min", "z_min"]].to_numpy(float),
+                              r[["x_max", "y_max", "z_max"]].to_numpy(float),
+                              r[["x", "y", "z"]].to_numpy(float)))
+        row = self.panel.selected
+        if row is not None:
             pl = self.model.parameter_limits()
-            rows = pl[(pl["parameter"] == self._selected_row[0]) &
-                      (pl["set"] == self._selected_row[1])]
-            for _, r in rows.iterrows():
+            rows = pl[(pl["parameter"] == row[0]) & (pl["set"] == row[1])]
+            for r in rows.to_dict("records"):
                 at = np.array([r["x"], r["y"], r["z"]], float)
                 boxes.append((np.array([r["x_min"], r["y_min"], r["z_min"]], float),
                               np.array([r["x_max"], r["y_max"], r["z_max"]], float), at))
                 shapes += O.limit_shapes(r["region"], at)
-        self.view3d.set_limits(boxes, shapes)
+        self.scene.limits.set(boxes, shapes)

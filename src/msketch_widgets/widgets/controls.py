@@ -1,0 +1,86 @@
+"""The sketch widget's buttons and fields, laid out in rows; no behaviour (the widget wires
+them to the Model and the scene).
+
+Rows: ``toolbar`` (view buttons; Orbit, Harness, Head/Body, Cancel stroke), ``edits`` (Undo,
+Redo, Reset, Symmetry; Skin, Iris), ``exports`` (file name, OBJ, GLB, CSV, Session). The set
+chooser ``sets`` and the ``k_slider`` go above the report panel.
+"""
+from __future__ import annotations
+
+import ipywidgets as W
+
+from ..core.appearance import IRIS_COLOURS, SKIN_TONES
+from .stage import ALL_VIEWS
+
+EXPORTS = {  # kind -> (button, tooltip, width, file name from the "Save as" name)
+    "obj": ("OBJ", "Export the mesh as OBJ next to the notebook", "62px", "{}.obj"),
+    "glb": ("GLB", "Export the mesh as GLB (glTF) next to the notebook", "62px", "{}.glb"),
+    "csv": ("CSV", "Export the report as CSV next to the notebook", "62px", "{}-report.csv"),
+    "json": ("Session", "Save the session (replayable edits) as JSON", "82px",
+             "{}-session.json"),
+}
+
+
+def _button(description, tooltip, width="74px", icon="") -> W.Button:
+    return W.Button(description=description, tooltip=tooltip, icon=icon,
+                    layout=W.Layout(width=width))
+
+
+class Controls:
+    """Every control of the sketch widget, by name, and the rows holding them."""
+
+    def __init__(self, view: str, focus: str, symmetric: bool, sets, current_sets, k: float):
+        self.view_buttons = W.ToggleButtons(
+            options=[("Persp." if v == "perspective" else v.capitalize(), v) for v in ALL_VIEWS],
+            value=view, tooltips=[f"{v} view" + (" (orbiting; strokes go to the nearest "
+                                                 "canonical plane)" if v == "perspective"
+                                                 else "") for v in ALL_VIEWS],
+            style=W.ToggleButtonsStyle(button_width="64px"))
+        self.view_buttons.add_class("msk-views")
+        self.orbit = W.ToggleButton(value=False, description="Orbit", icon="arrows",
+                                    tooltip="Orbit: drags turn the 3D view (the pen is off)",
+                                    layout=W.Layout(width="80px"))
+        self.harness_toggle = W.ToggleButton(value=False, description="Harness",
+                                             tooltip="Show the sketch harness as a line drawing",
+                                             layout=W.Layout(width="86px"))
+        self.focus_buttons = W.ToggleButtons(options=[("Head", "head"), ("Body", "body")],
+                                             value=focus,
+                                             tooltips=["Frame the head", "Frame the whole body"],
+                                             style=W.ToggleButtonsStyle(button_width="58px"))
+        self.cancel_button = _button("Cancel stroke", "Drop the selection and start again with "
+                                     "a highlight stroke", "110px")
+        self.toolbar = W.VBox([self.view_buttons,
+                               W.HBox([self.orbit, self.harness_toggle, self.focus_buttons,
+                                       self.cancel_button])])
+
+        self.undo_button = _button("Undo", "Undo the last edit")
+        self.redo_button = _button("Redo", "Redo the edit undone last")
+        self.reset_button = _button("Reset", "Back to the prototype (undoable)")
+        self.symmetry = W.ToggleButton(value=bool(symmetric), description="Symmetry",
+                                       tooltip="Mirror edits to the other side",
+                                       layout=W.Layout(width="92px"))
+        self.skin = W.Dropdown(options=list(SKIN_TONES), value="medium", description="Skin",
+                               layout=W.Layout(width="150px"),
+                               style={"description_width": "34px"})
+        self.iris = W.Dropdown(options=list(IRIS_COLOURS), value="blue-grey",
+                               description="Iris", layout=W.Layout(width="150px"),
+                               style={"description_width": "30px"})
+        self.edits = W.VBox([W.HBox([self.undo_button, self.redo_button, self.reset_button,
+                                     self.symmetry]),
+                             W.HBox([self.skin, self.iris])])
+
+        self.export_name = W.Text(value="model-sketch", description="Save as",
+                                  layout=W.Layout(width="196px"),
+                                  style={"description_width": "54px"})
+        self.export_buttons = {kind: _button(label, tip, width)
+                               for kind, (label, tip, width, _) in EXPORTS.items()}
+        self.exports = W.HBox([self.export_name, *self.export_buttons.values()])
+
+        self.sets = W.SelectMultiple(options=sorted(set(sets) | set(current_sets)),
+                                     value=list(current_sets), rows=4, description="Sets",
+                                     layout=W.Layout(width="98%"),
+                                     style={"description_width": "40px"})
+        self.k_slider = W.FloatSlider(value=float(k), min=0.5, max=3.0, step=0.1,
+                                      description="SD × k", continuous_update=False,
+                                      readout_format=".1f", layout=W.Layout(width="98%"),
+                                      style={"description_width": "54px"})
