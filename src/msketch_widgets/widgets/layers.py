@@ -87,8 +87,9 @@ class MeshLayer:
         parts = part_faces(self._faces, face_groups)
         self._eyes = {k: np.asarray(v) for k, v in dict(eyes or {}).items() if k in parts}
         self._iris = A.hex_colour(iris)
+        self._normals = vertex_normals(self._vertices, self._faces, self._incidence)
         self.position = attribute(self._vertices)
-        self.normal = attribute(vertex_normals(self._vertices, self._faces, self._incidence))
+        self.normal = attribute(self._normals)
         self.color = attribute(self._eye_rgb()) if self._eyes else None
         self.meshes: dict[str, p3.Mesh] = {}
         for name, tri in parts.items():
@@ -135,11 +136,29 @@ class MeshLayer:
         v = np.asarray(vertices, dtype=np.float64)
         if v.shape != self._vertices.shape:
             raise ValueError(f"vertices must have shape {self._vertices.shape}, not {v.shape}")
+        self._normals = self._normals_after(v)
         self._vertices = v
         _replace_array(self.position, v)
-        _replace_array(self.normal, vertex_normals(v, self._faces, self._incidence))
+        _replace_array(self.normal, self._normals)
         if recolour and self.color is not None:
             _replace_array(self.color, self._eye_rgb())
+
+    def _normals_after(self, v: np.ndarray) -> np.ndarray:
+        """(N, 3) vertex normals of the shape ``v``. A sketch moves a few thousand vertices
+        of the figure, so only the normals around them are recomputed: ``vertex_normals`` of
+        the faces around, which are the same sums, so the same numbers."""
+        f = self._faces
+        moved = (v != self._vertices).any(axis=1)
+        if 4 * np.count_nonzero(moved) > len(v):
+            return vertex_normals(v, f, self._incidence)
+        near = np.zeros(len(v), bool)          # corners of moved faces: their normals change
+        near[f[moved[f].any(axis=1)]] = True
+        ring = f[near[f].any(axis=1)]           # every face around them, in the mesh's order
+        ids = np.unique(ring)
+        n = self._normals.copy()
+        n[near] = vertex_normals(v[ids], np.searchsorted(ids, ring))[
+            np.searchsorted(ids, np.flatnonzero(near))]
+        return n
 
     def set_skin(self, colour) -> None:
         """Body colour: "#rrggbb" or a ``core.appearance.SKIN_TONES`` name."""
@@ -226,10 +245,14 @@ class LineLayer:
 
 
 class LimitLayer:
-    """Limit glyphs in one group (``group``), replaced as a whole by ``set``."""
+    """Limit glyphs in one group (``group``), redrawn as a whole by ``set``. The arrows and
+    the box lines are kept and updated in place while their number stays the same (building
+    pythreejs objects is what a redraw would otherwise spend its time on)."""
 
     def __init__(self, name: str = "limits"):
         self.group = p3.Group(name=name)
+        self._arrows: list[p3.ArrowHelper] = []
+        self._box_lines: p3.LineSegments | None = None
 
     @property
     def objects(self) -> list:
@@ -249,13 +272,9 @@ class LimitLayer:
             d = O.box_centre(lo, hi, at) - np.asarray(at, float)
             dist = float(np.linalg.norm(d))
             if dist > 0.5:
-                head = min(max(dist * 0.3, 1.5), 8.0)
-                children.append(p3.ArrowHelper(dir=tuple(float(x) for x in d / dist),
-                                               origin=tuple(float(x) for x in at),
-                                               length=dist, color=LIMIT_COLOURS["arrow"],
-                                               headLength=head, headWidth=head * 0.6))
+                children.append(self._arrow(len(children), d / dist, at, dist))
         if segs:
-            children.append(_lines(np.concatenate(segs), LIMIT_COLOURS["box"], 0.9))
+            children.append(self._boxes(np.concatenate(segs)))
         for shape in shapes:
             kind = shape[0]
             if kind == "sphere":
@@ -279,6 +298,32 @@ class LimitLayer:
         if rays:
             children.append(_lines(np.array(rays), LIMIT_COLOURS["ray"], 0.95))
         self.group.children = tuple(children)
+
+    def _arrow(self, i: int, direction, origin, length: float) -> p3.ArrowHelper:
+        """The i-th arrow, (3,) unit ``direction`` from (3,) ``origin``, ``length`` mm."""
+        head = min(max(length * 0.3, 1.5), 8.0)
+        props = dict(dir=tuple(float(x) for x in direction),
+                     origin=tuple(float(x) for x in origin), length=length,
+                     headLength=head, headWidth=head * 0.6)
+        if i < len(self._arrows):
+            arrow = self._arrows[i]
+            with arrow.hold_sync():
+                for key, value in props.items():
+                    setattr(arrow, key, value)
+        else:
+            arrow = p3.ArrowHelper(color=LIMIT_COLOURS["arrow"], **props)
+            self._arrows.append(arrow)
+        return arrow
+
+    def _boxes(self, segments) -> p3.LineSegments:
+        """The box edges, (2·m, 3) mm, in the kept LineSegments when m is unchanged."""
+        lines = self._box_lines
+        attr = lines.geometry.attributes["position"] if lines is not None else None
+        if attr is not None and np.asarray(attr.array).shape == segments.shape:
+            _replace_array(attr, segments)
+        else:
+            lines = self._box_lines = _lines(segments, LIMIT_COLOURS["box"], 0.9)
+        return lines
 
 
 def _lines(segments, colour: str, opacity: float) -> p3.LineSegments:

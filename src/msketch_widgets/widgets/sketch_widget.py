@@ -94,6 +94,7 @@ class ModelSketchWidget(W.VBox):
         self._drawn_state = m.state        # the State whose mesh the scene shows
         self._ok = np.ones(len(m.landmark_names), bool)
         self._timing: dict | None = None   # the pen-up being timed
+        self._sketched: str | None = None  # status of a sketch whose mesh is not yet checked
 
         self.scene = SketchView(m.prototype, m.vertices, len(m.landmark_names),
                                 *focus_points(focus, m.landmarks, m.vertices),
@@ -326,18 +327,24 @@ class ModelSketchWidget(W.VBox):
             self._info(f"Selected {len(names)} landmark(s): {', '.join(names)}. "
                        "Now draw their new shape.")
         else:
-            done = f"Sketch applied in the {view} view ({timing['sketch_ms']:.0f} ms)"
-            folded = self.model.folded_faces()
-            if folded.size:
-                self._warn(f"{done}, but it turns {folded.size} triangle(s) of the mesh over "
-                           f"near {self._nearest_landmark(folded)}: Undo, or draw a smaller "
-                           "change.")
-            else:
-                self._info(f"{done}. Undo reverts it.")
+            self._sketched = f"Sketch applied in the {view} view ({timing['sketch_ms']:.0f} ms)"
+            self._info(f"{self._sketched}. Undo reverts it.")
         timing["handler_ms"] = 1e3 * (time.perf_counter() - t0)
         self.timings.append(timing)
-        if not self._rest.pending:     # nothing left to time for this pen-up
+        if not self._rest.pending:     # the redraw has run already (no kernel, no timers)
+            self._check_folds()
             self._timing = None
+
+    def _check_folds(self) -> None:
+        """After a sketch: warn in the status line if it turned triangles over, and where."""
+        done, self._sketched = self._sketched, None
+        if done is None:
+            return
+        folded = self.model.folded_faces()
+        if folded.size:
+            self._warn(f"{done}, but it turns {folded.size} triangle(s) of the mesh over "
+                       f"near {self._nearest_landmark(folded)}: Undo, or draw a smaller "
+                       "change.")
 
     def _nearest_landmark(self, faces: np.ndarray) -> str:
         """Name of the landmark nearest the centre of the given triangles (indices)."""
@@ -413,6 +420,7 @@ class ModelSketchWidget(W.VBox):
         self._ok = O.landmark_status(rep, self.model.landmark_names)
         self._draw_selection()
         self._draw_harness()
+        self._check_folds()
         if self._timing is not None:
             self._timing["overlays_ms"] = 1e3 * (time.perf_counter() - t0)
             self._timing = None
@@ -438,11 +446,11 @@ class ModelSketchWidget(W.VBox):
         names = self.selected
         if names:
             ll = self.model.landmark_limits()
-            for n in (n for n in names if n in ll.index):
-                r = ll.loc[n]
-                boxes.append((r[["x_min", "y_min", "z_min"]].to_numpy(float),
-                              r[["x_max", "y_max", "z_max"]].to_numpy(float),
-                              r[["x", "y", "z"]].to_numpy(float)))
+            ll = ll.loc[[n for n in names if n in ll.index]]
+            for lo, hi, at in zip(ll[["x_min", "y_min", "z_min"]].to_numpy(float),
+                                  ll[["x_max", "y_max", "z_max"]].to_numpy(float),
+                                  ll[["x", "y", "z"]].to_numpy(float)):
+                boxes.append((lo, hi, at))
         row = self.panel.selected
         if row is not None:
             pl = self.model.parameter_limits()
