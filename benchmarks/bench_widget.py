@@ -127,7 +127,7 @@ def main() -> int:
                                           1e3 * k["epoch_mesh_sent"])
                     if up and "epoch_mesh_sent" in k and [x for x in t["ws"] if x > up]
                     else None,
-                    "tool_ms": k["tool_ms"],
+                    "handler_ms": k["handler_ms"],
                     "ink": P.ink_latencies(t) + ink_hi,
                 })
                 if i == 0:
@@ -139,7 +139,7 @@ def main() -> int:
             bare = []
             for i in range(a.repeats):
                 P.reset_timing(page)
-                page.evaluate(BARE_UPDATE_JS, f"w.view3d._position.array = _bare[{i % 2}]")
+                page.evaluate(BARE_UPDATE_JS, f"w.scene.mesh.position.array = _bare[{i % 2}]")
                 time.sleep(0.6)
                 bare.append(P.redraw_latency(P.timing(page)))
             browser.close()
@@ -158,7 +158,7 @@ def main() -> int:
           f"   (widget / baseline = {widget / baseline:.2f})")
     for key, label in [("up_to_kernel", "pen-up -> kernel callback"),
                        ("kernel_to_mesh_sent", "kernel: sketch + mesh sent"),
-                       ("tool_ms", "kernel: whole pen-up handler"),
+                       ("handler_ms", "kernel: whole pen-up handler"),
                        ("mesh_sent_to_page", "mesh sent -> reaches the page"),
                        ("mesh_sent_to_upload", "mesh sent -> GPU upload"),
                        ("upload_to_draw", "GPU upload -> draw call")]:

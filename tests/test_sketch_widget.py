@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import msketch_widgets as msk
+from msketch_widgets.core import appearance as A
 from msketch_widgets.core.appearance import SKIN_TONES
 from msketch_widgets.widgets import overlays as O
 from msketch_widgets.widgets.projection import CANONICAL, Camera, look_quaternion
@@ -270,3 +271,201 @@ def test_overlay_geometry():
     assert [s[2] for s in shells] == [3.0, 5.0]
     panels = O.limit_shapes({"kind": "slab", "axis": "z", "lower": 1.0, "upper": 4.0}, np.zeros(3))
     assert [p[1][2] for p in panels] == [1.0, 4.0]
+
+
+# ---------------------------------------------------------------- the controller's traits
+def test_view_phase_and_k_are_validated_observable_traits(widget):
+    seen = []
+    widget.observe(lambda ch: seen.append((ch["name"], ch["new"])), ["view", "phase", "k"])
+    for bad in ("diagonal", None, 3):
+        with pytest.raises(msk.ViewError, match="unknown view"):
+            widget.view = bad
+    assert widget.view == "front"
+    widget.view = "left"
+    assert (widget.scene.view, widget.controls.view_buttons.value, widget.tool.view) == (
+        "left", "left", "left")
+    widget.controls.view_buttons.value = "right"
+    assert widget.view == "right" and widget.tool.view == "right"
+    with pytest.raises(msk.SketchError, match="unknown phase"):
+        widget.phase = "draw"
+    with pytest.raises(msk.SketchError, match="nothing is selected"):
+        widget.phase = "sketch"
+    assert widget.phase == "highlight"
+    for bad in (-1, 0, float("nan"), "two"):
+        with pytest.raises(msk.MeasurementError):
+            widget.k = bad
+    assert widget.k == widget.model.k == 1.0
+    widget.k = 2.5
+    assert widget.model.k == 2.5 and widget.controls.k_slider.value == 2.5
+    assert "k = 2.5" in widget.panel.summary.value
+    widget.model.k = 1.5          # set on the Model: the widget follows its notice
+    assert widget.k == 1.5 and widget.controls.k_slider.value == 1.5
+    assert "k = 1.5" in widget.panel.summary.value
+    widget.k = 4.0                # beyond the slider's range: the slider widens, k stays 4
+    assert widget.model.k == 4.0 and widget.controls.k_slider.value == 4.0
+    assert [s for s in seen if s[0] != "phase"] == [("view", "left"), ("view", "right"),
+                                                    ("k", 2.5), ("k", 1.5), ("k", 4.0)]
+
+
+def test_phase_set_from_python_drops_or_resumes_the_selection(widget):
+    m = widget.model
+    widget.view = "left"
+    through = widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy())
+    widget.stroke(through)
+    sel = widget.selected
+    assert widget.phase == "sketch" and widget.pen.ink == "sketch"
+    widget.phase = "highlight"                  # as the Cancel button: the selection goes
+    assert widget.selected == [] and widget.tool.phase == "highlight"
+    assert "data-mode='highlight'" in widget.mode.value and widget.pen.ink == "highlight"
+    assert widget.scene.limits.count == 0
+    widget.stroke(through)
+    target = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -3, 6]
+    widget.stroke(_dense(widget.to_canvas(target)))
+    assert m.can_undo and widget.phase == "highlight" and widget.selected == sel
+    widget.phase = "sketch"                     # sketch the same landmarks once more
+    assert widget.tool.phase == "sketch" and widget.selected == sel
+    assert "data-mode='sketch'" in widget.mode.value
+
+
+def _count_calls(monkeypatch, obj, names):
+    calls = {n: 0 for n in names}
+    for name in names:
+        original = getattr(obj, name)
+
+        def counted(*args, _name=name, _original=original, **kwargs):
+            calls[_name] += 1
+            return _original(*args, **kwargs)
+        monkeypatch.setattr(obj, name, counted)
+    return calls
+
+
+def test_a_redraw_computes_each_derived_thing_once(widget, monkeypatch):
+    m = widget.model
+    widget.view = "left"
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    sel = widget.selected
+    target = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -3, 6]
+    calls = _count_calls(monkeypatch, m, ["report", "landmark_limits", "parameter_limits",
+                                          "folded_faces"])
+    mesh = _count_calls(monkeypatch, widget.scene.mesh, ["set_vertices"])
+    widget.stroke(_dense(widget.to_canvas(target)))
+    assert m.can_undo
+    assert calls == {"report": 1, "landmark_limits": 1, "parameter_limits": 0,
+                     "folded_faces": 1} and mesh["set_vertices"] == 1
+    timing = widget.timings[-1]
+    assert timing["phase"] == "sketch" and 0 < timing["overlays_ms"] < timing["handler_ms"]
+    assert timing["epoch_up"] <= timing["epoch_mesh_sent"]
+    for key in calls:
+        calls[key] = 0
+    widget.k = 2.0                   # same State: the mesh is not sent again
+    assert calls == {"report": 1, "landmark_limits": 1, "parameter_limits": 0,
+                     "folded_faces": 0} and mesh["set_vertices"] == 1
+    widget.select_row(widget.panel.row_keys[0][0])
+    assert calls["parameter_limits"] == 1 and calls["report"] == 1
+
+
+# ---------------------------------------------------------------- the parts
+def test_pen_layer_turns_pointer_events_into_strokes():
+    from msketch_widgets.widgets.pen import PenLayer
+
+    pen, got = PenLayer(100, 80), []
+    pen.on_stroke(got.append)
+    pen.down(10, 10)
+    pen.move(10.5, 10.2)            # under a pixel from the last point: not a new one
+    pen.move(20, 10)
+    pen.up(30, 15)
+    assert [s.tolist() for s in got] == [[[10, 10], [20, 10], [30, 15]]]
+    pen.move(40, 40)
+    pen.up(40, 40)                  # no pen down: no stroke
+    pen.down(5, 5)
+    pen.leave(6, 9)                 # leaving the layer ends the stroke there
+    assert len(got) == 2 and got[1].tolist() == [[5, 5], [6, 9]]
+    pen.enabled = False             # orbiting: events pass through to the 3D view
+    assert "msk-pen-off" in pen._dom_classes
+    pen.feed([[1, 1], [9, 9]])
+    assert len(got) == 2
+    pen.enabled = True
+    assert "msk-pen-off" not in pen._dom_classes
+    pen.feed([[1, 1], [9, 9]])
+    assert len(got) == 3
+    with pytest.raises(msk.SketchError, match="finite"):
+        pen.feed([[1, 1], [np.inf, 2]])
+
+
+def test_report_panel_selected_row_is_a_validated_trait(model_factory):
+    from msketch_widgets.widgets.report_panel import ReportPanel
+
+    rep = model_factory().report()
+    panel = ReportPanel(400)
+    panel.update(rep, 1.0)
+    seen = []
+    panel.observe(lambda ch: seen.append(ch["new"]), "selected")
+    z = np.abs(rep.set_index(["parameter", "set"])["z"]).reindex(panel.row_keys).to_numpy()
+    assert (np.diff(np.nan_to_num(z, nan=-1)) <= 0).all()          # sorted by |z|
+    key = panel.row_keys[3]
+    panel.rows[3].click()
+    assert panel.selected == key and "msk-row-selected" in panel.rows[3]._dom_classes
+    assert key[0] in panel.detail.value
+    panel.rows[3].click()
+    assert panel.selected is None and "msk-row-selected" not in panel.rows[3]._dom_classes
+    with pytest.raises(msk.MeasurementError, match="no report row"):
+        panel.selected = ("no-such-parameter", key[1])
+    with pytest.raises(msk.MeasurementError, match="no report row"):
+        panel.select("no-such-parameter")
+    panel.select(*key)
+    panel.update(rep[rep["parameter"] != key[0]], 1.0)     # its row is gone: cleared
+    assert panel.selected is None and seen == [key, None, key, None]
+
+
+def test_scene_layers_take_arrays_and_update_in_place():
+    from msketch_widgets.widgets.layers import LimitLayer, MarkerLayer, MeshLayer
+
+    v = np.array([[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10.0]])
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    mesh = MeshLayer(v, f, {"body": np.arange(4)})
+    assert mesh.meshes["body"].material.color == A.PART_COLOURS["body"]
+    mesh.set_vertices(v * 2)
+    n = mesh.normal.array
+    assert np.allclose(np.linalg.norm(n, axis=1), 1, atol=1e-6) and (n @ [1, 1, 1] > -2).all()
+    mesh.set_skin("dark")
+    assert mesh.skin == mesh.meshes["body"].material.color == A.SKIN_TONES["dark"]
+    with pytest.raises(msk.ViewError, match="not a colour"):
+        mesh.set_skin("plaid")
+    markers = MarkerLayer(2)
+    markers.set(centres=[[0, 0, 0], [50, 0, 0]], colors=[O.OK_RGB, O.BAD_RGB], radius=2.0)
+    pos = markers.geometry.attributes["position"].array.reshape(2, -1, 3)
+    assert np.allclose(np.linalg.norm(pos[1] - [50, 0, 0], axis=1), 2.0, atol=1e-5)
+    limits = LimitLayer()
+    box = (np.zeros(3), np.ones(3) * 4, np.array([9.0, 9, 9]))
+    limits.set([box])
+    first = limits.group.children
+    assert limits.count == 2 and isinstance(first[0], type(first[0]))   # arrow + box lines
+    limits.set([(box[0] + 1, box[1] + 1, box[2])])   # same glyphs, moved
+    assert limits.group.children == first
+    assert np.allclose(first[1].geometry.attributes["position"].array.min(axis=0), 1)
+    limits.set()
+    assert limits.count == 0
+
+
+def test_part_colours_are_one_table_for_the_views_and_the_export(model_factory, tmp_path):
+    import trimesh
+
+    from msketch_widgets.widgets.layers import MeshLayer
+
+    m = model_factory()
+    scene = trimesh.load(msk.export_glb(m, tmp_path / "m.glb"))
+    view = msk.prototype_view(m.prototype)
+    sketch = msk.ModelSketchWidget(m).scene
+    assert isinstance(view.mesh, MeshLayer) and isinstance(sketch.mesh, MeshLayer)
+    assert not isinstance(sketch, type(view))          # composed, not inherited
+    for part, geom in scene.geometry.items():
+        assert tuple(geom.visual.material.baseColorFactor) == A.rgba255(A.part_colour(part))
+        material = view.meshes[part].material
+        if part.startswith("eye_"):      # white, times the sclera / iris / pupil colours
+            assert material.color == "#ffffff"
+            rgb = view.mesh.color.array[m.prototype.groups[part]]
+            assert np.isclose(rgb, A.rgb(A.part_colour(part)), atol=1e-6).all(axis=1).any()
+        else:
+            assert material.color == A.part_colour(part)
+    assert A.rgb("#ff8000") == (1.0, 128 / 255, 0.0) and A.hex_colour((1, 0.5, 0)) == "#ff8000"
+    assert A.rgba255("medium") == A.rgba255(A.PART_COLOURS["body"])

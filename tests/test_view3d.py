@@ -139,3 +139,18 @@ def test_prototype_view_accepts_a_model_like_object(proto):
                        (proto.vertices[:, 1] + 10).astype(np.float32))
     with pytest.raises(TypeError):
         msk.prototype_view(object())
+
+
+def test_set_vertices_normals_match_the_full_rule_after_local_and_global_edits(proto):
+    # only the normals around moved vertices are recomputed: the numbers must be those of
+    # vertex_normals over the whole mesh, bit for bit
+    w = msk.prototype_view(proto)
+    m = msk.Model(proto)
+    normal = w.meshes["body"].geometry.attributes["normal"]
+    for edit in (lambda: m.move_landmark("prn", m.landmark_position("prn") + [0, -2, 5]),
+                 lambda: m.move_landmark("ch_l", m.landmark_position("ch_l") + [3, 0, 0]),
+                 lambda: m.scale_eye("l", 1.2), m.undo, m.reset):
+        edit()
+        w.set_vertices(m.vertices)
+        full = geometry.vertex_normals(m.vertices, proto.faces).astype(np.float32)
+        assert np.array_equal(normal.array, full)

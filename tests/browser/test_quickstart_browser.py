@@ -315,12 +315,12 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
 
     # -- a report row click shows its limits; Orbit lets drags through to the 3D controls
     page.locator(".msk-row").first.click()
-    wait_kernel(page, "w._selected_row is not None and len(w.view3d.limits.children) > 0",
+    wait_kernel(page, "w.panel.selected is not None and w.scene.limits.count > 0",
                  what="limits of the clicked row")
     time.sleep(0.8)
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_row_limits.png"))
     page.locator(WIDGET).get_by_role("button", name="Orbit").click()
-    wait_kernel(page, "w.orbit.value", what="orbit on")
+    wait_kernel(page, "w.controls.orbit.value", what="orbit on")
     time.sleep(0.3)
     png = canvas.screenshot()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
@@ -339,7 +339,7 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
     assert not kernel_json(page, "model.can_undo"), "an orbit drag edited the model"
     # Orbit off, and draw in the orbited view: the kernel knows where the page's camera went
     page.locator(WIDGET).get_by_role("button", name="Orbit").click()
-    wait_kernel(page, "not w.orbit.value", what="orbit off")
+    wait_kernel(page, "not w.controls.orbit.value", what="orbit off")
     time.sleep(0.5)
     view = kernel_json(page, "w.sketch_view")
     names = kernel_json(page, "[n for n in ['n', 'prn', 'sn', 'ls'] if n in "

@@ -57,7 +57,7 @@ class PenLayer(Canvas):
         self.on_mouse_down(wrap(self.down))
         self.on_mouse_move(wrap(self.move))
         self.on_mouse_up(wrap(self.up))
-        self.on_mouse_out(wrap(self._out))
+        self.on_mouse_out(wrap(self.leave))
         self.on_touch_start(wrap(lambda t: t and self.down(*t[0])))
         self.on_touch_move(wrap(lambda t: t and self.move(*t[0])))
         self.on_touch_end(wrap(lambda t: self.up(*(t[0] if t else (None, None)))))
@@ -104,7 +104,8 @@ class PenLayer(Canvas):
         for callback in list(self._callbacks):
             callback(pixels)
 
-    def _out(self, x, y) -> None:
+    def leave(self, x, y) -> None:
+        """The pointer left the layer: a stroke in progress ends there."""
         if self._points is not None:
             self.up(x, y)
 

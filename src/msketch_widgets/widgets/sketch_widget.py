@@ -69,16 +69,23 @@ CSS = """
 """
 
 
+class Checked(traitlets.Any):
+    """A trait whose every value, None included, goes through its owner's ``@validate`` (so
+    a bad one is refused with the package's own error, not a TraitError)."""
+
+    allow_none = False
+
+
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
     ``pen``, ``panel``, ``controls``, ``status``; ``timings``: kernel-side milliseconds per
     pen-up (``handler_ms`` the pen-up handler, ``overlays_ms`` the redraw that follows)."""
 
-    view = traitlets.Any("front", help="the view: front, back, left, right, top, bottom or "
-                                       "perspective")
-    phase = traitlets.Any("highlight", help="the next stroke: 'highlight' (select) or "
-                                            "'sketch' (reshape the selection)")
-    k = traitlets.Any(1.0, help="the Model's k: limits at mean ± k·SD (> 0)")
+    view = Checked("front", help="the view: front, back, left, right, top, bottom or "
+                                 "perspective")
+    phase = Checked("highlight", help="the next stroke: 'highlight' (select) or 'sketch' "
+                                      "(reshape the selection)")
+    k = Checked(1.0, help="the Model's k: limits at mean ± k·SD (> 0)")
 
     def __init__(self, model: Model | None = None, view: str = "front", *, width: int = 480,
                  height: int = 560, focus: str = "head", export_dir=None,
