@@ -469,3 +469,23 @@ def test_part_colours_are_one_table_for_the_views_and_the_export(model_factory, 
             assert material.color == A.part_colour(part)
     assert A.rgb("#ff8000") == (1.0, 128 / 255, 0.0) and A.hex_colour((1, 0.5, 0)) == "#ff8000"
     assert A.rgba255("medium") == A.rgba255(A.PART_COLOURS["body"])
+
+
+def test_report_rows_keep_their_buttons_when_the_order_changes(widget):
+    m = widget.model
+    buttons = {key: b for key, b in zip(widget.panel.row_keys, widget.panel.rows)}
+    widget.view = "left"
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    sel = widget.selected
+    target = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -3, 6]
+    widget.stroke(_dense(widget.to_canvas(target)))
+    after = dict(zip(widget.panel.row_keys, widget.panel.rows))
+    assert widget.panel.row_keys != list(buttons)          # the sketch reordered the rows
+    assert all(after[key] is b for key, b in buttons.items())
+    rep = m.report().set_index(["parameter", "set"])
+    for key, b in after.items():                           # each button shows its own row
+        assert b.description.split()[-1] == key[0]
+        assert b.description.split()[1] == f"{rep.loc[key, 'z']:+.2f}"
+    widget.controls.sets.value = ("3dfn-european-male",)   # other rows: new buttons
+    assert all(b.comm is None for b in buttons.values())
+    assert set(widget.panel.row_keys) == set(zip(m.report()["parameter"], m.report()["set"]))

@@ -42,7 +42,7 @@ class ReportPanel(W.VBox):
 
     def __init__(self, height: int, above=(), guard=None):
         self._guard = guard or (lambda fn: fn)
-        self._buttons: list[W.Button] = []
+        self._buttons: dict[tuple, W.Button] = {}
         self.row_keys: list[tuple] = []
         self._report = None
         self.summary = W.HTML()
@@ -101,8 +101,7 @@ class ReportPanel(W.VBox):
                                    + (f" in set {set_name!r}" if set_name else ""))
         self.selected = (parameter, hit["set"].iloc[0])
 
-    def _click(self, i: int) -> None:
-        key = self.row_keys[i] if i < len(self.row_keys) else None
+    def _click(self, key: tuple) -> None:
         self.selected = None if key == self.selected else key
 
     # ---- drawing ---------------------------------------------------------------------------
@@ -118,43 +117,56 @@ class ReportPanel(W.VBox):
         self.summary.value = (
             f"<b>{len(rep)}</b> parameters, <b style='color:{'#b00020' if n_bad else '#1d6d1d'}'>"
             f"{n_bad}</b> out of limits (k = {k:.1f} SD), sorted by |z|")
-        while len(self._buttons) < len(rep):
-            b = W.Button(layout=W.Layout(width="98%", height="24px", margin="0"))
-            b.add_class("msk-row")
-            b.style.font_family = "monospace"
-            b.style.font_size = "12px"
-            b.on_click(self._guard(lambda _, i=len(self._buttons): self._click(i)))
-            self._buttons.append(b)
         self.row_keys = list(zip(col["parameter"], col["set"]))
-        for i, b in enumerate(self._buttons[:len(rep)]):
+        keys = set(zip(report["parameter"], report["set"]))
+        gone = [self._buttons.pop(key) for key in list(self._buttons) if key not in keys]
+        for i, key in enumerate(self.row_keys):
             r = {c: v[i] for c, v in col.items()}
-            ok = bool(r["ok"])
-            text = ROW_FMT.format(mark="✓" if ok else "✗", name=r["parameter"],
-                                  value=fmt(r["value"]), mean=fmt(r["mean"]),
-                                  z=fmt(r["z"], "+.2f"))
-            tip = (f"{r['parameter']} ({r['set']}, {r['type']}): {fmt(r['value'], '.2f')} "
-                   f"{r['unit']}; mean {fmt(r['mean'], '.2f')} ± {fmt(r['sd'], '.2f')}, "
-                   f"limits {fmt(r['min'], '.2f')}–{fmt(r['max'], '.2f')}, "
-                   f"percentile {fmt(r['percentile'], '.0f')}")
-            colour = OK_COLOUR if ok else BAD_COLOUR
-            with b.hold_sync():
-                if b.description != text:
-                    b.description = text
-                if b.tooltip != tip:
-                    b.tooltip = tip
-                if b.style.button_color != colour:
-                    b.style.button_color = colour
-                    b.style.text_color = "#222222" if ok else "#9b1c1c"
-        if len(self.rows_box.children) != len(rep):
-            self.rows_box.children = tuple(self._buttons[:len(rep)])
-        if self.selected is not None and self.selected not in set(
-                zip(report["parameter"], report["set"])):
+            self._show_row(self._button(key), r)
+        rows = tuple(self._buttons[key] for key in self.row_keys)
+        if self.rows_box.children != rows:
+            self.rows_box.children = rows
+        for b in gone:                    # rows of sets no longer shown, once off the page
+            b.close()
+        if self.selected is not None and self.selected not in keys:
             self.selected = None          # observers hear it; detail redrawn there
         self._mark_selected()
         self._show_detail()
 
+    def _button(self, key: tuple) -> W.Button:
+        """The row button of a (parameter, set) key: one per row for as long as it is shown,
+        so a new order is one message to the page, not a rewrite of every row."""
+        b = self._buttons.get(key)
+        if b is None:
+            b = self._buttons[key] = W.Button(layout=W.Layout(width="98%", height="24px",
+                                                              margin="0"))
+            b.add_class("msk-row")
+            b.style.font_family = "monospace"
+            b.style.font_size = "12px"
+            b.on_click(self._guard(lambda _, key=key: self._click(key)))
+        return b
+
+    @staticmethod
+    def _show_row(b: W.Button, r: dict) -> None:
+        ok = bool(r["ok"])
+        text = ROW_FMT.format(mark="✓" if ok else "✗", name=r["parameter"],
+                              value=fmt(r["value"]), mean=fmt(r["mean"]), z=fmt(r["z"], "+.2f"))
+        tip = (f"{r['parameter']} ({r['set']}, {r['type']}): {fmt(r['value'], '.2f')} "
+               f"{r['unit']}; mean {fmt(r['mean'], '.2f')} ± {fmt(r['sd'], '.2f')}, "
+               f"limits {fmt(r['min'], '.2f')}–{fmt(r['max'], '.2f')}, "
+               f"percentile {fmt(r['percentile'], '.0f')}")
+        colour = OK_COLOUR if ok else BAD_COLOUR
+        with b.hold_sync():
+            if b.description != text:
+                b.description = text
+            if b.tooltip != tip:
+                b.tooltip = tip
+            if b.style.button_color != colour:
+                b.style.button_color = colour
+                b.style.text_color = "#222222" if ok else "#9b1c1c"
+
     def _mark_selected(self) -> None:
-        for key, b in zip(self.row_keys, self._buttons):
+        for key, b in self._buttons.items():
             if key == self.selected:
                 b.add_class("msk-row-selected")
             else:
