@@ -8,8 +8,10 @@ only the widget (left view) in Debian's Chromium (software WebGL), and repeats: 
 stroke through prn-sn-ls, sketch stroke (pen-type CDP pointer events), undo. The page records
 (``tests/browser/pen.py``: TIMING_JS) the pointer-up, the mesh's buffer uploads and the first
 WebGL draw after them; the kernel records when the pen-up arrived and when the mesh was sent.
-Prints medians: pen-up -> redrawn mesh (target <= 150 ms), its parts, and the ink latency
-(pen move -> its line drawn on the pen layer). Baseline, measured in the same page: the page
+Prints medians: pen-up -> redrawn mesh (target <= 150 ms), its parts, the kernel's pen-up
+handler against the core ``SketchTool.sketch`` of the same strokes run in the same kernel on
+a Model nobody observes (goal <= 3x), and the ink latency (pen move -> its line drawn on the
+pen layer). Baseline, measured in the same page: the page
 asks the kernel to replace the mesh's position array with a precomputed one (no fitting, no
 deformation, no normals, no report) and waits for the draw; the ratio is the widget's cost
 over that bare pythreejs round trip. ``--compositing swiftshader`` composites the page on
@@ -46,6 +48,18 @@ BARE_UPDATE_JS = """(code) => {
   window.__msk.up.push(performance.timeOrigin + performance.now());
   w.sessionContext.session.kernel.requestExecute({code, silent: true, store_history: false});
 }"""
+# In the kernel: the same strokes (world mm) through SketchTool on a Model nobody observes.
+CORE_SKETCH = """import time as _time
+_bare_model = msk.Model(model.prototype)
+_tool = msk.SketchTool(_bare_model, view="left")
+_core = []
+for _h, _s in _pairs:
+    _tool.highlight(_h)
+    _t = _time.perf_counter()
+    _tool.sketch(_s)
+    _core.append(1e3 * (_time.perf_counter() - _t))
+    _bare_model.undo()
+"""
 BARE_SETUP = """_bare = [np.ascontiguousarray(model.vertices + [0.0, 0.0, 0.05 * k], np.float32)
          for k in range(2)]"""
 
@@ -95,6 +109,7 @@ def main() -> int:
             cdp = page.context.new_cdp_session(page)
             hi = P.kernel_json(page, "w.to_canvas(model.landmarks.loc[['prn','sn','ls']]"
                                      ".to_numpy()).tolist()")
+            P.kernel_exec(page, "_pairs = []")
             for i in range(a.repeats):
                 box = page.locator(P.PEN_CANVAS).bounding_box()
                 P.reset_timing(page)
@@ -103,6 +118,7 @@ def main() -> int:
                 ink_hi = P.ink_latencies(P.timing(page))
                 amount = 4.0 + (i % 3)
                 sk = P.kernel_json(page, "w.to_canvas(_T).tolist()", setup=(
+                    "_hw = w.last_stroke['world']\n"
                     "_n = w.selected\n_T = model.landmarks.loc[_n].to_numpy() + "
                     f"np.linspace(0, 1, len(_n))[:, None] * np.array([0, -2.0, {amount}])"))
                 time.sleep(0.3)
@@ -111,7 +127,8 @@ def main() -> int:
                 P.wait_kernel(page, "model.can_undo", 20, "the sketch")
                 time.sleep(0.6)   # let the page draw
                 t = P.timing(page)
-                k = P.kernel_json(page, "w.timings[-1]")
+                k = P.kernel_json(page, "w.timings[-1]", setup=(
+                    "_pairs.append((_hw, w.last_stroke['world']))"))
                 up = t["up"][-1] if t["up"] else None
                 lat = P.redraw_latency(t)
                 uploads = [u for u in t["uploads"] if up and u > up]
@@ -128,6 +145,8 @@ def main() -> int:
                     if up and "epoch_mesh_sent" in k and [x for x in t["ws"] if x > up]
                     else None,
                     "handler_ms": k["handler_ms"],
+                    "sketch_ms": k["sketch_ms"],
+                    "overlays_ms": k.get("overlays_ms"),
                     "ink": P.ink_latencies(t) + ink_hi,
                 })
                 if i == 0:
@@ -135,6 +154,7 @@ def main() -> int:
                         path=str(Path(a.shots) / "bench_widget_after_sketch.png"))
                 P.kernel_exec(page, "model.undo()")
                 time.sleep(0.4)
+            core = P.kernel_json(page, "_core", setup=CORE_SKETCH)
             P.kernel_exec(page, BARE_SETUP)
             bare = []
             for i in range(a.repeats):
@@ -158,11 +178,16 @@ def main() -> int:
           f"   (widget / baseline = {widget / baseline:.2f})")
     for key, label in [("up_to_kernel", "pen-up -> kernel callback"),
                        ("kernel_to_mesh_sent", "kernel: sketch + mesh sent"),
+                       ("sketch_ms", "kernel: stroke -> mesh sent"),
                        ("handler_ms", "kernel: whole pen-up handler"),
+                       ("overlays_ms", "kernel: report/markers/limits"),
                        ("mesh_sent_to_page", "mesh sent -> reaches the page"),
                        ("mesh_sent_to_upload", "mesh sent -> GPU upload"),
                        ("upload_to_draw", "GPU upload -> draw call")]:
         print(f"    {label:<30} median {median([r[key] for r in rows]):6.0f} ms")
+    handler = median([r["handler_ms"] for r in rows])
+    print(f"  kernel: core SketchTool.sketch of the same strokes median {median(core):6.1f} ms;"
+          f" pen-up handler / core sketch = {handler / median(core):.2f} (goal <= 3)")
     print(f"  ink (pen move -> line drawn) median {median(ink):6.0f} ms over {len(ink)} moves"
           f"   (90th percentile {sorted(ink)[int(0.9 * len(ink))] if ink else float('nan'):.0f} ms)")
     return 0

@@ -1,5 +1,5 @@
-"""The sketch widget's buttons and fields, laid out in rows; no behaviour (the widget wires
-them to the Model and the scene).
+"""The sketch widget's buttons and fields, laid out in rows, and the page's words and CSS; no
+behaviour (the widget wires the controls to the Model and the scene).
 
 Rows: ``toolbar`` (view buttons; Orbit, Harness, Head/Body, Cancel stroke), ``edits`` (Undo,
 Redo, Reset, Symmetry; Skin, Iris), ``exports`` (file name, OBJ, GLB, CSV, Session). The set
@@ -12,6 +12,28 @@ import ipywidgets as W
 from ..core.appearance import IRIS_COLOURS, SKIN_TONES
 from .stage import ALL_VIEWS
 
+MODE_TEXT = {
+    "highlight": ("Highlight", "drag the pen through the landmarks to change, then lift"),
+    "sketch": ("Sketch", "draw the new shape of the yellow landmarks, then lift"),
+    "orbit": ("Orbit", "drag to turn the view, scroll to zoom; switch Orbit off to draw"),
+}
+CSS = """
+.msk-pen { touch-action: none; cursor: crosshair; }
+.msk-pen.msk-pen-off { pointer-events: none !important; }
+.msk-row button, button.msk-row { text-align: left !important; justify-content: flex-start;
+  white-space: pre !important; overflow: hidden; text-overflow: ellipsis;
+  padding: 0 6px !important; }
+.msk-row-selected { outline: 2px solid #f0b400 !important; outline-offset: -2px;
+  font-weight: bold !important; }
+.msk-views button { padding: 0 4px !important; }
+.msk-mode { font-size: 13px; padding: 2px 6px; border-radius: 4px; }
+.msk-mode-highlight { background: #fff3c4; }
+.msk-mode-sketch { background: #dde8ff; }
+.msk-mode-orbit { background: #e6e6e6; }
+.msk-status { font-size: 12px; min-height: 18px; }
+.msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; overflow: hidden;
+  text-overflow: ellipsis; padding: 0 6px; }
+"""
 EXPORTS = {  # kind -> (button, tooltip, width, file name from the "Save as" name)
     "obj": ("OBJ", "Export the mesh as OBJ next to the notebook", "62px", "{}.obj"),
     "glb": ("GLB", "Export the mesh as GLB (glTF) next to the notebook", "62px", "{}.glb"),

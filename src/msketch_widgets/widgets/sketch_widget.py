@@ -37,7 +37,8 @@ from ..core.params import list_parameter_sets
 from ..core.sketch import SketchTool
 from ..core.views import VIEWS
 from . import overlays as O
-from .controls import EXPORTS, Controls
+from .controls import CSS, EXPORTS, MODE_TEXT, Controls
+from .limits import landmark_boxes, row_glyphs
 from .pen import PenLayer, pen_pixels
 from .report_panel import ReportPanel
 from .sketch_view import SketchView, focus_points
@@ -45,28 +46,6 @@ from .stage import check_view
 from .throttle import LatestWins
 
 PHASES = ("highlight", "sketch")
-MODE_TEXT = {
-    "highlight": ("Highlight", "drag the pen through the landmarks to change, then lift"),
-    "sketch": ("Sketch", "draw the new shape of the yellow landmarks, then lift"),
-    "orbit": ("Orbit", "drag to turn the view, scroll to zoom; switch Orbit off to draw"),
-}
-CSS = """
-.msk-pen { touch-action: none; cursor: crosshair; }
-.msk-pen.msk-pen-off { pointer-events: none !important; }
-.msk-row button, button.msk-row { text-align: left !important; justify-content: flex-start;
-  white-space: pre !important; overflow: hidden; text-overflow: ellipsis;
-  padding: 0 6px !important; }
-.msk-row-selected { outline: 2px solid #f0b400 !important; outline-offset: -2px;
-  font-weight: bold !important; }
-.msk-views button { padding: 0 4px !important; }
-.msk-mode { font-size: 13px; padding: 2px 6px; border-radius: 4px; }
-.msk-mode-highlight { background: #fff3c4; }
-.msk-mode-sketch { background: #dde8ff; }
-.msk-mode-orbit { background: #e6e6e6; }
-.msk-status { font-size: 12px; min-height: 18px; }
-.msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; overflow: hidden;
-  text-overflow: ellipsis; padding: 0 6px; }
-"""
 
 
 class Checked(traitlets.Any):
@@ -450,21 +429,9 @@ class ModelSketchWidget(W.VBox):
     def _draw_limits(self) -> None:
         """Boxes of the selected landmarks, and the exact region of the selected row."""
         boxes, shapes = [], []
-        names = self.selected
-        if names:
-            ll = self.model.landmark_limits()
-            ll = ll.loc[[n for n in names if n in ll.index]]
-            for lo, hi, at in zip(ll[["x_min", "y_min", "z_min"]].to_numpy(float),
-                                  ll[["x_max", "y_max", "z_max"]].to_numpy(float),
-                                  ll[["x", "y", "z"]].to_numpy(float)):
-                boxes.append((lo, hi, at))
-        row = self.panel.selected
-        if row is not None:
-            pl = self.model.parameter_limits()
-            rows = pl[(pl["parameter"] == row[0]) & (pl["set"] == row[1])]
-            for r in rows.to_dict("records"):
-                at = np.array([r["x"], r["y"], r["z"]], float)
-                boxes.append((np.array([r["x_min"], r["y_min"], r["z_min"]], float),
-                              np.array([r["x_max"], r["y_max"], r["z_max"]], float), at))
-                shapes += O.limit_shapes(r["region"], at)
+        if self.selected:
+            boxes = landmark_boxes(self.model.landmark_limits(), self.selected)
+        if self.panel.selected is not None:
+            row_boxes, shapes = row_glyphs(self.model.parameter_limits(), *self.panel.selected)
+            boxes += row_boxes
         self.scene.limits.set(boxes, shapes)
