@@ -57,8 +57,11 @@ class Checked(traitlets.Any):
 
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
-    ``pen``, ``panel``, ``controls``, ``status``; ``timings``: kernel-side milliseconds per
-    pen-up (``handler_ms`` the pen-up handler, ``overlays_ms`` the redraw that follows)."""
+    ``pen``, ``panel``, ``controls``, ``status``. ``timings``: per pen-up, kernel-side ms:
+    ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up to the mesh sent,
+    ``tool_ms`` in ``tool.stroke`` (the Model's edit and notice included), ``mesh_ms`` in
+    sending the mesh, ``overlays_ms`` the redraw that follows; ``epoch_up`` and
+    ``epoch_mesh_sent`` (``time.time()``) for the browser benchmark."""
 
     view = Checked("front", help="the view: front, back, left, right, top, bottom or "
                                  "perspective")
@@ -284,8 +287,7 @@ class ModelSketchWidget(W.VBox):
         """Pen-up: the stroke goes to the tool; a sketch edits the Model, whose observer
         sends the mesh now and schedules the rest of the redraw."""
         t0 = time.perf_counter()
-        self._timing = timing = {"phase": self.phase, "points": len(pixels),
-                                 "epoch_up": time.time()}
+        self._timing = timing = {"points": len(pixels), "epoch_up": time.time()}
         try:
             if len(pixels) < 2:
                 raise SketchError("That stroke was a dot: drag the pen to draw a line.")
@@ -293,11 +295,15 @@ class ModelSketchWidget(W.VBox):
             if self.tool.view != view:   # orbited to another side: new plane, new selection
                 self.tool.view = view
                 self.phase = self.tool.phase
+            timing["phase"] = self.phase
             world = self.from_canvas(pixels)
             self.last_stroke = {"pixels": pixels, "world": world, "view": view,
                                 "phase": self.phase}
+            t_tool = time.perf_counter()
             self.tool.stroke(world)
+            timing["tool_ms"] = 1e3 * (time.perf_counter() - t_tool)
         except Exception as exc:
+            self._timing = None
             self.pen.clear()
             self._error(exc)
             self.phase = self.tool.phase
@@ -390,12 +396,13 @@ class ModelSketchWidget(W.VBox):
 
     def _draw_mesh(self) -> None:
         """The new shape, if the State changed; the rest of the redraw one interval later."""
-        state = self.model.state
+        t0, state = time.perf_counter(), self.model.state
         if state is not self._drawn_state:
             self.scene.mesh.set_vertices(self.model.vertices, recolour=False)
             self._drawn_state = state
             if self._timing is not None and "epoch_mesh_sent" not in self._timing:
                 self._timing["epoch_mesh_sent"] = time.time()
+                self._timing["mesh_ms"] = 1e3 * (time.perf_counter() - t0)
         self._rest.submit(self._draw_overlays)
 
     def _draw_overlays(self) -> None:
