@@ -489,3 +489,19 @@ def test_report_rows_keep_their_buttons_when_the_order_changes(widget):
     widget.controls.sets.value = ("3dfn-european-male",)   # other rows: new buttons
     assert all(b.comm is None for b in buttons.values())
     assert set(widget.panel.row_keys) == set(zip(m.report()["parameter"], m.report()["set"]))
+
+
+def test_a_highlight_redraws_the_selection_alone(widget, monkeypatch):
+    m = widget.model
+    widget.view = "left"
+    calls = _count_calls(monkeypatch, m, ["report", "landmark_limits", "folded_faces"])
+    mesh = _count_calls(monkeypatch, widget.scene.mesh, ["set_vertices"])
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    assert widget.phase == "sketch" and not m.can_undo
+    assert calls == {"report": 1, "landmark_limits": 1, "folded_faces": 0}
+    assert mesh["set_vertices"] == 0 and widget.scene.limits.count > 0
+    col = widget.scene.markers.geometry.attributes["color"].array.reshape(
+        len(m.landmark_names), -1, 3)[:, 0]
+    chosen = np.isin(m.landmark_names, widget.selected)
+    assert np.allclose(col[chosen], O.SELECTED_RGB)
+    assert not np.isclose(col[~chosen], O.SELECTED_RGB).all(axis=1).any()

@@ -81,7 +81,6 @@ class ModelSketchWidget(W.VBox):
         self._mesh_throttle = LatestWins(throttle, on_error=self._error)
         self._rest = LatestWins(throttle, on_error=self._error, leading=False)
         self._drawn_state = m.state        # the State whose mesh the scene shows
-        self._ok = np.ones(len(m.landmark_names), bool)
         self._timing: dict | None = None   # the pen-up being timed
         self._sketched: str | None = None  # status of a sketch whose mesh is not yet checked
 
@@ -146,9 +145,9 @@ class ModelSketchWidget(W.VBox):
     def _on_phase(self, change):
         if change["new"] != self.tool.phase:   # set from outside: make the tool follow
             if change["new"] == "highlight":
-                self.tool.clear()
+                self.tool.clear()          # as the Cancel button: the selection goes
             else:
-                self.tool.select(self.tool.selected)
+                self.tool.phase = "sketch"     # sketch the kept selection once more
             self.pen.clear()
             self._draw_selection()
         self.pen.ink = change["new"]
@@ -410,20 +409,20 @@ class ModelSketchWidget(W.VBox):
         t0 = time.perf_counter()
         rep = self.model.report()
         self.panel.update(rep, self.model.k)
-        self._ok = O.landmark_status(rep, self.model.landmark_names)
-        self._draw_selection()
+        self._draw_selection(rep)
         self._draw_harness()
         self._check_folds()
         if self._timing is not None:
             self._timing["overlays_ms"] = 1e3 * (time.perf_counter() - t0)
             self._timing = None
 
-    def _draw_selection(self) -> None:
-        """Landmark spheres (green in limits, red out, yellow selected) and the limits."""
-        names = set(self.selected)
-        selected = np.array([n in names for n in self.model.landmark_names])
-        self.scene.markers.set(centres=self.model.state.landmarks,
-                               colors=O.marker_colors(self._ok, selected))
+    def _draw_selection(self, report=None) -> None:
+        """Landmark spheres (green in limits, red out, yellow selected) and the limits;
+        ``report``: the Model's report, when the caller has it already."""
+        m, names = self.model, set(self.selected)
+        ok = O.landmark_status(m.report() if report is None else report, m.landmark_names)
+        selected = np.array([n in names for n in m.landmark_names])
+        self.scene.markers.set(centres=m.state.landmarks, colors=O.marker_colors(ok, selected))
         self._draw_limits()
 
     def _draw_harness(self) -> None:
