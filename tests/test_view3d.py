@@ -126,7 +126,7 @@ def test_set_vertices_replaces_the_shape(proto):
     assert all(geometry.attributes[k] is before[k] for k in before)
     assert np.allclose(geometry.attributes["position"].array, moved.astype(np.float32))
     assert not np.allclose(geometry.attributes["normal"].array, 0)
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(msk.ViewError, match="shape"):
         w.set_vertices(moved[:10])
 
 

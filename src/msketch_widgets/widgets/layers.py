@@ -16,6 +16,7 @@ import numpy as np
 import pythreejs as p3
 
 from ..core import appearance as A
+from ..core.errors import ViewError
 from ..core.geometry import vertex_incidence, vertex_normals
 from . import overlays as O
 from .projection import look_quaternion
@@ -135,7 +136,7 @@ class MeshLayer:
         eyes' vertex colours too (they only move and scale with the eyes)."""
         v = np.asarray(vertices, dtype=np.float64)
         if v.shape != self._vertices.shape:
-            raise ValueError(f"vertices must have shape {self._vertices.shape}, not {v.shape}")
+            raise ViewError(f"vertices must have shape {self._vertices.shape}, not {v.shape}")
         self._normals = self._normals_after(v)
         self._vertices = v
         _replace_array(self.position, v)

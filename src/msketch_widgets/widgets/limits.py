@@ -9,8 +9,6 @@ A box is ``(lo (3,), hi (3,), landmark (3,))`` in mm, sides unbounded where infi
 """
 from __future__ import annotations
 
-import numpy as np
-
 from . import overlays as O
 
 LO, HI, AT = ["x_min", "y_min", "z_min"], ["x_max", "y_max", "z_max"], ["x", "y", "z"]

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..core.errors import SketchError
 from ..core.views import VIEWS, check_view, view_basis
 
 # Canonical views: camera direction (from the centre towards the camera) and screen up,
@@ -86,7 +87,7 @@ class Camera:
         """(n, 3) world mm -> (n, 2) pixels (x right, y down) on the pen layer."""
         p = np.atleast_2d(np.asarray(points, dtype=float))
         if p.shape[-1] != 3:
-            raise ValueError(f"points must be (n, 3) world mm, got shape {p.shape}")
+            raise SketchError(f"points must be (n, 3) world mm, got shape {p.shape}")
         cam = (p - self.centre - self.position) @ self.rotation  # rows: R^T (s - position)
         if self.kind == "orthographic":
             l, r, t, b = self._ortho_extent()
