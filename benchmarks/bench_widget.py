@@ -146,6 +146,8 @@ def main() -> int:
                     else None,
                     "handler_ms": k["handler_ms"],
                     "sketch_ms": k["sketch_ms"],
+                    "tool_ms": k["tool_ms"],
+                    "mesh_ms": k.get("mesh_ms"),
                     "overlays_ms": k.get("overlays_ms"),
                     "ink": P.ink_latencies(t) + ink_hi,
                 })
@@ -179,6 +181,8 @@ def main() -> int:
     for key, label in [("up_to_kernel", "pen-up -> kernel callback"),
                        ("kernel_to_mesh_sent", "kernel: sketch + mesh sent"),
                        ("sketch_ms", "kernel: stroke -> mesh sent"),
+                       ("tool_ms", "kernel: in tool.stroke"),
+                       ("mesh_ms", "kernel: of that, mesh sent"),
                        ("handler_ms", "kernel: whole pen-up handler"),
                        ("overlays_ms", "kernel: report/markers/limits"),
                        ("mesh_sent_to_page", "mesh sent -> reaches the page"),
@@ -186,8 +190,12 @@ def main() -> int:
                        ("upload_to_draw", "GPU upload -> draw call")]:
         print(f"    {label:<30} median {median([r[key] for r in rows]):6.0f} ms")
     handler = median([r["handler_ms"] for r in rows])
-    print(f"  kernel: core SketchTool.sketch of the same strokes median {median(core):6.1f} ms;"
-          f" pen-up handler / core sketch = {handler / median(core):.2f} (goal <= 3)")
+    inside = median([r["tool_ms"] - r["mesh_ms"] for r in rows if r["mesh_ms"] is not None])
+    print(f"  kernel: core SketchTool.sketch of the same strokes median {median(core):6.1f} ms"
+          f" (page idle); pen-up handler / core sketch = {handler / median(core):.2f}"
+          " (goal <= 3)")
+    print(f"  kernel: the sketch as the handler ran it (tool.stroke less the mesh sent) median "
+          f"{inside:6.1f} ms (page drawing); pen-up handler / that = {handler / inside:.2f}")
     print(f"  ink (pen move -> line drawn) median {median(ink):6.0f} ms over {len(ink)} moves"
           f"   (90th percentile {sorted(ink)[int(0.9 * len(ink))] if ink else float('nan'):.0f} ms)")
     return 0
