@@ -1,0 +1,163 @@
+"""Benchmark: how much of a real MakeHuman shape change the editor reproduces (issue 11).
+
+Run: ``python benchmarks/bench_targets.py [--all] [--held-out] [--cache DIR]``. For each
+target (``msketch_widgets.core.targets``: definitions of every figure in its docstring) it
+prints, on the female prototype:
+
+* (a) landmarks: ``reproduce_by_landmarks`` (every landmark the target moves, moved to the
+  target; symmetry off for a one-sided target): fraction recovered, spill (rms mm in the 5 cm
+  ring), folded faces, warnings raised;
+* the same-run reference for (a): a plain biharmonic solve on the body (cotangent Laplacian
+  of the rest mesh, potpourri3d; every landmark vertex a handle at the target), its fraction
+  recovered and the ratio (a) / reference;
+* (b) strokes: ``reproduce_by_strokes`` (up to two highlight + sketch strokes along the
+  target's own profiles in the curves' canonical views): fraction recovered, spill, folded
+  faces, and the strokes drawn (curve, ``*`` when selected by name, ``!`` when refused).
+
+Goals (issue 11): mean (a) ≥ 0.65, mean (b) ≥ 0.65, worst spill ≤ 1 mm rms, no folds.
+Targets: by default the test fixture (``tests/data/targets.npz``, allowed folders only);
+``--all`` every target of the allowed folders; ``--held-out`` adds the held-out folders in a
+separate table (never used for tests or tuning). Both read the anny wheel through
+``tools/extract_targets.py`` (downloaded when missing, sha256-checked).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "tools"))
+
+import msketch_widgets as msk  # noqa: E402
+from msketch_widgets.core import targets as T  # noqa: E402
+from msketch_widgets.core.errors import MSketchError  # noqa: E402
+
+
+def restart(model) -> None:
+    """Back to the prototype as built, by undoing every edit (the history stays short)."""
+    while model.undo():
+        pass
+
+
+class Biharmonic:
+    """The same-run reference: body offsets minimising ∫|Δd|² (cotangent Laplacian L, lumped
+    mass M of the rest body, potpourri3d) with every landmark vertex fixed; factored once."""
+
+    def __init__(self, proto):
+        import potpourri3d as pp3d
+        import scipy.sparse as sp
+        from scipy.sparse.linalg import splu
+
+        body = proto.groups["body"]
+        v, f = proto.vertices[body], proto.body_faces
+        L = pp3d.cotan_laplacian(v, f)
+        M = sp.diags(1.0 / np.maximum(pp3d.vertex_areas(v, f), 1e-12))
+        Q = (L @ M @ L).tocsr()
+        self.handles = np.unique(proto.landmarks["vertex"].to_numpy())
+        self.free = np.setdiff1d(np.arange(len(body)), self.handles)
+        self._lu = splu(Q[self.free][:, self.free].tocsc())
+        self._Qfh = Q[self.free][:, self.handles]
+        self.n = len(body)
+
+    def vertices(self, proto, target) -> np.ndarray:
+        """(N, 3) mm: the prototype with the body moved by the biharmonic offsets."""
+        d = np.zeros((self.n, 3))
+        d[self.handles] = target.displacement(proto)[self.handles]
+        d[self.free] = self._lu.solve(-(self._Qfh @ d[self.handles]))
+        out = proto.vertices.copy()
+        out[:self.n] += d
+        return out
+
+
+def evaluate(model, target, reference) -> dict:
+    """One target's figures (see the module docstring)."""
+    proto = model.prototype
+    where = T.regions(proto, target)
+    row = {"name": target.name, "sym": target.symmetric(proto), "moved": len(where.moved),
+           "ring": len(where.ring)}
+    restart(model)
+    try:
+        caught = T.reproduce_by_landmarks(model, target)
+        a = T.score(model, target, where, caught)
+        row["a_note"] = ""
+    except MSketchError as exc:
+        a = T.score(model, target, where)
+        row["a_note"] = f"refused: {exc}"[:60]
+    row.update(a=a.recovered, a_spill=a.spill, a_folds=a.folded, a_warn=len(a.warnings))
+    ref = reference.vertices(proto, target)
+    row["ref"] = T.recovered(ref, proto.vertices, target.positions(proto), where.moved)
+    restart(model)
+    steps = T.reproduce_by_strokes(model, target)
+    b = T.score(model, target, where, sum((s.warnings for s in steps), ()))
+    row.update(b=b.recovered, b_spill=b.spill, b_folds=b.folded, b_warn=len(b.warnings))
+    row["strokes"] = " ".join(s.curve + ("*" if s.picked == "names" else "")
+                              + ("!" if s.error else "") for s in steps) or "-"
+    return row
+
+
+def print_table(title: str, rows: list[dict]) -> None:
+    print(f"\n## {title} ({len(rows)} targets)")
+    print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} | {'(a)':>5s} {'spill':>5s} "
+          f"{'fold':>4s} {'warn':>4s} {'ref':>5s} {'a/ref':>5s} | {'(b)':>5s} {'spill':>5s} "
+          f"{'fold':>4s} {'warn':>4s}  strokes")
+    for r in rows:
+        ratio = r["a"] / r["ref"] if r["ref"] > 0 else float("nan")
+        print(f"{r['name']:40s} {'yes' if r['sym'] else 'no':>3s} {r['moved']:5d} "
+              f"{r['ring']:5d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
+              f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
+              f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d}  {r['strokes']}"
+              + (f"  ({r['a_note']})" if r["a_note"] else ""))
+    col = {k: np.array([r[k] for r in rows], float) for k in
+           ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds")}
+    print(f"mean (a) landmarks {col['a'].mean():.3f} (goal ≥ 0.65; biharmonic reference "
+          f"{col['ref'].mean():.3f}, ratio {col['a'].mean() / col['ref'].mean():.2f}) · "
+          f"mean (b) strokes {col['b'].mean():.3f} (goal ≥ 0.65)")
+    print(f"spill rms mm: (a) mean {col['a_spill'].mean():.2f} worst {col['a_spill'].max():.2f}"
+          f" · (b) mean {col['b_spill'].mean():.2f} worst {col['b_spill'].max():.2f} "
+          f"(goal ≤ 1 worst) · folded faces: (a) {int(col['a_folds'].sum())} in "
+          f"{int((col['a_folds'] > 0).sum())} targets, (b) {int(col['b_folds'].sum())} in "
+          f"{int((col['b_folds'] > 0).sum())} targets (goal 0)")
+
+
+def run(title: str, model, targets: dict, reference) -> None:
+    t0 = time.perf_counter()
+    rows = [evaluate(model, t, reference) for t in targets.values()]
+    print_table(title, rows)
+    print(f"({time.perf_counter() - t0:.1f} s)")
+
+
+def main() -> None:
+    import extract_targets as X
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--all", action="store_true", help="every target of the allowed folders")
+    ap.add_argument("--held-out", action="store_true",
+                    help="also the held-out folders (an honest check; never for tuning)")
+    ap.add_argument("--cache", type=Path, default=X.default_cache(),
+                    help="folder of the anny wheel (downloaded when missing)")
+    args = ap.parse_args()
+    model = msk.Model("female")
+    proto = model.prototype
+    reference = Biharmonic(proto)
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.all:
+            allowed = T.load_targets(X.extract_folders(X.ALLOWED, Path(tmp) / "allowed.npz",
+                                                       args.cache, proto), proto)
+            run("allowed folders, every target", model, allowed, reference)
+        else:
+            run("allowed folders, test fixture", model,
+                T.load_targets(X.FIXTURE_FILE, proto), reference)
+        if args.held_out:
+            held = T.load_targets(X.extract_folders(X.HELD_OUT, Path(tmp) / "held_out.npz",
+                                                    args.cache, proto), proto)
+            run("HELD OUT folders (honest check, not for tuning)", model, held, reference)
+
+
+if __name__ == "__main__":
+    main()
