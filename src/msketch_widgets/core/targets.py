@@ -239,17 +239,16 @@ def reproduce_by_landmarks(model, target: ShapeTarget) -> tuple:
 
 @dataclass
 class StrokeStep:
-    """One planned and drawn stroke: ``curve`` in ``view``, from landmark ``first`` (the
-    anchor) to ``last`` at curve parameters ``u`` (n,); ``residual`` and ``after``: in-plane
-    rms mm of the whole curve from the target's profile before and after it. What the tool
-    did: ``selected``, ``picked`` ("stroke": by the highlight stroke; "names": the highlight
-    missed the span, so the span was selected by name), ``error`` (a refusal's message),
-    ``warnings`` (messages the edit raised)."""
+    """One planned and drawn stroke: ``curve`` in ``view`` along its landmarks ``names``
+    (in stroke order, the first is the anchor) at curve parameters ``u`` (n,); ``residual``
+    and ``after``: in-plane rms mm of the whole curve from the target's profile before and
+    after it. What the tool did: ``selected``, ``picked`` ("stroke": by the highlight stroke;
+    "names": the highlight selected other landmarks, so the span was selected by name),
+    ``error`` (a refusal's message), ``warnings`` (messages the edit raised)."""
 
     curve: str
     view: str
-    first: str
-    last: str
+    names: tuple
     residual: float
     selected: tuple = ()
     error: str | None = None
@@ -278,7 +277,9 @@ def target_profile(model, target: ShapeTarget, curve, u) -> np.ndarray:
 def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
     """(first, last) landmark positions along ``curve`` bounding its most-moved run of
     landmark-to-landmark intervals (an interval is moved when its largest residual is at
-    least 0.3 of the curve's largest); on a loop ``last`` may be below ``first`` (wraps)."""
+    least 0.3 of the curve's largest); on a loop ``last`` may be below ``first`` (wraps).
+    A run that holds every landmark of a loop becomes the arc the SketchTool selects for
+    them (the shortest: all but the loop's longest interval)."""
     lu = np.asarray(curve.landmark_u, float)
     m = len(lu)
     if m < 2:
@@ -291,14 +292,11 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
         if inside.any():
             peak[j], mass[j] = residual[inside].max(), np.sum(residual[inside] ** 2)
     moved = peak >= 0.3 * peak.max()
-    if moved.all() and curve.closed:  # a whole loop: cut it at its stillest landmark
-        start = int(np.argmin(peak + np.roll(peak, 1)))
-        return start, (start - 1) % m
-    runs, j = [], 0
     order = list(range(n_int))
-    if curve.closed:  # start the scan at an unmoved interval so no run is split
+    if curve.closed and not moved.all():  # start at an unmoved interval: no run is split
         first_still = int(np.flatnonzero(~moved)[0])
         order = order[first_still:] + order[:first_still]
+    runs, j = [], 0
     while j < len(order):
         if moved[order[j]]:
             k = j
@@ -309,6 +307,9 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
         else:
             j += 1
     a, b, _ = max(runs, key=lambda r: r[2])
+    if curve.closed and (b - a) % n_int + 1 >= m - 1:
+        longest = int(np.argmax(np.mod(np.roll(lu, -1) - lu, 1.0)))
+        return (longest + 1) % m, longest
     return a, (b + 1) % m
 
 
@@ -349,10 +350,11 @@ def stroke_plan(model, target: ShapeTarget, skip=()) -> StrokeStep | None:
     if span is None:
         return None
     u_span = _section_u(c, *span)
+    i, j = span if span[0] <= span[1] or not c.closed else (span[0], span[1] + len(c.landmarks))
+    names = [c.landmarks[k % len(c.landmarks)] for k in range(min(i, j), max(i, j) + 1)]
     if _gap(model, target, c, u_span[-1:])[0] < _gap(model, target, c, u_span[:1])[0]:
-        span, u_span = span[::-1], u_span[::-1]
-    return StrokeStep(c.name, c.view, c.landmarks[span[0]], c.landmarks[span[1]], rms,
-                      u=u_span)
+        u_span, names = u_span[::-1], names[::-1]
+    return StrokeStep(c.name, c.view, tuple(names), rms, u=u_span)
 
 
 def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
@@ -388,9 +390,12 @@ def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
                     step.selected = tuple(tool.highlight(now))
                 except MSketchError:
                     step.selected = ()
-                if tool.curve != c.name or {step.first, step.last} - set(step.selected):
+                if tool.curve != c.name or set(step.selected) != set(step.names):
                     step.picked = "names"
-                    step.selected = tuple(tool.select([step.first, step.last]))
+                    step.selected = tuple(tool.select(step.names))
+                if set(step.selected) != set(step.names):
+                    raise MSketchError(f"the tool selected {', '.join(step.selected)} for "
+                                       f"{', '.join(step.names)}")
                 tool.sketch(goal)
             except MSketchError as exc:
                 step.error = str(exc)
