@@ -12,7 +12,8 @@ prints, on the female prototype:
   recovered and the ratio (a) / reference;
 * (b) strokes: ``reproduce_by_strokes`` (up to two highlight + sketch strokes along the
   target's own profiles in the curves' canonical views): fraction recovered, spill, folded
-  faces, and the strokes drawn (curve, ``*`` when selected by name, ``!`` when refused).
+  faces, and the strokes drawn (curve, ``*`` when selected by name, then ``!`` when refused
+  or ``:`` and how far, rms mm, the drawn curve ended from its stroke).
 
 Goals (issue 11): mean (a) ≥ 0.65, mean (b) ≥ 0.65, worst spill ≤ 1 mm rms, no folds.
 Targets: by default the test fixture (``tests/data/targets.npz``, allowed folders only);
@@ -97,7 +98,7 @@ def evaluate(model, target, reference) -> dict:
     b = T.score(model, target, where, sum((s.warnings for s in steps), ()))
     row.update(b=b.recovered, b_spill=b.spill, b_folds=b.folded, b_warn=len(b.warnings))
     row["strokes"] = " ".join(s.curve + ("*" if s.picked == "names" else "")
-                              + ("!" if s.error else "") for s in steps) or "-"
+                              + ("!" if s.error else f":{s.fit:.1f}") for s in steps) or "-"
     return row
 
 

@@ -202,6 +202,6 @@ def test_strokes_follow_the_targets_own_profile(model, fixture):
     steps = T.reproduce_by_strokes(model, t, strokes=1)
     assert len(steps) == 1 and steps[0].error is None
     assert set(steps[0].selected) == set(plan.names)
-    assert steps[0].after < 0.5 * steps[0].residual       # the profile moved towards it
+    assert steps[0].fit < 1.0 < steps[0].residual           # the profile took the stroke
     assert T.score(model, t).recovered > 0.1
     restart(model)

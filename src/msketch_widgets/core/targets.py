@@ -30,8 +30,8 @@ from __future__ import annotations
 import gzip
 import io
 import warnings
+import weakref
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -240,9 +240,10 @@ def reproduce_by_landmarks(model, target: ShapeTarget) -> tuple:
 @dataclass
 class StrokeStep:
     """One planned and drawn stroke: ``curve`` in ``view`` along its landmarks ``names``
-    (in stroke order, the first is the anchor) at curve parameters ``u`` (n,); ``residual``
-    and ``after``: in-plane rms mm of the whole curve from the target's profile before and
-    after it. What the tool did: ``selected``, ``picked`` ("stroke": by the highlight stroke;
+    (in stroke order, the first is the anchor) at curve parameters ``u`` (n,); ``residual``:
+    in-plane rms mm of the whole curve from the target's profile (point by point) before
+    it; ``fit``: in-plane rms mm from the drawn section after it to the stroke (the
+    distance to the stroke's polyline, so sliding along it is not counted). What the tool did: ``selected``, ``picked`` ("stroke": by the highlight stroke;
     "names": the highlight selected other landmarks, so the span was selected by name),
     ``error`` (a refusal's message), ``warnings`` (messages the edit raised)."""
 
@@ -254,24 +255,37 @@ class StrokeStep:
     error: str | None = None
     warnings: tuple = field(default=())
     picked: str = "stroke"
-    after: float = float("nan")
+    fit: float = float("nan")
     u: np.ndarray = field(default=None, repr=False)
 
 
-@lru_cache(maxsize=4)
-def _body_tree(proto):
-    from scipy.spatial import cKDTree
+_BINDINGS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Prototype -> {key: …}
 
-    return cKDTree(proto.vertices[proto.groups["body"]])
+
+def _binding(proto, curve, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((n, 3) vertex ids, (n, 3) barycentric weights) of the closest body surface point to
+    each rest curve point at parameters ``u`` (trimesh; cached per prototype and curve)."""
+    per_proto = _BINDINGS.setdefault(proto, {})
+    key = (curve.name, u.tobytes())
+    if key not in per_proto:
+        import trimesh
+
+        mesh = per_proto.setdefault("mesh", proto.body_trimesh())
+        at, _, tri = trimesh.proximity.closest_point(mesh, curve.evaluate(u))
+        corners = mesh.faces[tri]
+        w = trimesh.triangles.points_to_barycentric(mesh.vertices[corners], at)
+        per_proto[key] = (proto.groups["body"][corners], np.clip(w, 0.0, 1.0))
+    return per_proto[key]
 
 
 def target_profile(model, target: ShapeTarget, curve, u) -> np.ndarray:
     """(len(u), 3) mm: the rest curve's points at parameters ``u`` carried onto the target
-    shape by the offset of their closest rest body vertex."""
+    shape by the offset of their closest point on the rest body surface (interpolated
+    between that triangle's vertices)."""
     proto = model.prototype
-    rest = curve.evaluate(np.asarray(u, float))
-    _, i = _body_tree(proto).query(rest)
-    return rest + target.displacement(proto)[proto.groups["body"][i]]
+    u = np.asarray(u, float)
+    ids, w = _binding(proto, curve, u)
+    return curve.evaluate(u) + np.einsum("nk,nkj->nj", w, target.displacement(proto)[ids])
 
 
 def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
@@ -367,11 +381,11 @@ def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
     that curve, the span is selected by name (``tool.select``), as a user would. A refused
     stroke is recorded (``StrokeStep.error``) and its curve not tried again."""
     from .sketch import SketchTool
+    from .sketch.strokes import polyline_distance
 
     steps: list[StrokeStep] = []
     _symmetry_for(model, target)
     tried: set = set()
-    u_all = np.linspace(0.0, 1.0, CURVE_SAMPLES)
     while len(steps) < strokes:
         step = stroke_plan(model, target, skip=tried)
         if step is None:
@@ -400,6 +414,7 @@ def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
             except MSketchError as exc:
                 step.error = str(exc)
         step.warnings = tuple(str(w.message) for w in caught)
-        step.after = float(np.sqrt(np.mean(_gap(model, target, c, u_all) ** 2)))
+        drawn = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
+        step.fit = float(np.sqrt(np.mean(polyline_distance(drawn, goal) ** 2)))
         steps.append(step)
     return steps
