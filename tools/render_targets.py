@@ -58,6 +58,7 @@ def main():
 
     import msketch_widgets as msk
     from msketch_widgets.core import targets as T
+    from msketch_widgets.core.errors import MSketchError
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--label", default="before", help="file suffix (before / after)")
@@ -79,8 +80,11 @@ def main():
             while model.undo():
                 pass
             if how == "landmarks":
-                T.reproduce_by_landmarks(model, target)
                 lines, note = [], "moving the landmarks to the target"
+                try:
+                    T.reproduce_by_landmarks(model, target)
+                except MSketchError as exc:
+                    note += f" (refused: {str(exc)[:50]})"
             else:
                 steps = T.reproduce_by_strokes(model, target)
                 lines = [project(T.target_profile(model, target, model.harness[s.curve], s.u),

@@ -44,6 +44,8 @@ DM_TO_MM = 100.0      # MakeHuman models in decimetres
 RING_MM = 50.0        # the spill ring's width
 SYMMETRY_TOL_MM = 1e-3
 CURVE_SAMPLES = 240   # samples per harness curve when comparing it with a target
+GRID = np.linspace(0.0, 1.0, CURVE_SAMPLES)
+GRID.setflags(write=False)
 
 
 class TargetFileError(MSketchError, ValueError):
@@ -243,9 +245,10 @@ class StrokeStep:
     (in stroke order, the first is the anchor) at curve parameters ``u`` (n,); ``residual``:
     in-plane rms mm of the whole curve from the target's profile (point by point) before
     it; ``fit``: in-plane rms mm from the drawn section after it to the stroke (the
-    distance to the stroke's polyline, so sliding along it is not counted). What the tool did: ``selected``, ``picked`` ("stroke": by the highlight stroke;
-    "names": the highlight selected other landmarks, so the span was selected by name),
-    ``error`` (a refusal's message), ``warnings`` (messages the edit raised)."""
+    distance to the stroke's polyline, so sliding along it is not counted). What the tool
+    did: ``selected``, ``picked`` ("stroke": by the highlight stroke; "names": the
+    highlight selected other landmarks, so the span was selected by name), ``error`` (a
+    refusal's message), ``warnings`` (messages the edit raised)."""
 
     curve: str
     view: str
@@ -264,18 +267,23 @@ _BINDINGS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Prototype 
 
 def _binding(proto, curve, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """((n, 3) vertex ids, (n, 3) barycentric weights) of the closest body surface point to
-    each rest curve point at parameters ``u`` (trimesh; cached per prototype and curve)."""
-    per_proto = _BINDINGS.setdefault(proto, {})
-    key = (curve.name, u.tobytes())
-    if key not in per_proto:
-        import trimesh
+    each rest curve point at parameters ``u`` (trimesh; the body mesh and the bindings at
+    ``GRID`` are kept per prototype)."""
+    import trimesh
 
-        mesh = per_proto.setdefault("mesh", proto.body_trimesh())
-        at, _, tri = trimesh.proximity.closest_point(mesh, curve.evaluate(u))
-        corners = mesh.faces[tri]
-        w = trimesh.triangles.points_to_barycentric(mesh.vertices[corners], at)
-        per_proto[key] = (proto.groups["body"][corners], np.clip(w, 0.0, 1.0))
-    return per_proto[key]
+    per_proto = _BINDINGS.setdefault(proto, {})
+    on_grid = u.shape == GRID.shape and np.array_equal(u, GRID)
+    key = ("curve", curve.name)
+    if on_grid and key in per_proto:
+        return per_proto[key]
+    mesh = per_proto.setdefault("mesh", proto.body_trimesh())
+    at, _, tri = trimesh.proximity.closest_point(mesh, curve.evaluate(u))
+    corners = mesh.faces[tri]
+    w = trimesh.triangles.points_to_barycentric(mesh.vertices[corners], at)
+    out = (proto.groups["body"][corners], np.clip(w, 0.0, 1.0))
+    if on_grid:
+        per_proto[key] = out
+    return out
 
 
 def target_profile(model, target: ShapeTarget, curve, u) -> np.ndarray:
@@ -348,7 +356,7 @@ def stroke_plan(model, target: ShapeTarget, skip=()) -> StrokeStep | None:
     current shape is furthest, in its own view's plane (rms), from the target's profile,
     over the span of landmarks around its most-moved part, from the span's stiller end (the
     anchor); None when no curve is 0.5 mm off."""
-    u = np.linspace(0.0, 1.0, CURVE_SAMPLES)
+    u = GRID
     best = None
     for c in model.harness.curves:
         if len(c.landmarks) < 2 or c.name in skip:
