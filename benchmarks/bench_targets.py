@@ -4,6 +4,8 @@ Run: ``python benchmarks/bench_targets.py [--all] [--held-out] [--cache DIR]``. 
 target (``msketch_widgets.core.targets``: definitions of every figure in its docstring) it
 prints, on the female prototype:
 
+* sym (symmetric target), moved (body vertices it moves), ring (vertices in its 5 cm
+  ring), lm (landmarks whose vertex it moves: what (a) can see);
 * (a) landmarks: ``reproduce_by_landmarks`` (every landmark the target moves, moved to the
   target; symmetry off for a one-sided target): fraction recovered, spill (rms mm in the 5 cm
   ring), folded faces, warnings raised;
@@ -81,7 +83,7 @@ def evaluate(model, target, reference) -> dict:
     proto = model.prototype
     where = T.regions(proto, target)
     row = {"name": target.name, "sym": target.symmetric(proto), "moved": len(where.moved),
-           "ring": len(where.ring)}
+           "ring": len(where.ring), "lm": len(T.landmark_targets(model, target))}
     restart(model)
     try:
         caught = T.reproduce_by_landmarks(model, target)
@@ -104,18 +106,22 @@ def evaluate(model, target, reference) -> dict:
 
 def print_table(title: str, rows: list[dict]) -> None:
     print(f"\n## {title} ({len(rows)} targets)")
-    print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} | {'(a)':>5s} {'spill':>5s} "
+    print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} {'lm':>3s} | {'(a)':>5s} {'spill':>5s} "
           f"{'fold':>4s} {'warn':>4s} {'ref':>5s} {'a/ref':>5s} | {'(b)':>5s} {'spill':>5s} "
           f"{'fold':>4s} {'warn':>4s}  strokes")
     for r in rows:
         ratio = r["a"] / r["ref"] if r["ref"] > 0 else float("nan")
         print(f"{r['name']:40s} {'yes' if r['sym'] else 'no':>3s} {r['moved']:5d} "
-              f"{r['ring']:5d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
+              f"{r['ring']:5d} {r['lm']:3d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
               f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
               f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d}  {r['strokes']}"
               + (f"  ({r['a_note']})" if r["a_note"] else ""))
     col = {k: np.array([r[k] for r in rows], float) for k in
            ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds")}
+    seen = np.array([r["lm"] > 0 for r in rows])
+    print(f"targets that move no landmark: {int((~seen).sum())}; mean (a) over the others "
+          f"{col['a'][seen].mean():.3f} (reference {col['ref'][seen].mean():.3f}), (b) "
+          f"{col['b'][seen].mean():.3f}")
     print(f"mean (a) landmarks {col['a'].mean():.3f} (goal ≥ 0.65; biharmonic reference "
           f"{col['ref'].mean():.3f}, ratio {col['a'].mean() / col['ref'].mean():.2f}) · "
           f"mean (b) strokes {col['b'].mean():.3f} (goal ≥ 0.65)")
