@@ -51,6 +51,16 @@ def test_fixture_is_small_and_allowed_only(fixture):
     assert {n.split("/")[0] for n in fixture} == set(ALLOWED)
 
 
+def test_the_extraction_keeps_held_out_folders_out_of_the_fixture():
+    import sys
+    sys.path.insert(0, str(Path(__file__).parents[1] / "tools"))
+    import extract_targets as X
+
+    assert set(X.ALLOWED) == set(ALLOWED) and not set(X.ALLOWED) & set(X.HELD_OUT)
+    assert {n.split("/")[0] for n in X.FIXTURE} <= set(ALLOWED)
+    assert X.FIXTURE_FILE.resolve() == FIXTURE.resolve()
+
+
 def test_fixture_maps_onto_the_prototype_as_the_targets_say(model, fixture):
     proto = model.prototype
     lm = model.landmarks
