@@ -10,7 +10,7 @@ from importlib import import_module
 
 from .core.errors import (EditError, ExportError, HarnessTableError, MeasurementError,
                           MSketchError, ParameterFileError, PrototypeAssetError, SessionError,
-                          SketchError, ViewError)
+                          SketchError, TargetFileError, ViewError)
 from .core.prototype import PROTOTYPE_NAMES, Prototype, load_prototype
 from .core.params import (LANDMARK_NAMES, ParameterSet,
                           list_parameter_sets, load_parameter_set, load_parameter_sets)
@@ -34,7 +34,7 @@ _LAZY = {
 
 __all__ = ["MSketchError", "EditError", "ExportError", "HarnessTableError",
            "MeasurementError", "ParameterFileError", "PrototypeAssetError", "SessionError",
-           "SketchError", "ViewError",
+           "SketchError", "TargetFileError", "ViewError",
            "export_glb", "export_obj", "export_report_csv", "save_session",
            "PROTOTYPE_NAMES", "Prototype", "load_prototype",
            "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",

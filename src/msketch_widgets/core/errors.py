@@ -57,6 +57,11 @@ class SketchError(MSketchError, ValueError):
     """A stroke was refused; the model is unchanged. The message says what to do instead."""
 
 
+class TargetFileError(MSketchError, ValueError):
+    """A MakeHuman target file (or a saved set of targets) is malformed; the message names
+    the file and line."""
+
+
 class ExportError(MSketchError, OSError):
     """A file could not be written; the message names the file and the reason. A file that
     was there before is left as it was."""

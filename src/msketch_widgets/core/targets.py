@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from . import views as V
-from .errors import MSketchError
+from .errors import MSketchError, TargetFileError
 from .symmetry import MIRROR
 
 DM_TO_MM = 100.0      # MakeHuman models in decimetres
@@ -46,11 +46,6 @@ SYMMETRY_TOL_MM = 1e-3
 CURVE_SAMPLES = 240   # samples per harness curve when comparing it with a target
 GRID = np.linspace(0.0, 1.0, CURVE_SAMPLES)
 GRID.setflags(write=False)
-
-
-class TargetFileError(MSketchError, ValueError):
-    """A MakeHuman target file (or a saved set of targets) is malformed; the message names
-    the file and line."""
 
 
 @dataclass(frozen=True)
