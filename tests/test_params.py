@@ -327,3 +327,84 @@ def test_parameter_file_error_is_exported():
     assert msk.ParameterFileError is ParameterFileError
     assert issubclass(msk.ParameterFileError, ValueError)
     assert np.isfinite(load_parameter_set("3dfn-european-male").parameters["mean"]).all()
+
+
+# ------------------------------------------------------------------ strict numbers, sides, sizes
+STRICT = {
+    # case: (body, line, column, words in the message)
+    "underscore in a number": ("w,en_l,en_r,shortest,,mm,2_66,1,,,s\n", 4, "mean",
+                               "'2_66' is not a number"),
+    "exponent": ("w,en_l,en_r,shortest,,mm,3,1e400,,,s\n", 4, "sd", "no exponent"),
+    "small exponent": ("w,en_l,en_r,shortest,,mm,3e1,1,,,s\n", 4, "mean", "plain decimal"),
+    "infinity spelt out": ("w,en_l,en_r,shortest,,mm,-Infinity,1,,,s\n", 4, "mean", "finite"),
+    "decimal comma": ("w,en_l,en_r,shortest,,mm,\"2,66\",1,,,s\n", 4, "mean", "not a number"),
+    "huge plain decimal": ("w,en_l,en_r,shortest,,mm," + "9" * 400 + ",1,,,s\n", 4, "mean",
+                           "finite"),
+    "{s} name on fixed-side landmarks": ("exw_{s},ex_l,en_l,shortest,,mm,30,1,,,s\n", 4, "name",
+                                         "none of its landmarks"),
+    "{s} name on midline landmarks": ("nose_{s},n,prn,shortest,,mm,30,1,,,s\n", 4, "name",
+                                      "same measurement"),
+    "{s} row with a fixed-side landmark": ("exw_{s},ex_{s},en_l,shortest,,mm,30,1,,,s\n", 4,
+                                           "landmark2", "write en_{s}"),
+    "{s} ratio of midline measurements": ("a,n,prn,shortest,,mm,3,1,,,s\n"
+                                          "b,n,sn,shortest,,mm,3,1,,,s\n"
+                                          "r_{s},a,b,ratio,,ratio,1,0.1,,,s\n", 6, "name",
+                                          "uses {s}"),
+    "multi-line name": ('"w\nx",en_l,en_r,shortest,,mm,3,1,,,s\n', 4, "name",
+                        "runs over several lines"),
+    "unclosed quote": ('w,en_l,en_r,shortest,,mm,3,1,,,"s\nv,en_l,en_r,shortest,,mm,3,1,,,s\n',
+                       4, None, "never closed"),
+    "long cell": ("w,en_l,en_r,shortest,,mm,3,1,,," + "s" * 3000 + "\n", 4, "source",
+                  "longer than"),
+    "200,000-character cell": ('w,en_l,en_r,shortest,,mm,3,1,,,"' + "s" * 200_000 + '"\n', 4,
+                               None, "longer than"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(STRICT))
+def test_numbers_sides_and_sizes_are_refused_with_line_and_column(tmp_path, case):
+    body, line, column, words = STRICT[case]
+    p = write(tmp_path, body)
+    with pytest.raises(ParameterFileError) as ei:
+        load_parameter_set(p)
+    msg = str(ei.value)
+    assert (ei.value.line, ei.value.column) == (line, column), msg
+    assert f"{p.name}:{line}:" in msg and words in msg, msg
+
+
+def test_plain_decimals_are_read_as_written(tmp_path):
+    p = write(tmp_path, "w,en_l,en_r,shortest,,mm,+31.,.5,,,s\nv,ex_l,ex_r,axial,y,mm,-0.25,"
+                        "2.66,,,s\n")
+    m = load_parameter_set(p).measurements
+    assert (m.loc["w", "mean"], m.loc["w", "sd"]) == (31.0, 0.5)
+    assert (m.loc["v", "mean"], m.loc["v", "sd"]) == (-0.25, 2.66)
+
+
+def test_a_quoted_multi_line_description_is_read_and_the_next_row_keeps_its_line(tmp_path):
+    p = write(tmp_path, 'w,en_l,en_r,shortest,,mm,3,1,,,"first line\n# not a comment\nthird"\n'
+                        "v,en_l,en_r,shortest,,mm,3,bad,,,s\n")
+    with pytest.raises(ParameterFileError) as ei:
+        load_parameter_set(p)
+    assert ei.value.line == 7          # the row after the three-line cell, where it is
+    p = write(tmp_path, 'w,en_l,en_r,shortest,,mm,3,1,,,"first line\n# not a comment\nthird"\n')
+    assert load_parameter_set(p).measurements.loc["w", "source"] == \
+        "first line\n# not a comment\nthird"
+
+
+def test_row_and_file_size_limits_are_checked_before_the_work(tmp_path, monkeypatch):
+    from msketch_widgets.core import params
+
+    rows = "".join(f"w{i},en_l,en_r,shortest,,mm,3,1,,,s\n" for i in range(params.MAX_ROWS + 1))
+    with pytest.raises(ParameterFileError, match=f"more than {params.MAX_ROWS} measurement "
+                                                 "rows") as ei:
+        load_parameter_set(write(tmp_path, rows))
+    assert ei.value.line == 4 + params.MAX_ROWS
+    monkeypatch.setattr(params, "MAX_FILE_BYTES", 1000)
+    with pytest.raises(ParameterFileError, match="larger than 1000 bytes"):
+        load_parameter_set(write(tmp_path, rows))
+
+
+@pytest.mark.parametrize("bad", [5, 2.5, {"a": 1}, b"3dfn-european-female", ["ok", 5]])
+def test_parameter_sets_of_the_wrong_python_type_are_a_clear_type_error(bad):
+    with pytest.raises(TypeError, match="shipped set's name, a path, a ParameterSet"):
+        load_parameter_sets(bad)

@@ -47,9 +47,17 @@ OPTIONAL_COLUMNS = ("axis", "unit", "mean2", "sd2", "source", "landmark3", "land
                     "description", "notes")
 REQUIRED_META = ("name", "method")
 SINGLE_META = ("name", "method", "base", "symmetry", "sex")
+MULTILINE_COLUMNS = ("source", "description", "notes")
 SIDE = "{s}"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.'{}\-]+$")
 _META_RE = re.compile(r"^#\s*([A-Za-z][A-Za-z0-9_\- ]*?)\s*:\s*(.*?)\s*$")
+_DECIMAL_RE = re.compile(r"^[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)$")
+#: Bounds on a set file, checked before the work they would cost: bytes read, measurement
+#: rows, characters per cell (and metadata value) and per row.
+MAX_FILE_BYTES = 1_000_000
+MAX_ROWS = 2_000
+MAX_CELL_CHARS = 2_000
+MAX_LINE_CHARS = 20_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,9 +160,13 @@ def load_parameter_set(path_or_name, known_landmarks: Iterable[str] | None = Non
     else:
         known = frozenset(map(str, known_landmarks))
     try:
-        raw = path.read_bytes()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as e:
         raise ParameterFileError(path, None, None, f"cannot read file: {e.strerror or e}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ParameterFileError(path, None, None, f"file is larger than {MAX_FILE_BYTES} bytes; "
+                                                   "a parameter set is a small table")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
@@ -165,15 +177,20 @@ def load_parameter_set(path_or_name, known_landmarks: Iterable[str] | None = Non
 
 def load_parameter_sets(spec, known_landmarks: Iterable[str] | None = None
                         ) -> list[ParameterSet]:
-    """A name, a path, a ``ParameterSet`` or a list of these -> list of ``ParameterSet``."""
+    """A name, a path, a ``ParameterSet`` or a list of these -> list of ``ParameterSet``.
+
+    Anything else (a number, a dict, a list holding one) is a ``TypeError`` saying so."""
     if spec is None:
         return []
-    items = [spec] if isinstance(spec, (str, Path, ParameterSet)) else list(spec)
-    out = []
-    for it in items:
-        out.append(it if isinstance(it, ParameterSet)
-                   else load_parameter_set(it, known_landmarks))
-    return out
+    one = (str, Path, ParameterSet)
+    items = [spec] if isinstance(spec, one) else spec
+    if not isinstance(items, (list, tuple)) or not all(isinstance(it, one) for it in items):
+        bad = spec if not isinstance(items, (list, tuple)) else \
+            next(it for it in items if not isinstance(it, one))
+        raise TypeError("parameter sets are given as a shipped set's name, a path, a "
+                        f"ParameterSet or a list of these, not {type(bad).__name__}")
+    return [it if isinstance(it, ParameterSet) else load_parameter_set(it, known_landmarks)
+            for it in items]
 
 
 # ----------------------------------------------------------------------------- parser
@@ -187,14 +204,43 @@ class _Parser:
         return ParameterFileError(self.path, line, column, problem)
 
     # -- file structure ----------------------------------------------------------
-    def parse(self) -> ParameterSet:
+    def _records(self):
+        """(line, text) of each logical line: a physical line, or several joined by "\n"
+        while a quoted cell is open (a quoted cell may hold line breaks, as spreadsheets
+        write them). Comment and blank lines are only recognised outside quotes."""
         lines = self.text.splitlines()
+        i = 0
+        while i < len(lines):
+            start, text = i + 1, lines[i]
+            i += 1
+            if text.strip().startswith("#") or not text.strip():
+                yield start, text
+                continue
+            while text.count('"') % 2:
+                if i == len(lines):
+                    raise self.err(start, None, "a quoted cell opened on this line is never "
+                                                "closed (a cell's closing \" is missing)")
+                if len(text) > MAX_LINE_CHARS:
+                    break
+                text += "\n" + lines[i]
+                i += 1
+            if len(text) > MAX_LINE_CHARS:
+                raise self.err(start, None, f"row is longer than {MAX_LINE_CHARS} characters")
+            yield start, text
+
+    def _cells(self, no: int, text: str, delim: str) -> list[str]:
+        try:
+            return next(csv.reader([text], delimiter=delim))
+        except csv.Error as e:
+            raise self.err(no, None, f"not a CSV row ({e})") from None
+
+    def parse(self) -> ParameterSet:
         meta: dict[str, str] = {}
         meta_line: dict[str, int] = {}
         header = None
         rows: list[tuple[int, list[str]]] = []
         delim = ","
-        for no, raw in enumerate(lines, start=1):
+        for no, raw in self._records():
             s = raw.strip()
             if not s:
                 continue
@@ -204,6 +250,9 @@ class _Parser:
                     if m:
                         key = m.group(1).strip().lower().replace(" ", "_").replace("-", "_")
                         val = m.group(2)
+                        if len(val) > MAX_CELL_CHARS:
+                            raise self.err(no, None, f"metadata '{key}' is longer than "
+                                                     f"{MAX_CELL_CHARS} characters")
                         if key in meta:
                             if key in SINGLE_META:
                                 raise self.err(no, None, f"metadata '{key}' given twice "
@@ -215,10 +264,13 @@ class _Parser:
             if header is None:
                 if "," not in s and ";" in s:
                     delim = ";"
-                header = (no, [c.strip().lower() for c in next(csv.reader([raw], delimiter=delim))])
+                header = (no, [c.strip().lower() for c in self._cells(no, raw, delim)])
                 continue
-            cells = next(csv.reader([raw], delimiter=delim))
-            rows.append((no, [c.strip() for c in cells]))
+            if len(rows) == MAX_ROWS:
+                raise self.err(no, None, f"more than {MAX_ROWS} measurement rows; split the "
+                                         "set into several files")
+            cells = [c.strip() for c in self._cells(no, raw, delim)]
+            rows.append((no, cells))
         if header is None:
             raise self.err(None, None, "no header row (expected columns: "
                            + ", ".join(REQUIRED_COLUMNS) + ", …)")
@@ -285,6 +337,13 @@ class _Parser:
     def _row(self, no: int, cells: list[str], cols: dict[str, int], header: list[str]):
         if len(cells) > len(header) and any(cells[len(header):]):
             raise self.err(no, None, f"{len(cells)} cells but the header has {len(header)}")
+        for c, v in zip(header, cells):
+            if len(v) > MAX_CELL_CHARS:
+                raise self.err(no, c, f"cell is longer than {MAX_CELL_CHARS} characters")
+            if "\n" in v and c not in MULTILINE_COLUMNS:
+                raise self.err(no, c, "a quoted cell here runs over several lines; only "
+                               + ", ".join(MULTILINE_COLUMNS) + " cells may hold line breaks "
+                               "(is a closing \" missing?)")
 
         def cell(c):
             i = cols.get(c)
@@ -348,6 +407,9 @@ class _Parser:
             if v is not None:
                 t.check_mean(v, c, err)
         bilateral = any(SIDE in v for v in (name, l1, l2, l3, l4))
+        if bilateral:
+            self._check_sides(no, t, dict(landmark1=l1, landmark2=l2, landmark3=l3,
+                                                landmark4=l4))
         if mean2 is not None and not bilateral:
             raise self.err(no, "mean2", "mean2/sd2 are the right side of a bilateral row "
                            f"(one whose landmarks use {SIDE}); this row is not bilateral")
@@ -385,15 +447,35 @@ class _Parser:
         return out
 
     def _num(self, no: int, column: str, text: str):
+        """A cell as a plain decimal (``-2.66``, ``31``, ``.5``), None if empty; anything
+        ``float()`` would also take (``2_66``, ``1e3``, ``inf``, ``nan``) is refused."""
         if text == "" or text.lower() in ("none", "na", "n/a"):
             return None
-        try:
-            v = float(text)
-        except ValueError:
-            raise self.err(no, column, f"{text!r} is not a number") from None
+        if text.lower().lstrip("+-") in ("inf", "infinity", "nan"):
+            raise self.err(no, column, f"{text!r} is not a finite number")
+        if not _DECIMAL_RE.match(text):
+            raise self.err(no, column, f"{text!r} is not a number (write a plain decimal such "
+                                       "as 2.66 or -0.5: no exponent, no _ or ,)")
+        v = float(text)
         if not math.isfinite(v):
             raise self.err(no, column, f"{text!r} is not a finite number")
         return v
+
+    def _check_sides(self, no: int, t, refs: dict) -> None:
+        """A ``{s}`` row is copied for the left and the right side: at least one of its
+        landmarks (or, for ratios, measurements) must take the side, and none may be
+        fixed to one side (its copy would measure the wrong side with a flipped sign)."""
+        if not any(SIDE in v for v in refs.values()):
+            raise self.err(no, "name", f"uses {SIDE} but none of its landmarks does, so its "
+                           "left and right copies would be the same measurement; name the "
+                           f"bilateral landmarks with {SIDE} (ex_{SIDE}) or drop {SIDE}")
+        if t.of_measurements:
+            return
+        for c, v in refs.items():
+            if v and SIDE not in v and side_of(v):
+                raise self.err(no, c, f"{v!r} is on one side, but a {SIDE} row is measured "
+                               f"on both; write {v[:-2]}_{SIDE}, or write the row without "
+                               f"{SIDE} for each side (naming _l and _r)")
 
     # -- whole-file checks ---------------------------------------------------------
     def _check_names(self, records):
