@@ -205,3 +205,95 @@ def test_build_reproduces_committed_assets(tmp_path):
     for name in committed["arrays"]:
         with np.load(out / name) as z:
             assert array_checksums({k: z[k] for k in z.files}) == committed["arrays"][name]
+
+
+# ------------------------------------------------------------------ manifest shape and array checks
+def _rewrite(folder, file, change):
+    """Change arrays of ``file`` and update the manifest to match (a consistent but bad build)."""
+    with np.load(folder / file) as z:
+        arrays = {k: z[k] for k in z.files}
+    change(arrays)
+    np.savez_compressed(folder / file, **arrays)
+    manifest = json.loads((folder / MANIFEST_FILE).read_text())
+    manifest["arrays"][file] = array_checksums(arrays)
+    (folder / MANIFEST_FILE).write_text(json.dumps(manifest))
+
+
+@pytest.mark.parametrize("case,change,words", [
+    ("no checksums", lambda m: m["arrays"].update({"female.npz": {}}), "'female.npz' must map"),
+    ("a checksum not hex", lambda m: m["arrays"]["female.npz"].update(vertices="x" * 64),
+     "sha256"),
+    ("a list", lambda m: [m], "JSON object was expected, not list"),
+    ("arrays not an object", lambda m: {**m, "arrays": ["female.npz"]}, "'arrays' and 'files'"),
+    ("landmark checksum missing", lambda m: m["files"].update({"landmarks.csv": None}),
+     "'landmarks.csv' must be a sha256"),
+])
+def test_a_manifest_of_the_wrong_shape_is_refused(tmp_path, case, change, words):
+    folder = _copy_assets(tmp_path)
+    manifest = json.loads((folder / MANIFEST_FILE).read_text())
+    changed = change(manifest)
+    (folder / MANIFEST_FILE).write_text(json.dumps(manifest if changed is None else changed))
+    with pytest.raises(msk.PrototypeAssetError, match=words):
+        msk.load_prototype("female", folder=folder)
+
+
+def test_a_binary_or_deeply_nested_manifest_is_refused(tmp_path):
+    folder = _copy_assets(tmp_path)
+    (folder / MANIFEST_FILE).write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(msk.PrototypeAssetError, match="not valid JSON"):
+        msk.load_prototype("female", folder=folder)
+    (folder / MANIFEST_FILE).write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(msk.PrototypeAssetError, match="not valid JSON"):
+        msk.load_prototype("female", folder=folder)
+
+
+def test_an_array_without_a_checksum_is_refused(tmp_path):
+    folder = _copy_assets(tmp_path)
+    with np.load(folder / "female.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    np.savez_compressed(folder / "female.npz", extra=np.zeros(3), **arrays)
+    with pytest.raises(msk.PrototypeAssetError, match="without a checksum.*extra"):
+        msk.load_prototype("female", folder=folder)
+
+
+def _set(key, value):
+    return lambda a: a.__setitem__(key, value(a[key]))
+
+
+@pytest.mark.parametrize("file,change,words", [
+    ("hm08_topology.npz", _set("faces", lambda f: np.where(f == 7, 10**6, f).astype(np.int32)),
+     "'faces' has indices outside"),
+    ("hm08_topology.npz", _set("uv_faces", lambda f: f - 1), "'uv_faces' has indices outside"),
+    ("hm08_topology.npz", _set("group_eye_l", lambda g: g + 10**6), "'group_eye_l' has indices"),
+    ("hm08_topology.npz", _set("mirror", lambda m: m[:-1]), r"'mirror' is int32 \(14135,\)"),
+    ("hm08_topology.npz", _set("skin_indptr", lambda p: p[::-1].copy()), "CSR row pointer"),
+    ("hm08_topology.npz", _set("skin_indices", lambda i: i + 1000), "'skin_indices' has"),
+    ("hm08_topology.npz", _set("faces", lambda f: f.astype(np.float64)), "expected integer"),
+    ("female.npz", _set("vertices", lambda v: np.where(v == v[5, 0], np.nan, v)), "NaN"),
+    ("female.npz", _set("vertices", lambda v: v[:, :2].copy()), r"expected float \(n, 3\)"),
+    ("female.npz", _set("joints", lambda j: j[:-1]), "'joints'"),
+])
+def test_consistently_checksummed_but_bad_arrays_are_refused(tmp_path, file, change, words):
+    folder = _copy_assets(tmp_path)
+    _rewrite(folder, file, change)
+    with pytest.raises(msk.PrototypeAssetError, match=words):
+        msk.load_prototype("female", folder=folder)
+
+
+@pytest.mark.parametrize("edit,words", [
+    (lambda t: t.replace(",7770,", ",seven,", 1), "'en_l' is not a vertex number"),
+    (lambda t: t.replace("\nen_l,", "\nv,", 1), "'v' appears twice"),
+    (lambda t: t.replace("vertex_female", "vertex_f", 1), "no column 'vertex_female'"),
+    (lambda t: t.replace(",7770,", ",99999999,", 1), "out of range for landmark 'en_l'"),
+])
+def test_a_bad_landmark_table_is_refused(tmp_path, edit, words):
+    from msketch_widgets.core.prototype import sha256_bytes
+
+    folder = _copy_assets(tmp_path)
+    data = edit((folder / "landmarks.csv").read_text()).encode()
+    (folder / "landmarks.csv").write_bytes(data)
+    manifest = json.loads((folder / MANIFEST_FILE).read_text())
+    manifest["files"]["landmarks.csv"] = sha256_bytes(data)
+    (folder / MANIFEST_FILE).write_text(json.dumps(manifest))
+    with pytest.raises(msk.PrototypeAssetError, match=words):
+        msk.load_prototype("female", folder=folder)

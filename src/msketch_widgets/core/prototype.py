@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -28,6 +29,8 @@ MANIFEST_FILE = "manifest.json"
 LANDMARK_FILE = "landmarks.csv"
 PART_NAMES = ("body", "eye_l", "eye_r", "teeth_upper", "teeth_lower", "tongue",
               "eyelashes_l", "eyelashes_r")
+MAX_MANIFEST_BYTES = 1_000_000
+_SHA256_RE = re.compile(r"^[0-9a-f]{64}$")
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,13 +129,17 @@ def _read_npz(path: Path) -> dict:
 
 
 def _verify(path: Path, arrays: dict, manifest: dict) -> None:
-    expected = manifest.get("arrays", {}).get(path.name)
+    expected = manifest["arrays"].get(path.name)
     if expected is None:
         raise PrototypeAssetError(f"{path}: not listed in {MANIFEST_FILE}")
     got = array_checksums(arrays)
     missing = sorted(set(expected) - set(got))
     if missing:
         raise PrototypeAssetError(f"{path}: arrays missing: {', '.join(missing)}")
+    unlisted = sorted(set(got) - set(expected))
+    if unlisted:
+        raise PrototypeAssetError(f"{path}: arrays without a checksum in {MANIFEST_FILE}: "
+                                  f"{', '.join(unlisted)}")
     bad = sorted(k for k in expected if got[k] != expected[k])
     if bad:
         raise PrototypeAssetError(
@@ -140,13 +147,88 @@ def _verify(path: Path, arrays: dict, manifest: dict) -> None:
 
 
 def _load_manifest(folder: Path) -> dict:
+    """The manifest, checked for shape: ``arrays`` maps each npz file to a non-empty
+    {array name: sha256 hex}, ``files`` maps each other file to its sha256 hex."""
     path = folder / MANIFEST_FILE
     try:
-        return json.loads(path.read_text())
+        with open(path, "rb") as f:
+            data = f.read(MAX_MANIFEST_BYTES + 1)
     except FileNotFoundError:
         raise PrototypeAssetError(f"prototype manifest missing: {path}") from None
-    except json.JSONDecodeError as exc:
-        raise PrototypeAssetError(f"prototype manifest {path} is not valid JSON: {exc}") from exc
+    except OSError as exc:
+        raise PrototypeAssetError(f"prototype manifest {path} cannot be read: "
+                                  f"{exc.strerror or exc}") from None
+    if len(data) > MAX_MANIFEST_BYTES:
+        raise PrototypeAssetError(f"prototype manifest {path} is larger than "
+                                  f"{MAX_MANIFEST_BYTES} bytes")
+    try:
+        manifest = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise PrototypeAssetError(f"prototype manifest {path} is not valid JSON: {exc}") from None
+
+    def sha(v) -> bool:
+        return isinstance(v, str) and bool(_SHA256_RE.match(v))
+
+    if not isinstance(manifest, dict):
+        raise PrototypeAssetError(f"prototype manifest {path}: a JSON object was expected, "
+                                  f"not {type(manifest).__name__}")
+    arrays, files = manifest.get("arrays"), manifest.get("files")
+    if not isinstance(arrays, dict) or not isinstance(files, dict):
+        raise PrototypeAssetError(f"prototype manifest {path}: 'arrays' and 'files' must be "
+                                  "objects of checksums")
+    for name, entry in arrays.items():
+        if not isinstance(entry, dict) or not entry or not all(map(sha, entry.values())):
+            raise PrototypeAssetError(f"prototype manifest {path}: entry {name!r} must map "
+                                      "each of its arrays to a sha256 (64 hex digits)")
+    for name, entry in files.items():
+        if not sha(entry):
+            raise PrototypeAssetError(f"prototype manifest {path}: entry {name!r} must be "
+                                      "a sha256 (64 hex digits)")
+    return manifest
+
+
+def _check_array(path: Path, arrays: dict, key: str, kind: str, shape: tuple,
+                 below: int | None = None) -> np.ndarray:
+    """``arrays[key]``, checked: dtype kind ('f' finite floats, 'i' integers, 'U' text),
+    shape (None: any length), and for integers indices in [0, below)."""
+    a = arrays[key]
+    ok = (a.dtype.kind == kind or (kind == "i" and a.dtype.kind == "u")) and \
+        a.ndim == len(shape) and all(n is None or n == m for n, m in zip(shape, a.shape))
+    if not ok:
+        want = "(" + ", ".join("n" if n is None else str(n) for n in shape) + ")"
+        raise PrototypeAssetError(f"{path}: array {key!r} is {a.dtype} {a.shape}, expected "
+                                  f"{dict(f='float', i='integer', U='text')[kind]} {want}")
+    if kind == "f" and not np.isfinite(a).all():
+        raise PrototypeAssetError(f"{path}: array {key!r} holds NaN or infinite values")
+    if below is not None and a.size and (a.min() < 0 or a.max() >= below):
+        raise PrototypeAssetError(f"{path}: array {key!r} has indices outside 0 … {below - 1}")
+    return a
+
+
+def _check_arrays(topo_path: Path, topo: dict, shape_path: Path, shape: dict) -> None:
+    """Shapes, dtypes, index ranges and finiteness of the loaded arrays (cheap: a pass of
+    min/max over each), so damaged but consistently checksummed assets are refused."""
+    n = len(_check_array(shape_path, shape, "vertices", "f", (None, 3)))
+    names = _check_array(topo_path, topo, "joint_names", "U", (None,))
+    _check_array(topo_path, topo, "joint_parents", "U", (len(names),))
+    _check_array(shape_path, shape, "joints", "f", (len(names), 3))
+    faces = _check_array(topo_path, topo, "faces", "i", (None, 3), n)
+    _check_array(topo_path, topo, "quads", "i", (None, 4), n)
+    uv = _check_array(topo_path, topo, "uv", "f", (None, 2))
+    _check_array(topo_path, topo, "uv_faces", "i", (len(faces), 3), len(uv))
+    _check_array(topo_path, topo, "mirror", "i", (n,), n)
+    _check_array(topo_path, topo, "source_index", "i", (n,))
+    if topo["source_index"].size and topo["source_index"].min() < 0:
+        raise PrototypeAssetError(f"{topo_path}: array 'source_index' has negative indices")
+    for p in PART_NAMES:
+        _check_array(topo_path, topo, f"group_{p}", "i", (None,), n)
+        _check_array(topo_path, topo, f"face_group_{p}", "i", (None,), len(faces))
+    data = _check_array(topo_path, topo, "skin_data", "f", (None,))
+    _check_array(topo_path, topo, "skin_indices", "i", (len(data),), len(names))
+    indptr = _check_array(topo_path, topo, "skin_indptr", "i", (n + 1,))
+    if indptr[0] != 0 or indptr[-1] != len(data) or (np.diff(indptr) < 0).any():
+        raise PrototypeAssetError(f"{topo_path}: array 'skin_indptr' is not a CSR row "
+                                  f"pointer for {len(data)} weights")
 
 
 def _load_landmarks(folder: Path, name: str, n_vertices: int, manifest: dict) -> pd.DataFrame:
@@ -156,10 +238,21 @@ def _load_landmarks(folder: Path, name: str, n_vertices: int, manifest: dict) ->
     data = path.read_bytes()
     if sha256_bytes(data) != manifest.get("files", {}).get(LANDMARK_FILE):
         raise PrototypeAssetError(f"{path}: damaged (checksum differs from {MANIFEST_FILE})")
-    table = pd.read_csv(io.BytesIO(data), keep_default_na=False)
+    try:
+        table = pd.read_csv(io.BytesIO(data), keep_default_na=False, dtype=str)
+    except (ValueError, pd.errors.ParserError) as exc:  # also UnicodeDecodeError, EmptyDataError
+        raise PrototypeAssetError(f"{path}: not a readable CSV table ({exc})") from None
     column = f"vertex_{name}"
-    if column not in table.columns:
-        raise PrototypeAssetError(f"{path}: no column {column!r}")
+    for c in ("name", "side", "description", "rule", column):
+        if c not in table.columns:
+            raise PrototypeAssetError(f"{path}: no column {c!r}")
+    twice = table["name"][table["name"].duplicated()]
+    if len(twice):
+        raise PrototypeAssetError(f"{path}: landmark {twice.iloc[0]!r} appears twice")
+    digits = table[column].str.fullmatch(r"[0-9]{1,9}")
+    if not digits.all():
+        raise PrototypeAssetError(f"{path}: column {column!r} of landmark "
+                                  f"{table['name'][~digits].iloc[0]!r} is not a vertex number")
     out = table.set_index("name")[["side", "description", "rule"]].copy()
     out.insert(0, "vertex", table[column].astype(np.int64).to_numpy())
     bad = out.index[(out["vertex"] < 0) | (out["vertex"] >= n_vertices)]
@@ -187,12 +280,11 @@ def _load_cached(name: str, folder_str: str) -> Prototype:
     topo, shape = _read_npz(topo_path), _read_npz(shape_path)
     _verify(topo_path, topo, manifest)
     _verify(shape_path, shape, manifest)
+    _check_arrays(topo_path, topo, shape_path, shape)
 
     vertices = shape["vertices"].astype(np.float64)
     n = len(vertices)
     faces = topo["faces"]
-    if faces.size and (faces.min() < 0 or faces.max() >= n):
-        raise PrototypeAssetError(f"{topo_path}: face index out of range for {n} vertices")
     groups = {p: topo[f"group_{p}"] for p in PART_NAMES}
     face_groups = {p: topo[f"face_group_{p}"] for p in PART_NAMES}
     joint_names = [str(s) for s in topo["joint_names"]]
