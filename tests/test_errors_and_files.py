@@ -116,3 +116,62 @@ def test_setting_k_notifies_observers_once_per_change_and_widens_the_limits(mode
     finally:
         model.unobserve(listener)
         model.k = 1.0
+
+
+# ------------------------------------------------------------------ safe files
+def test_atomic_write_works_for_a_name_at_the_filesystem_limit(tmp_path):
+    limit = os.pathconf(tmp_path, "PC_NAME_MAX")
+    target = tmp_path / ("n" * limit)
+    atomic_write(target, "x")
+    assert target.read_text() == "x" and len(list(tmp_path.iterdir())) == 1
+    with pytest.raises(msk.ExportError, match="too long"):
+        atomic_write(tmp_path / ("n" * (limit + 1)), "x")
+
+
+@pytest.mark.parametrize("name", ["a\0b.json", "\0"])
+def test_a_nul_in_a_name_is_an_export_error(tmp_path, name):
+    with pytest.raises(msk.ExportError, match="NUL"):
+        atomic_write(str(tmp_path / name), "x")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_path_of_the_wrong_type_is_a_clear_type_error():
+    with pytest.raises(TypeError, match="str or a pathlib.Path, not int"):
+        atomic_write(5, "x")
+
+
+def test_atomic_write_fsyncs_the_file_and_then_its_folder(tmp_path, monkeypatch):
+    from msketch_widgets.core import fileio
+
+    synced = []
+    real_fsync = os.fsync
+
+    def fsync(fd):
+        synced.append(stat.S_ISDIR(os.fstat(fd).st_mode))
+        real_fsync(fd)
+
+    monkeypatch.setattr(fileio.os, "fsync", fsync)
+    atomic_write(tmp_path / "f.txt", "x")
+    assert synced == [False, True]
+
+
+def test_report_csv_escapes_cells_a_spreadsheet_would_run(tmp_path, model):
+    import pandas as pd
+
+    from msketch_widgets.core.export import export_report_csv, spreadsheet_safe
+
+    table = pd.DataFrame({"set": ["=cmd|' /C calc'!A0", "+1", "-2+3", "@SUM(A1)", "\tx", "ok",
+                                  "a=b"],
+                          "value": [-1.5, 2.0, -3.0, 4.0, 5.0, 6.0, 7.0]})
+    safe = spreadsheet_safe(table)
+    assert safe["set"].tolist() == ["'=cmd|' /C calc'!A0", "'+1", "'-2+3", "'@SUM(A1)", "'\tx",
+                                    "ok", "a=b"]
+    assert safe["value"].tolist() == table["value"].tolist()     # numbers stay numbers
+    sets = tmp_path / "evil.csv"
+    sets.write_text("# name: =cmd|' /C calc'!A0\n# method: exact\n"
+                    "name,landmark1,landmark2,type,mean,sd\nw,en_l,en_r,shortest,30,1\n")
+    evil = msk.Model(prototype=model.prototype, params=[sets])
+    path = export_report_csv(evil, tmp_path / "r.csv")
+    back = pd.read_csv(path, keep_default_na=False)
+    assert back["set"].tolist() == ["'=cmd|' /C calc'!A0"]
+    assert back["value"].tolist() == pytest.approx(evil.report()["value"].tolist(), abs=1e-9)

@@ -8,9 +8,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from .appearance import part_colour, rgba255
-from .errors import ExportError
 from .fileio import atomic_write
 from .geometry import vertex_normals
 
@@ -63,9 +63,24 @@ def export_glb(model, path, body_color=None) -> Path:
     return atomic_write(path, data)
 
 
+#: First characters that make a spreadsheet read a cell as a formula (OWASP's list).
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def spreadsheet_safe(table: pd.DataFrame) -> pd.DataFrame:
+    """A copy of ``table`` whose text cells a spreadsheet would run as a formula (``=cmd|…``,
+    ``+``, ``-``, ``@``, tab, CR first) start with ``'`` instead; numbers stay numbers."""
+    out = table.copy()
+    for c in out.columns:
+        if not pd.api.types.is_numeric_dtype(out[c]):
+            out[c] = out[c].map(lambda v: "'" + v if isinstance(v, str)
+                                and v.startswith(FORMULA_STARTS) else v)
+    return out
+
+
 def export_report_csv(model, path) -> Path:
-    """The current report (all columns) as CSV."""
-    text = model.report().to_csv(index=False)
+    """The current report (all columns) as CSV, text cells made ``spreadsheet_safe``."""
+    text = spreadsheet_safe(model.report()).to_csv(index=False)
     return atomic_write(path, text)
 
 
