@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import inspect
+import re
 import os
 import stat
 
+import numpy as np
 import pytest
 
 import msketch_widgets as msk
@@ -175,3 +177,43 @@ def test_report_csv_escapes_cells_a_spreadsheet_would_run(tmp_path, model):
     back = pd.read_csv(path, keep_default_na=False)
     assert back["set"].tolist() == ["'=cmd|' /C calc'!A0"]
     assert back["value"].tolist() == pytest.approx(evil.report()["value"].tolist(), abs=1e-9)
+
+
+# ------------------------------------------------------------------ strokes and pixel maps
+class _Huge:
+    """A sequence that claims 10**6 points and fails if anything reads them."""
+
+    def __len__(self):
+        return 10**6
+
+    def __getitem__(self, i):
+        raise AssertionError("the points were read before the count was checked")
+
+    def __array__(self, *args, **kwargs):
+        raise AssertionError("the points were converted before the count was checked")
+
+
+@pytest.mark.parametrize("points,words", [
+    ([[10**400, 0.0], [1.0, 1.0]], "too large for a float"),
+    ([[10**30, 0.0], [1.0, 1.0]], "stroke point 0 is [1e+30, 0.0]"),
+    ([[1.0, 2.0], [float("nan"), 1.0]], "stroke point 1 is [nan, 1.0]"),
+    ([[1.0, 2.0], [1.0, -float("inf")]], "finite"),
+    ([[1.0, 2.0, 3.0, 4.0]], "got shape (1, 4)"),
+    ([[1.0, 2.0], [1.0]], "ragged"),
+    ([["x", 1.0]], "non-numeric"),
+    (7, "not a sequence"),
+    ((p for p in [[1, 2]]), "not a sequence"),
+    ([], "empty"),
+    (_Huge(), "1000000 points, more than 100000"),
+    (np.zeros((10**6, 2)), "1000000 points, more than 100000"),
+])
+def test_strokes_and_pixel_maps_refuse_bad_points_by_name(points, words):
+    from msketch_widgets.core.sketch.strokes import plane_stroke
+    from msketch_widgets.widgets.pen import pen_pixels
+
+    with pytest.raises(msk.SketchError, match=re.escape(words)):
+        pen_pixels(points)
+    box = (np.array([-500.0, 0.0]), np.array([500.0, 1800.0]))
+    with pytest.raises(msk.SketchError, match=re.escape(words.replace("stroke point",
+                                                                      "sketch stroke point"))):
+        plane_stroke(points, "front", box, 20.0, "sketch")

@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from .appearance import part_colour, rgba255
+from .errors import ExportError  # noqa: F401  (raised by atomic_write; callers use export.ExportError)
 from .fileio import atomic_write
 from .geometry import vertex_normals
 

@@ -19,24 +19,19 @@ import traitlets
 from ipycanvas import Canvas
 from ipywidgets import Layout
 
-from ..core.errors import SketchError
+from ..core.sketch.strokes import point_array
 
 INK = {"highlight": dict(color="rgba(255, 120, 0, 0.45)", width=10, fresh=True),
        "sketch": dict(color="rgba(20, 90, 230, 0.95)", width=3, fresh=False)}
 MIN_STEP_PX = 1.0        # pointer moves shorter than this are not new points
+MAX_PX = 1e6             # |pixel coordinate| bound: far beyond any pen layer
 
 
 def pen_pixels(pixels) -> np.ndarray:
-    """(n, 2) finite pen-layer pixel positions, or SketchError naming what is wrong."""
-    px = np.asarray(pixels, dtype=float)
-    if px.ndim != 2 or px.shape[1] != 2 or not len(px):
-        raise SketchError(f"a stroke is an (n, 2) array of pen-layer pixels (x, y), n >= 1; "
-                          f"got shape {px.shape}")
-    bad = np.flatnonzero(~np.isfinite(px).all(axis=1))
-    if bad.size:
-        raise SketchError(f"stroke point {bad[0]} is {px[bad[0]].tolist()}: pen-layer pixels "
-                          "must be finite numbers")
-    return px
+    """(n, 2) finite pen-layer pixel positions (n ≤ ``MAX_POINTS``, |x|, |y| ≤ ``MAX_PX``),
+    or SketchError naming what is wrong."""
+    return point_array(pixels, "stroke", (2,), "a stroke is an (n, 2) array of pen-layer "
+                       "pixels (x, y), n >= 1", MAX_PX)
 
 
 class PenLayer(Canvas):

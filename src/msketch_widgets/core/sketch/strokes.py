@@ -16,7 +16,9 @@ import numpy as np
 from .. import views as V
 from ..errors import SketchError
 
+#: Bounds on a stroke: points (checked before any work), and |coordinate| in mm (1 km).
 MAX_POINTS = 100_000
+MAX_MM = 1e6
 
 
 @dataclass(frozen=True)
@@ -31,35 +33,50 @@ class Feature:
     axis: int
 
 
+def point_array(points, what: str, dims: tuple, hint: str, max_abs: float) -> np.ndarray:
+    """(n, d) float array of ``points`` (d in ``dims``, 1 ≤ n ≤ ``MAX_POINTS``, every value
+    finite and within ±``max_abs``), or SketchError naming ``what`` and adding ``hint``.
+
+    The count is checked before any conversion, so an oversized input costs nothing."""
+    if points is None:
+        raise SketchError(f"the {what} is empty; {hint}")
+    try:
+        n = points.shape[0] if isinstance(points, np.ndarray) and points.ndim else len(points)
+    except TypeError:
+        raise SketchError(f"the {what} is not a sequence of points; {hint}") from None
+    if n > MAX_POINTS:
+        raise SketchError(f"the {what} has {n} points, more than {MAX_POINTS}; "
+                          "resample it (e.g. keep every k-th point) before passing it")
+    if n == 0:
+        raise SketchError(f"the {what} is empty; {hint}; got shape {np.shape(points)}")
+    try:
+        p = np.asarray(points, dtype=float)
+    except OverflowError:
+        raise SketchError(f"the {what} has a coordinate too large for a float; every "
+                          f"coordinate must be within ±{max_abs:g}") from None
+    except (TypeError, ValueError):
+        raise SketchError(f"the {what} has non-numeric or ragged points; {hint}") from None
+    if p.ndim != 2 or p.shape[1] not in dims:
+        raise SketchError(f"the {what} has the wrong shape; {hint}; got shape {p.shape}")
+    bad = np.flatnonzero(~(np.abs(p) <= max_abs).all(axis=1))   # NaN compares False
+    if bad.size:
+        i = int(bad[0])
+        raise SketchError(f"{what} point {i} is {p[i].tolist()} ({bad.size} such point(s)): "
+                          f"every coordinate must be a finite number within ±{max_abs:g}")
+    return p
+
+
 def plane_stroke(points, view: str, outline: tuple, margin: float, what: str) -> np.ndarray:
     """(n, 2) plane polyline of a stroke with consecutive duplicates removed, or SketchError.
 
-    ``points``: (n, 3) world mm (the view's depth is dropped) or (n, 2) plane points;
+    ``points``: (n, 3) world mm (the view's depth is dropped) or (n, 2) plane points, at
+    most ``MAX_POINTS``, within ±``MAX_MM``;
     ``outline``: (lo (2,), hi (2,)) the model's box in the plane, which the stroke may leave
     by at most ``margin`` mm; ``what`` names the stroke in messages ("highlight", "sketch")."""
     hint = (f"give the {what} stroke as an (n, 3) array of world points in mm "
             f"(or (n, 2) {view}-view plane points), n ≥ 2")
-    if points is None:
-        raise SketchError(f"the {what} stroke is empty; {hint}")
-    try:
-        n = len(points)
-    except TypeError:
-        raise SketchError(f"the {what} stroke is not a sequence of points; {hint}") from None
-    if n > MAX_POINTS:
-        raise SketchError(f"the {what} stroke has {n} points, more than {MAX_POINTS}; "
-                          "resample it (e.g. keep every k-th point) before passing it")
-    if n == 0:
-        raise SketchError(f"the {what} stroke is empty; {hint}")
-    try:
-        p = np.asarray(points, dtype=float)
-    except (TypeError, ValueError):
-        raise SketchError(f"the {what} stroke has non-numeric points; {hint}") from None
-    if p.ndim != 2 or p.shape[1] not in (2, 3):
-        raise SketchError(f"the {what} stroke has shape {p.shape}; {hint}")
-    if not np.isfinite(p).all():
-        bad = int((~np.isfinite(p)).any(axis=1).sum())
-        raise SketchError(f"the {what} stroke has {bad} point(s) with NaN or inf; drop "
-                          "them (every coordinate must be a finite number in mm)")
+    p = point_array(points, f"{what} stroke", (2, 3), hint, MAX_MM)
+    n = len(p)
     if n == 1:
         raise SketchError(f"the {what} stroke is a single point; draw a line of at least "
                           "two distinct points")
