@@ -217,3 +217,23 @@ def test_strokes_and_pixel_maps_refuse_bad_points_by_name(points, words):
     with pytest.raises(msk.SketchError, match=re.escape(words.replace("stroke point",
                                                                       "sketch stroke point"))):
         plane_stroke(points, "front", box, 20.0, "sketch")
+
+
+# ------------------------------------------------------------------ the reporter's inputs
+@pytest.mark.parametrize("change,words", [
+    (lambda P: P.tolist()[:-1] + [[10**400, 0, 0]], "numbers"),
+    (lambda P: np.where(np.arange(len(P))[:, None] == 3, np.nan, P), "is not finite"),
+    (lambda P: P[:, :2], "got"),
+])
+def test_the_reporter_refuses_bad_positions_by_name(model, change, words):
+    from msketch_widgets.core.reporter import Reporter
+
+    rep = Reporter("3dfn-european-female", model.landmark_names)
+    P = model.state.landmarks
+    assert np.isfinite(rep.values(P)).all()
+    with pytest.raises(msk.MeasurementError, match=words) as ei:
+        rep.values(change(P))
+    if words == "is not finite":
+        assert repr(model.landmark_names[3]) in str(ei.value)
+    with pytest.raises(msk.MeasurementError, match="k must be"):
+        rep.limits_of(10**400)

@@ -172,11 +172,19 @@ class Reporter:
         return self.needs_mesh
 
     def positions(self, P) -> np.ndarray:
-        """``P`` as a float ``(n_landmarks, 3)`` array; ``MeasurementError`` otherwise."""
-        P = np.asarray(P, dtype=float)
+        """``P`` as a finite float ``(n_landmarks, 3)`` array, mm; ``MeasurementError``
+        otherwise (also for values that are not numbers or too large for a float)."""
+        try:
+            P = np.asarray(P, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise MeasurementError(f"positions must be ({len(self.landmark_names)}, 3) "
+                                   "numbers (mm)") from None
         if P.shape != (len(self.landmark_names), 3):
             raise MeasurementError(f"positions must be ({len(self.landmark_names)}, 3), "
                                    f"got {P.shape}")
+        if not np.isfinite(P).all():
+            bad = self.landmark_names[int(np.flatnonzero(~np.isfinite(P).all(axis=1))[0])]
+            raise MeasurementError(f"position of landmark {bad!r} is not finite")
         return P
 
     def landmark_mesh(self, mesh) -> LandmarkMesh | None:
@@ -212,7 +220,7 @@ class Reporter:
         clamped by each row's type (computed once per k)."""
         try:
             k = float(k)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise MeasurementError(f"k must be a finite number >= 0, got {k!r}") from None
         if not np.isfinite(k) or k < 0:
             raise MeasurementError(f"k must be a finite number >= 0, got {k!r}")
