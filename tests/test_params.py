@@ -350,6 +350,8 @@ STRICT = {
                                           "b,n,sn,shortest,,mm,3,1,,,s\n"
                                           "r_{s},a,b,ratio,,ratio,1,0.1,,,s\n", 6, "name",
                                           "uses {s}"),
+    "bare bilateral landmark": ("w,ex,en_l,shortest,,mm,30,1,,,s\n", 4, "landmark1",
+                                "take _l/_r or {s}"),
     "multi-line name": ('"w\nx",en_l,en_r,shortest,,mm,3,1,,,s\n', 4, "name",
                         "runs over several lines"),
     "unclosed quote": ('w,en_l,en_r,shortest,,mm,3,1,,,"s\nv,en_l,en_r,shortest,,mm,3,1,,,s\n',
