@@ -410,3 +410,19 @@ def test_row_and_file_size_limits_are_checked_before_the_work(tmp_path, monkeypa
 def test_parameter_sets_of_the_wrong_python_type_are_a_clear_type_error(bad):
     with pytest.raises(TypeError, match="shipped set's name, a path, a ParameterSet"):
         load_parameter_sets(bad)
+
+
+@pytest.mark.parametrize("bad,words", [
+    ("/tmp/a\0b.csv", "NUL"), (Path("/tmp/a\0b.csv"), "cannot read file"),
+    ("x" * 5000, "cannot read file"), ("/", "cannot read file"),
+    ("/dev/zero", "larger than"),
+])
+def test_unreadable_names_are_parameter_file_errors(bad, words):
+    with pytest.raises(ParameterFileError, match=words):
+        load_parameter_set(bad)
+
+
+@pytest.mark.parametrize("bad", [5, ["3dfn-european-female"], None])
+def test_a_set_named_by_the_wrong_python_type_is_a_clear_type_error(bad):
+    with pytest.raises(TypeError, match="str .* or a pathlib.Path, not"):
+        load_parameter_set(bad)

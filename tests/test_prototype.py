@@ -297,3 +297,9 @@ def test_a_bad_landmark_table_is_refused(tmp_path, edit, words):
     (folder / MANIFEST_FILE).write_text(json.dumps(manifest))
     with pytest.raises(msk.PrototypeAssetError, match=words):
         msk.load_prototype("female", folder=folder)
+
+
+@pytest.mark.parametrize("folder", ["/tmp/a\0b", "/etc/passwd", "/nonexistent-folder"])
+def test_an_unusable_asset_folder_is_an_asset_error(folder):
+    with pytest.raises(msk.PrototypeAssetError, match="manifest"):
+        msk.load_prototype("female", folder=folder)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -131,16 +132,26 @@ def parameter_set_path(name: str) -> Path:
 
 def parameter_set_file(path_or_name) -> Path:
     """The file a set is read from: a shipped set's name (``"3dfn-european-female"``) or a
-    path to a CSV file. An unknown name raises ParameterFileError listing the shipped sets."""
+    path to a CSV file. An unknown name raises ParameterFileError listing the shipped sets;
+    a name that is not a str or path-like, TypeError."""
     if isinstance(path_or_name, Path):
         return path_or_name
-    s = str(path_or_name)
+    if not isinstance(path_or_name, (str, os.PathLike)):
+        raise TypeError("a parameter set is named by a str (a shipped set's name or a path) "
+                        f"or a pathlib.Path, not {type(path_or_name).__name__}")
+    s = os.fspath(path_or_name)
+    if "\0" in s:
+        raise ParameterFileError(repr(s), None, None, "a file name cannot contain a NUL character")
     if "/" not in s and "\\" not in s and not s.lower().endswith(".csv"):
         p = params_dir() / f"{s}.csv"
-        if p.is_file():
-            return p
-        if not Path(s).exists():
-            return parameter_set_path(s)  # raises with the list of shipped sets
+        try:
+            if p.is_file():
+                return p
+            if not Path(s).exists():
+                return parameter_set_path(s)  # raises with the list of shipped sets
+        except OSError as e:                  # e.g. a name longer than the system allows
+            raise ParameterFileError(s[:80], None, None,
+                                     f"cannot read file: {e.strerror or e}") from None
     return Path(s)
 
 
@@ -162,8 +173,10 @@ def load_parameter_set(path_or_name, known_landmarks: Iterable[str] | None = Non
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as e:
-        raise ParameterFileError(path, None, None, f"cannot read file: {e.strerror or e}") from None
+    except (OSError, ValueError) as e:       # ValueError: a NUL in a Path's name
+        raise ParameterFileError(repr(str(path)) if isinstance(e, ValueError) else path, None,
+                                 None, f"cannot read file: {getattr(e, 'strerror', None) or e}"
+                                 ) from None
     if len(raw) > MAX_FILE_BYTES:
         raise ParameterFileError(path, None, None, f"file is larger than {MAX_FILE_BYTES} bytes; "
                                                    "a parameter set is a small table")

@@ -155,9 +155,9 @@ def _load_manifest(folder: Path) -> dict:
             data = f.read(MAX_MANIFEST_BYTES + 1)
     except FileNotFoundError:
         raise PrototypeAssetError(f"prototype manifest missing: {path}") from None
-    except OSError as exc:
-        raise PrototypeAssetError(f"prototype manifest {path} cannot be read: "
-                                  f"{exc.strerror or exc}") from None
+    except (OSError, ValueError) as exc:   # ValueError: a NUL in the folder's name
+        raise PrototypeAssetError(f"prototype manifest {str(path)!r} cannot be read: "
+                                  f"{getattr(exc, 'strerror', None) or exc}") from None
     if len(data) > MAX_MANIFEST_BYTES:
         raise PrototypeAssetError(f"prototype manifest {path} is larger than "
                                   f"{MAX_MANIFEST_BYTES} bytes")
