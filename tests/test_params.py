@@ -426,3 +426,11 @@ def test_unreadable_names_are_parameter_file_errors(bad, words):
 def test_a_set_named_by_the_wrong_python_type_is_a_clear_type_error(bad):
     with pytest.raises(TypeError, match="str .* or a pathlib.Path, not"):
         load_parameter_set(bad)
+
+
+def test_line_numbers_count_newlines_only(tmp_path):
+    # U+2028 (a line separator to str.splitlines) inside a cell is text, not a new line
+    p = write(tmp_path, "w,en_l,en_r,shortest,,mm,3,1,,,a\u2028b\nv,en_l,en_r,shortest,,mm,3,x,,,s\n")
+    with pytest.raises(ParameterFileError) as ei:
+        load_parameter_set(p)
+    assert (ei.value.line, ei.value.column) == (5, "sd")

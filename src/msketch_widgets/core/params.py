@@ -52,6 +52,7 @@ MULTILINE_COLUMNS = ("source", "description", "notes")
 SIDE = "{s}"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.'{}\-]+$")
 _META_RE = re.compile(r"^#\s*([A-Za-z][A-Za-z0-9_\- ]*?)\s*:\s*(.*?)\s*$")
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
 _DECIMAL_RE = re.compile(r"^[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)$")
 #: Bounds on a set file, checked before the work they would cost: bytes read, measurement
 #: rows, characters per cell (and metadata value) and per row.
@@ -221,7 +222,7 @@ class _Parser:
         """(line, text) of each logical line: a physical line, or several joined by "\n"
         while a quoted cell is open (a quoted cell may hold line breaks, as spreadsheets
         write them). Comment and blank lines are only recognised outside quotes."""
-        lines = self.text.splitlines()
+        lines = _LINE_BREAK.split(self.text)     # as editors count lines (not U+2028 …)
         i = 0
         while i < len(lines):
             start, text = i + 1, lines[i]
@@ -229,13 +230,13 @@ class _Parser:
             if text.strip().startswith("#") or not text.strip():
                 yield start, text
                 continue
-            while text.count('"') % 2:
+            quotes = text.count('"')
+            while quotes % 2 and len(text) <= MAX_LINE_CHARS:
                 if i == len(lines):
                     raise self.err(start, None, "a quoted cell opened on this line is never "
                                                 "closed (a cell's closing \" is missing)")
-                if len(text) > MAX_LINE_CHARS:
-                    break
                 text += "\n" + lines[i]
+                quotes += lines[i].count('"')
                 i += 1
             if len(text) > MAX_LINE_CHARS:
                 raise self.err(start, None, f"row is longer than {MAX_LINE_CHARS} characters")
