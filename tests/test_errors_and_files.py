@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import inspect
+import re
 import os
 import stat
 
+import numpy as np
 import pytest
 
 import msketch_widgets as msk
@@ -116,3 +118,122 @@ def test_setting_k_notifies_observers_once_per_change_and_widens_the_limits(mode
     finally:
         model.unobserve(listener)
         model.k = 1.0
+
+
+# ------------------------------------------------------------------ safe files
+def test_atomic_write_works_for_a_name_at_the_filesystem_limit(tmp_path):
+    limit = os.pathconf(tmp_path, "PC_NAME_MAX")
+    target = tmp_path / ("n" * limit)
+    atomic_write(target, "x")
+    assert target.read_text() == "x" and len(list(tmp_path.iterdir())) == 1
+    with pytest.raises(msk.ExportError, match="too long"):
+        atomic_write(tmp_path / ("n" * (limit + 1)), "x")
+
+
+@pytest.mark.parametrize("name", ["a\0b.json", "\0"])
+def test_a_nul_in_a_name_is_an_export_error(tmp_path, name):
+    with pytest.raises(msk.ExportError, match="NUL"):
+        atomic_write(str(tmp_path / name), "x")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_path_of_the_wrong_type_is_a_clear_type_error():
+    with pytest.raises(TypeError, match="str or a pathlib.Path, not int"):
+        atomic_write(5, "x")
+
+
+def test_atomic_write_fsyncs_the_file_and_then_its_folder(tmp_path, monkeypatch):
+    from msketch_widgets.core import fileio
+
+    synced = []
+    real_fsync = os.fsync
+
+    def fsync(fd):
+        synced.append(stat.S_ISDIR(os.fstat(fd).st_mode))
+        real_fsync(fd)
+
+    monkeypatch.setattr(fileio.os, "fsync", fsync)
+    atomic_write(tmp_path / "f.txt", "x")
+    assert synced == [False, True]
+
+
+def test_report_csv_escapes_cells_a_spreadsheet_would_run(tmp_path, model):
+    import pandas as pd
+
+    from msketch_widgets.core.export import export_report_csv, spreadsheet_safe
+
+    table = pd.DataFrame({"set": ["=cmd|' /C calc'!A0", "+1", "-2+3", "@SUM(A1)", "\tx", "ok",
+                                  "a=b"],
+                          "value": [-1.5, 2.0, -3.0, 4.0, 5.0, 6.0, 7.0]})
+    safe = spreadsheet_safe(table)
+    assert safe["set"].tolist() == ["'=cmd|' /C calc'!A0", "'+1", "'-2+3", "'@SUM(A1)", "'\tx",
+                                    "ok", "a=b"]
+    assert safe["value"].tolist() == table["value"].tolist()     # numbers stay numbers
+    sets = tmp_path / "evil.csv"
+    sets.write_text("# name: =cmd|' /C calc'!A0\n# method: exact\n"
+                    "name,landmark1,landmark2,type,mean,sd\nw,en_l,en_r,shortest,30,1\n")
+    evil = msk.Model(prototype=model.prototype, params=[sets])
+    path = export_report_csv(evil, tmp_path / "r.csv")
+    back = pd.read_csv(path, keep_default_na=False)
+    assert back["set"].tolist() == ["'=cmd|' /C calc'!A0"]
+    assert back["value"].tolist() == pytest.approx(evil.report()["value"].tolist(), abs=1e-9)
+
+
+# ------------------------------------------------------------------ strokes and pixel maps
+class _Huge:
+    """A sequence that claims 10**6 points and fails if anything reads them."""
+
+    def __len__(self):
+        return 10**6
+
+    def __getitem__(self, i):
+        raise AssertionError("the points were read before the count was checked")
+
+    def __array__(self, *args, **kwargs):
+        raise AssertionError("the points were converted before the count was checked")
+
+
+@pytest.mark.parametrize("points,words", [
+    ([[10**400, 0.0], [1.0, 1.0]], "too large for a float"),
+    ([[10**30, 0.0], [1.0, 1.0]], "stroke point 0 is [1e+30, 0.0]"),
+    ([[1.0, 2.0], [float("nan"), 1.0]], "stroke point 1 is [nan, 1.0]"),
+    ([[1.0, 2.0], [1.0, -float("inf")]], "finite"),
+    ([[1.0, 2.0, 3.0, 4.0]], "got shape (1, 4)"),
+    ([[1.0, 2.0], [1.0]], "ragged"),
+    ([["x", 1.0]], "non-numeric"),
+    (7, "not a sequence"),
+    ((p for p in [[1, 2]]), "not a sequence"),
+    ([], "empty"),
+    (_Huge(), "1000000 points, more than 100000"),
+    (np.zeros((10**6, 2)), "1000000 points, more than 100000"),
+])
+def test_strokes_and_pixel_maps_refuse_bad_points_by_name(points, words):
+    from msketch_widgets.core.sketch.strokes import plane_stroke
+    from msketch_widgets.widgets.pen import pen_pixels
+
+    with pytest.raises(msk.SketchError, match=re.escape(words)):
+        pen_pixels(points)
+    box = (np.array([-500.0, 0.0]), np.array([500.0, 1800.0]))
+    with pytest.raises(msk.SketchError, match=re.escape(words.replace("stroke point",
+                                                                      "sketch stroke point"))):
+        plane_stroke(points, "front", box, 20.0, "sketch")
+
+
+# ------------------------------------------------------------------ the reporter's inputs
+@pytest.mark.parametrize("change,words", [
+    (lambda P: P.tolist()[:-1] + [[10**400, 0, 0]], "numbers"),
+    (lambda P: np.where(np.arange(len(P))[:, None] == 3, np.nan, P), "is not finite"),
+    (lambda P: P[:, :2], "got"),
+])
+def test_the_reporter_refuses_bad_positions_by_name(model, change, words):
+    from msketch_widgets.core.reporter import Reporter
+
+    rep = Reporter("3dfn-european-female", model.landmark_names)
+    P = model.state.landmarks
+    assert np.isfinite(rep.values(P)).all()
+    with pytest.raises(msk.MeasurementError, match=words) as ei:
+        rep.values(change(P))
+    if words == "is not finite":
+        assert repr(model.landmark_names[3]) in str(ei.value)
+    with pytest.raises(msk.MeasurementError, match="k must be"):
+        rep.limits_of(10**400)
