@@ -46,7 +46,8 @@ def test_replay_is_bit_identical(edited, tmp_path):
 
 def test_session_records_strokes_as_inputs(edited, tmp_path):
     data = json.loads(edited.save_session(tmp_path / "s.json").read_text())
-    assert data["prototype"] == "female" and data["package_version"] == msk.__version__
+    assert data["prototype"] == {"name": "female", "checksum": edited.prototype.checksum}
+    assert data["package_version"] == msk.__version__
     sketches = [op for op in data["operations"] if "inputs" in op]
     assert [op["inputs"]["view"] for op in sketches] == ["left", "front"]
     for op in sketches:

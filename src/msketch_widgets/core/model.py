@@ -10,10 +10,19 @@ that produced the current State.
 
 Derived data (vertices, control points, folded faces, report, limits) is cached per State
 (``core/state_cache.py``): computed at most once, never stale, since a State never changes.
+
+Every public method holds the model's lock (a ``threading.RLock``), so edits, undo/redo,
+saves and reports from two threads (a widget callback and a notebook cell) run one after
+the other. A change is written to the journal (``core/journal.py``, when the model keeps
+one) and then told to the listeners; a listener that raises is reported as a
+``RuntimeWarning`` and the others still run.
 """
 from __future__ import annotations
 
+import functools
 import math
+import threading
+import warnings
 from functools import lru_cache
 from pathlib import Path
 
@@ -23,16 +32,28 @@ import pandas as pd
 from .cache import load_deformer
 from .deform import Deformer
 from .edits import Edit, EditRules, State
-from .errors import EditError, MeasurementError, SessionError
+from .errors import EditError, MeasurementError, MSketchError, SessionError
 from .geometry import face_normals
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
-from .session import read_session, session_dict, write_session
+from .journal import Journal, read_journal, replay
+from .session import (MAX_OPERATIONS, check_prototype, parameter_record, parameter_spec,
+                      prototype_name, read_session, session_dict, session_header,
+                      write_session)
 from .state_cache import StateCache
 
 DEFAULT_PARAMS = "3dfn-european-female"
 __all__ = ["Model", "State", "Edit", "deformer_for", "DEFAULT_PARAMS"]
+
+
+def _serialised(method):
+    """``method`` run holding the model's lock (one public call at a time per Model)."""
+    @functools.wraps(method)
+    def run(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+    return run
 
 
 @lru_cache(maxsize=4)
@@ -47,12 +68,19 @@ class Model:
 
     >>> model = Model(load_prototype(), params="3dfn-european-female")
     >>> model.move_landmark("prn", (0.0, 1455.0, 160.0))
+
+    ``journal``: a file to autosave every change to (``core/journal.py``; see
+    ``keep_journal``); ``Model.recover(journal)`` rebuilds the model from it.
     """
 
     def __init__(self, prototype: Prototype | str | None = None,
-                 params=DEFAULT_PARAMS, k: float = 1.0):
+                 params=DEFAULT_PARAMS, k: float = 1.0, *, journal=None):
+        self._lock = threading.RLock()
         if prototype is None or isinstance(prototype, str):
             prototype = load_prototype(prototype or "female")
+        elif not isinstance(prototype, Prototype):
+            raise TypeError(f"prototype must be a Prototype or a prototype name, not "
+                            f"{prototype!r:.60}")
         self.prototype = prototype
         self.deformer = deformer_for(prototype)
         self.harness = self.deformer.harness
@@ -67,6 +95,16 @@ class Model:
         self._derived = StateCache()
         self._rest_normals = face_normals(prototype.vertices, prototype.faces)  # (F, 3)
         self._listeners: list = []
+        self._param_records: dict = {}      # ParameterSet -> its session record (text kept)
+        for pset in self._reporter.sets:
+            try:
+                self._param_records[pset] = parameter_record(pset)
+            except SessionError:
+                pass                        # a set without a file: refused when saved
+        self._journal: Journal | None = None
+        self._journaled = (None, self._k, self._reporter.sets)   # last op, k, sets written
+        if journal is not None:
+            self.keep_journal(journal)
 
     # ---- state and derived geometry (cached per State) --------------------------------------
     @property
@@ -78,6 +116,7 @@ class Model:
         """(N, 3) current mesh vertices, mm (read-only)."""
         return self.vertices_of(self.state)
 
+    @_serialised
     def vertices_of(self, state: State) -> np.ndarray:
         """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State)."""
         def compute():
@@ -91,6 +130,7 @@ class Model:
         """(n_cp, 3) current harness control points, mm (read-only)."""
         return self.control_points_of(self.state)
 
+    @_serialised
     def control_points_of(self, state: State, *, sculpted: bool = True) -> np.ndarray:
         """(n_cp, 3) harness control points of ``state``, mm (read-only, computed once per
         State): CP' = sculpt(C0 + A·(L − L0) + D), or with ``sculpted=False`` the linear
@@ -107,6 +147,7 @@ class Model:
         return self._derived.get(state, "control_points" if sculpted else "linear_control_points",
                                  compute)
 
+    @_serialised
     def folded_faces(self) -> np.ndarray:
         """Indices (k,) into ``prototype.faces`` of the triangles the edits have turned over:
         normal more than 90° from the prototype's (a modeller's flipped faces). Empty for a
@@ -127,6 +168,7 @@ class Model:
                                                                  name="name"),
                             columns=["x", "y", "z"])
 
+    @_serialised
     def landmark_position(self, name: str) -> np.ndarray:
         """(3,) current position of landmark ``name``, mm (a copy)."""
         return self.state.landmarks[self._rules.index(name)].copy()
@@ -139,6 +181,7 @@ class Model:
         return self._params_spec
 
     @params.setter
+    @_serialised
     def params(self, spec) -> None:
         self._reporter = Reporter(spec, self.landmark_names)  # raises before changing anything
         self._params_spec = spec
@@ -152,6 +195,7 @@ class Model:
         return self._k
 
     @k.setter
+    @_serialised
     def k(self, value) -> None:
         value = self._check_k(value)
         if value != self._k:
@@ -191,38 +235,46 @@ class Model:
         return self._derived.get(s, "limits", lambda: self._reporter.limits(
             s.landmarks, self.k, self._mesh(s)))
 
+    @_serialised
     def report(self) -> pd.DataFrame:
         """One row per parameter (sides expanded): value, limits, z, ok, … (a copy)."""
         return self._report().copy()
 
+    @_serialised
     def violations(self) -> pd.DataFrame:
         """The report's rows out of limits, largest |z| first."""
         return _violations(self.report())
 
+    @_serialised
     def styled_report(self):
         """The report as a pandas Styler (violations red, sorted by |z|)."""
         return style_report(self.report())
 
+    @_serialised
     def parameter_limits(self) -> pd.DataFrame:
         """Per parameter and landmark: the slab or region the landmark should stay in (a copy)."""
         return self._limits()[0].copy()
 
+    @_serialised
     def landmark_limits(self) -> pd.DataFrame:
         """Per landmark: the box it should stay in, whether it is inside, and the fix (a copy)."""
         return self._limits()[1].copy()
 
     # ---- pure queries about edits ------------------------------------------------------------
+    @_serialised
     def coincident(self, name: str) -> tuple:
         """The landmarks on the same prototype vertex as ``name`` (itself included, in
         prototype order): they always move as one (e.g. stomion and stomion inferius)."""
         return self._rules.coincident(name)
 
+    @_serialised
     def moves_with(self, name: str, state: State | None = None) -> tuple:
         """Every landmark a move of ``name`` also moves in ``state`` (default: the current
         one), ``name`` first: its coincident landmarks, the eye landmarks when it is an
         ``en``, and the mirror twin's when the State is symmetric for it."""
         return self._rules.moves_with(name, self.state if state is None else state)
 
+    @_serialised
     def propose(self, targets: dict | None = None, offsets: np.ndarray | None = None,
                 curves: tuple = (), state: State | None = None) -> State:
         """The State that moving landmarks to ``targets`` ({name: (x, y, z) mm}) and setting
@@ -234,6 +286,7 @@ class Model:
         return r.propose(self.state if state is None else state,
                          r.targets(targets, "propose"), r.rows_of(offsets, curves, "propose"))
 
+    @_serialised
     def edit_for(self, operation: dict, state: State | None = None) -> Edit:
         """The Edit an operation record gives from ``state`` (default: the current one),
         without changing the model. Records are the session's: ``{"op": "move_landmark",
@@ -244,6 +297,7 @@ class Model:
         return self._rules.edit_for(self.state if state is None else state, operation)
 
     # ---- the one commit -----------------------------------------------------------------------
+    @_serialised
     def apply(self, edit: Edit) -> None:
         """Commit ``edit`` as one undo step (redo steps beyond it are dropped) and notify the
         observers. Refused with EditError, leaving the model as it was, when the edit was
@@ -264,14 +318,17 @@ class Model:
         self._notify()
 
     # ---- commands (each: one Edit, applied) -------------------------------------------------
+    @_serialised
     def move_landmark(self, name: str, xyz) -> None:
         """Move a landmark to ``xyz`` (mm, absolute); its twin mirrors it when symmetric."""
         self.apply(self.edit_for({"op": "move_landmark", "name": name, "xyz": xyz}))
 
+    @_serialised
     def move_landmarks(self, targets: dict) -> None:
         """Move several landmarks at once (one undo step): {name: (x, y, z) mm}."""
         self.apply(self.edit_for({"op": "move_landmarks", "targets": targets}))
 
+    @_serialised
     def edit(self, landmarks: dict | None = None, offsets: np.ndarray | None = None,
              curves: tuple = (), inputs: dict | None = None) -> None:
         """One undo step moving landmarks and setting control-point offsets (the sketch tool's
@@ -284,14 +341,17 @@ class Model:
                                   "offsets": r.rows_of(offsets, curves, "edit"),
                                   "inputs": inputs}))
 
+    @_serialised
     def scale_eye(self, side: str, scale: float) -> None:
         """Scale an eye (eyeball, fissure and crease) about its centre; 1 = as built."""
         self.apply(self.edit_for({"op": "scale_eye", "side": side, "scale": scale}))
 
+    @_serialised
     def set_symmetry(self, on: bool, landmark: str | None = None) -> None:
         """Turn mirroring on or off for all edits, or (``landmark``) for one landmark pair."""
         self.apply(self.edit_for({"op": "set_symmetry", "on": on, "landmark": landmark}))
 
+    @_serialised
     def reset(self) -> None:
         """Back to the prototype as built (itself an undoable edit)."""
         self.apply(self.edit_for({"op": "reset"}))
@@ -305,61 +365,181 @@ class Model:
     def can_redo(self) -> bool:
         return self._cursor < len(self._history) - 1
 
+    @_serialised
     def undo(self) -> bool:
         """Step back one edit; False when there is nothing to undo."""
         if not self.can_undo:
             return False
         self._cursor -= 1
-        self._notify()
+        self._notify("undo")
         return True
 
+    @_serialised
     def redo(self) -> bool:
+        """Step forward one undone edit; False when there is nothing to redo."""
         if not self.can_redo:
             return False
         self._cursor += 1
-        self._notify()
+        self._notify("redo")
         return True
 
     @property
     def operations(self) -> list[dict]:
         """The operations that produced the current state, oldest first."""
-        return [dict(op) for op in self._operations[:self._cursor]]
+        with self._lock:
+            return [dict(op) for op in self._operations[:self._cursor]]
 
     # ---- change listeners (the widget redraws from these) -----------------------------------
+    @_serialised
     def observe(self, callback) -> None:
-        """Call ``callback(model)`` after every change of state or parameters."""
+        """Call ``callback(model)`` after every change of state or parameters (holding the
+        model's lock, after the change is journaled). A callback that raises is reported as
+        a RuntimeWarning; the change stands and the other callbacks still run."""
+        if not callable(callback):
+            raise TypeError(f"observe: give a callable, not {callback!r:.60}")
         self._listeners.append(callback)
 
+    @_serialised
     def unobserve(self, callback) -> None:
         self._listeners.remove(callback)
 
-    def _notify(self) -> None:
+    def _notify(self, change: str | None = None) -> None:
+        """Journal the change that just happened (``change``: "undo", "redo", or None for a
+        committed edit or new k / parameter sets), then call every listener."""
+        if self._journal is not None:
+            self._write_journal(change)
         for cb in list(self._listeners):
-            cb(self)
+            try:
+                cb(self)
+            except Exception as exc:  # noqa: BLE001 - reported; the change is committed
+                warnings.warn(f"a model listener ({getattr(cb, '__qualname__', cb)!r:.80}) "
+                              f"raised {type(exc).__name__}: {exc}; the change stands and the "
+                              "other listeners ran", RuntimeWarning, stacklevel=3)
+
+    # ---- the journal (autosave) ------------------------------------------------------------
+    @property
+    def journal(self) -> Path | None:
+        """The journal file every change is written to, or None."""
+        return None if self._journal is None else self._journal.path
+
+    @_serialised
+    def keep_journal(self, path, *, rotate_bytes: int | None = None) -> Path:
+        """Autosave to ``path`` from now on (replacing the file; any former journal of this
+        model is closed): the model as it is now, then every change as one fsync'd line
+        (``core/journal.py``). ``Model.recover(path)`` rebuilds the model from it.
+        ExportError when the file cannot be written; SessionError when a parameter set has
+        no file to record."""
+        self.close_journal()
+        kwargs = {} if rotate_bytes is None else {"rotate_bytes": rotate_bytes}
+        self._journal = Journal(path, self._journal_snapshot, **kwargs)
+        self._journaled = (self._last_op(), self._k, self._reporter.sets)
+        return self._journal.path
+
+    @_serialised
+    def close_journal(self) -> None:
+        """Stop autosaving (the file stays, as it was)."""
+        if self._journal is not None:
+            self._journal.close()
+            self._journal = None
+
+    def _last_op(self):
+        return self._operations[self._cursor - 1] if self._cursor else None
+
+    def _header(self) -> dict:
+        records = []
+        for pset in self._reporter.sets:
+            if pset not in self._param_records:
+                self._param_records[pset] = parameter_record(pset)
+            records.append(self._param_records[pset])
+        return session_header(self.prototype, records, self.k)
+
+    def _journal_snapshot(self) -> tuple[dict, list]:
+        """(header, records) that rebuild this model's history: every operation, then an
+        undo per redo step."""
+        undos = [{"history": "undo"}] * (len(self._history) - 1 - self._cursor)
+        return self._header(), [dict(op) for op in self._operations] + undos
+
+    def _write_journal(self, change: str | None) -> None:
+        last_op, k, sets = self._journaled
+        if change is not None:
+            record = {"history": change}
+        elif self._last_op() is not last_op and self._cursor:
+            record = dict(self._last_op())
+        elif self._reporter.sets is not sets:
+            record = {"params": self._header()["params"]}
+        elif self._k != k:
+            record = {"k": self._k}
+        else:
+            return
+        try:
+            self._journal.append(record)
+        except (OSError, MSketchError) as exc:
+            warnings.warn(f"the journal {self._journal.path} cannot be written ({exc}); "
+                          "autosave is off", RuntimeWarning, stacklevel=4)
+            self.close_journal()
+        self._journaled = (self._last_op(), self._k, self._reporter.sets)
 
     # ---- sessions ------------------------------------------------------------------------
+    @_serialised
     def session(self) -> dict:
-        """The JSON-able session: prototype, parameter sets, k and the operations."""
-        return session_dict(self.prototype.name, self._params_spec, self.k, self.operations)
+        """The JSON-able session (schema: ``core/session.py``): the prototype's name and
+        checksum, each parameter set's name and text, k and the operations."""
+        return session_dict(self._header(), self.operations)
 
+    @_serialised
     def save_session(self, path) -> Path:
         """Write the session as JSON, atomically (``fileio.atomic_write``: an existing file keeps
-        its permissions; ``ExportError`` names the file when it cannot be written)."""
-        return write_session(path, self.session())
+        its permissions; ``ExportError`` names the file when it cannot be written). The
+        journal, if any, marks everything so far as saved."""
+        out = write_session(path, self.session())
+        if self._journal is not None:
+            try:
+                self._journal.append({"saved": str(Path(path).absolute())})
+            except OSError as exc:
+                warnings.warn(f"the journal {self._journal.path} cannot be written ({exc}); "
+                              "autosave is off", RuntimeWarning, stacklevel=3)
+                self.close_journal()
+        return out
 
     @classmethod
-    def load_session(cls, path) -> "Model":
-        """Replay a saved session into a new Model (bit-identical vertices)."""
-        data = read_session(path)
+    def _from_header(cls, data: dict, where, journal=None) -> "Model":
+        """A new Model of a checked session header: its prototype (checksum compared), its
+        parameter sets and k."""
         try:
-            model = cls(data["prototype"], params=data["params"], k=float(data["k"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise SessionError(f"{path}: bad session header: {exc}") from None
-        for i, op in enumerate(data["operations"]):
-            try:
-                model.apply(model.edit_for(op))
-            except (EditError, KeyError, TypeError, ValueError) as exc:
-                raise SessionError(f"{path}: operation {i + 1} ({op!r:.80}) failed: {exc}") from None
+            prototype = load_prototype(prototype_name(data))
+        except MSketchError as exc:
+            raise SessionError(f"{where}: bad session header: {exc}") from None
+        check_prototype(data, prototype, str(where))
+        try:
+            return cls(prototype, params=parameter_spec(data, Path(where)), k=data["k"],
+                       journal=journal)
+        except SessionError:
+            raise
+        except (MSketchError, TypeError, ValueError, OSError) as exc:
+            raise SessionError(f"{where}: bad session header: {exc}") from None
+
+    @classmethod
+    def load_session(cls, path, *, limit: int = MAX_OPERATIONS) -> "Model":
+        """Replay a saved session into a new Model (bit-identical vertices). Refused with
+        SessionError naming the file: not a session, made on another prototype or by an
+        incompatible package version, more than ``limit`` operations, or an operation fails."""
+        data = read_session(path, limit)
+        model = cls._from_header(data, path)
+        replay(model, data["operations"], str(path), journal=False)
+        return model
+
+    @classmethod
+    def recover(cls, path, *, limit: int = 100_000, journal=None) -> "Model":
+        """The model a journal (``Model(journal=path)``) recorded, rebuilt exactly: its
+        history (undo and redo included), parameter sets and k, bit-identical vertices. A
+        last line torn by a crash is dropped with a RuntimeWarning; more than ``limit``
+        records, or a record that fails, is a SessionError naming the file and line.
+        ``journal``: a file for the recovered model to go on journaling to."""
+        head, records = read_journal(path, limit)
+        model = cls._from_header(head["session"], path)
+        replay(model, records, str(path), first=2)
+        if journal is not None:
+            model.keep_journal(journal)
         return model
 
     def __repr__(self) -> str:
