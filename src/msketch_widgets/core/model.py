@@ -103,6 +103,7 @@ class Model:
                 pass                        # a set without a file: refused when saved
         self._journal: Journal | None = None
         self._journaled = (None, self._k, self._reporter.sets)   # last op, k, sets written
+        self._saved = None                  # the _status() last saved as a session
         if journal is not None:
             self.keep_journal(journal)
 
@@ -445,6 +446,17 @@ class Model:
     def _last_op(self):
         return self._operations[self._cursor - 1] if self._cursor else None
 
+    def _status(self) -> tuple:
+        """What a session or journal records: (last operation, cursor, history length, k,
+        parameter sets)."""
+        return (self._last_op(), self._cursor, len(self._history), self._k, self._reporter.sets)
+
+    def _is_saved(self) -> bool:
+        if self._saved is None:
+            return False
+        (op, cursor, n, k, sets), (op0, cursor0, n0, k0, sets0) = self._status(), self._saved
+        return op is op0 and sets is sets0 and (cursor, n, k) == (cursor0, n0, k0)
+
     def _header(self) -> dict:
         records = []
         for pset in self._reporter.sets:
@@ -457,7 +469,8 @@ class Model:
         """(header, records) that rebuild this model's history: every operation, then an
         undo per redo step."""
         undos = [{"history": "undo"}] * (len(self._history) - 1 - self._cursor)
-        return self._header(), [dict(op) for op in self._operations] + undos
+        saved = [{"saved": "as it was"}] if self._is_saved() else []
+        return self._header(), [dict(op) for op in self._operations] + undos + saved
 
     def _write_journal(self, change: str | None) -> None:
         last_op, k, sets = self._journaled
@@ -492,6 +505,7 @@ class Model:
         its permissions; ``ExportError`` names the file when it cannot be written). The
         journal, if any, marks everything so far as saved."""
         out = write_session(path, self.session())
+        self._saved = self._status()
         if self._journal is not None:
             try:
                 self._journal.append({"saved": str(Path(path).absolute())})
@@ -526,6 +540,7 @@ class Model:
         data = read_session(path, limit)
         model = cls._from_header(data, path)
         replay(model, data["operations"], str(path), journal=False)
+        model._saved = model._status()
         return model
 
     @classmethod
