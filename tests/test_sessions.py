@@ -122,3 +122,133 @@ def test_bad_session_files_are_refused(edited, tmp_path, case):
 def test_missing_session_file(tmp_path):
     with pytest.raises(msk.SessionError, match="no such session"):
         msk.Model.load_session(tmp_path / "nothing.json")
+
+
+# ---- self-contained sessions (issue 13) ----------------------------------------------------
+def _custom_set(folder: Path) -> Path:
+    """A parameter set of our own: the shipped female face set renamed, one mean changed."""
+    text = (Path(msk.core.params.parameter_set_path("3dfn-european-female")).read_text()
+            .replace("# name: 3dfn-european-female", "# name: my-face")
+            .replace("en_l,en_r,shortest,,mm,31.30", "en_l,en_r,shortest,,mm,35.00"))
+    path = folder / "my-face.csv"
+    path.write_text(text)
+    return path
+
+
+def _edited(model):
+    model.move_landmark("en_l", model.landmark_position("en_l") + [1.0, 0, 0])
+    return model
+
+
+def test_a_session_with_a_parameter_set_object_reloads(tmp_path):
+    model = _edited(msk.Model(params=msk.load_parameter_set("3dfn-european-female")))
+    loaded = msk.Model.load_session(model.save_session(tmp_path / "s.json"))
+    assert loaded.params == "3dfn-european-female"            # the shipped set, by name
+    assert np.array_equal(loaded.vertices, model.vertices)
+    assert loaded.report().equals(model.report())
+
+
+def test_a_session_carries_its_own_parameter_sets_to_another_folder(tmp_path, monkeypatch):
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir(), there.mkdir()
+    monkeypatch.chdir(here)
+    _custom_set(here)
+    model = _edited(msk.Model(params=["my-face.csv", "farkas-naw-female"]))
+    saved = model.save_session(there / "s.json")
+    (here / "my-face.csv").unlink()                            # the set's file is gone
+    monkeypatch.chdir(there)
+    loaded = msk.Model.load_session(saved)
+    assert [s.name for s in loaded.parameter_sets] == ["my-face", "farkas-naw-female"]
+    report = loaded.report()
+    assert report.equals(model.report())
+    assert report.loc[(report.parameter == "innercanthal_width") & (report.set == "my-face"),
+                      "mean"].item() == 35.0
+    assert np.array_equal(loaded.vertices, model.vertices)
+
+
+def test_a_version_1_session_is_still_read_with_relative_paths_beside_it(tmp_path,
+                                                                         monkeypatch):
+    _custom_set(tmp_path)
+    model = _edited(msk.Model(params=str(tmp_path / "my-face.csv")))
+    v1 = {"format": "msketch-session", "version": 1, "package_version": msk.__version__,
+          "prototype": "female", "params": "my-face.csv", "k": 1.0,
+          "operations": model.operations}
+    (tmp_path / "v1.json").write_text(json.dumps(v1))
+    monkeypatch.chdir(tmp_path.parent)
+    loaded = msk.Model.load_session(tmp_path / "v1.json")
+    assert np.array_equal(loaded.vertices, model.vertices)
+    assert loaded.parameter_sets[0].name == "my-face"
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """The JSON of a small saved session."""
+    path = tmp_path_factory.mktemp("s") / "s.json"
+    return json.loads(_edited(msk.Model()).save_session(path).read_text())
+
+
+def _refused(tmp_path, data, match, **kwargs):
+    path = tmp_path / "bad.json"
+    path.write_text(data if isinstance(data, str) else json.dumps(data))
+    with pytest.raises(msk.SessionError, match=match) as info:
+        msk.Model.load_session(path, **kwargs)
+    assert str(path) in str(info.value)
+    return str(info.value)
+
+
+def test_a_session_made_on_another_prototype_is_refused_naming_both(saved, tmp_path):
+    male = msk.load_prototype("male")
+    msg = _refused(tmp_path, dict(saved, prototype=dict(saved["prototype"], name="male")),
+                   "another body")
+    assert saved["prototype"]["checksum"][:12] in msg and male.checksum[:12] in msg
+
+
+def test_a_session_of_an_incompatible_package_version_is_refused_naming_both(saved, tmp_path):
+    msg = _refused(tmp_path, dict(saved, package_version="7.2.0"), "made by msketch_widgets")
+    assert "7.2.0" in msg and msk.__version__ in msg
+    _refused(tmp_path, dict(saved, package_version=5), "package_version")
+
+
+def test_sessions_beyond_the_limit_are_refused_and_the_limit_can_be_raised(saved, tmp_path):
+    ops = saved["operations"] * 5
+    _refused(tmp_path, dict(saved, operations=ops), "more than limit=4", limit=4)
+    path = tmp_path / "bad.json"
+    assert len(msk.Model.load_session(path, limit=5).operations) == 5
+    padded = json.dumps(saved) + " " * 1_100_000                # > 1 MB + 16 kB per op
+    _refused(tmp_path, padded, "larger than .* bytes", limit=1)
+    assert msk.Model.load_session(path, limit=100).operations == saved["operations"]
+
+
+@pytest.mark.parametrize("case, match", [
+    ("deep", "nested too deeply"), ("prototype 5", "'prototype' must be"),
+    ("on 'false'", "true or false"), ("k text", "'k' must be"), ("k true", "'k' must be"),
+    ("huge number", "failed"), ("params repr", "params"), ("edited text", "sha256"),
+    ("version true", "version"), ("not utf-8", "UTF-8"),
+])
+def test_malformed_sessions_are_session_errors(saved, tmp_path, case, match):
+    move = saved["operations"][0]
+    data = {
+        "deep": "[" * 100_000 + "]" * 100_000,
+        "prototype 5": dict(saved, prototype=5),
+        "on 'false'": dict(saved, operations=[{"op": "set_symmetry", "on": "false",
+                                               "landmark": None}]),
+        "k text": dict(saved, k="1"),
+        "k true": dict(saved, k=True),
+        "huge number": json.dumps(dict(saved, operations=[dict(move, xyz=[0, 0, 0])]))
+                           .replace('"xyz": [0, 0, 0]', '"xyz": [' + "9" * 400 + ', 0, 0]'),
+        "params repr": dict(saved, params=[repr(msk.load_parameter_set("3dfn-european-female"))]),
+        "edited text": dict(saved, params=[dict(saved["params"][0], text="name,x\n")]),
+        "version true": dict(saved, version=True),
+        "not utf-8": None,
+    }[case]
+    if data is None:
+        (tmp_path / "bad.json").write_bytes(b'{"format": "\xff"}')
+        with pytest.raises(msk.SessionError, match=match):
+            msk.Model.load_session(tmp_path / "bad.json")
+        return
+    _refused(tmp_path, data, match)
+
+
+def test_a_folder_as_a_session_path_is_a_session_error(tmp_path):
+    with pytest.raises(msk.SessionError, match="is a folder"):
+        msk.Model.load_session(tmp_path)
