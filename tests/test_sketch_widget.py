@@ -505,3 +505,58 @@ def test_a_highlight_redraws_the_selection_alone(widget, monkeypatch):
     chosen = np.isin(m.landmark_names, widget.selected)
     assert np.allclose(col[chosen], O.SELECTED_RGB)
     assert not np.isclose(col[~chosen], O.SELECTED_RGB).all(axis=1).any()
+
+
+# ---------------------------------------------------------------- autosave journal
+def test_the_widget_journals_every_change_beside_the_exports(widget, tmp_path):
+    m = widget.model
+    assert m.journal is not None and m.journal.parent == tmp_path / ".msketch"
+    m.move_landmark("prn", m.landmark_position("prn") + [0, 0, 1.0])
+    widget.controls.undo_button.click()
+    back = msk.Model.recover(m.journal)
+    assert np.array_equal(back.vertices, m.vertices) and back.can_redo
+    assert widget.restore_bar.layout.display == "none"        # nothing was left unsaved
+
+
+def test_a_widget_opened_where_work_was_left_unsaved_offers_to_restore_it(model_factory,
+                                                                         tmp_path):
+    (tmp_path / ".msketch").mkdir()
+    left = model_factory()
+    left.keep_journal(tmp_path / ".msketch" / "left.jsonl")
+    left.move_landmark("prn", left.landmark_position("prn") + [0, -1.0, 2.0])
+    left.scale_eye("r", 1.1)
+    left.k = 1.5
+    left.close_journal()                                       # as if the kernel died
+    widget = msk.ModelSketchWidget(model_factory(), export_dir=tmp_path)
+    assert widget.unsaved_journals == [(tmp_path / ".msketch" / "left.jsonl", 3)]
+    assert widget.restore_bar.layout.display == "flex"
+    assert "3 change(s)" in widget.restore_text.value
+    widget.restore_button.click()
+    assert widget.last_error is None
+    assert np.array_equal(widget.model.vertices, left.vertices) and widget.model.k == 1.5
+    assert widget.restore_bar.layout.display == "none"
+    assert np.array_equal(msk.Model.recover(widget.model.journal).vertices, left.vertices)
+    again = msk.ModelSketchWidget(model_factory(), export_dir=tmp_path)
+    assert again.unsaved_journals == []                        # restored: offered no more
+    assert not (tmp_path / ".msketch" / "left.jsonl").exists()  # and tidied away
+
+
+def test_restore_needs_a_model_without_edits_and_discard_forgets(model_factory, tmp_path):
+    folder = tmp_path / ".msketch"
+    folder.mkdir()
+    left = model_factory()
+    left.keep_journal(folder / "left.jsonl")
+    left.move_landmark("prn", left.landmark_position("prn") + [0, 0, 2.0])
+    left.close_journal()
+    widget = msk.ModelSketchWidget(model_factory(), export_dir=tmp_path)
+    widget.model.move_landmark("sn", widget.model.landmark_position("sn") + [0, 0, 1.0])
+    state = widget.model.state
+    widget.restore_button.click()
+    assert isinstance(widget.last_error, msk.SessionError) and widget.model.state is state
+    widget.discard_button.click()
+    assert widget.restore_bar.layout.display == "none" and not (folder / "left.jsonl").exists()
+
+
+def test_no_journal_when_asked(model_factory, tmp_path):
+    widget = msk.ModelSketchWidget(model_factory(), export_dir=tmp_path, journal=False)
+    assert widget.model.journal is None and not (tmp_path / ".msketch").exists()

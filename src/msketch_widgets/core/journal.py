@@ -17,8 +17,9 @@ disk, and at most a torn last line (no newline yet), which ``read_journal`` drop
 warning. The header goes down whole (``fileio.atomic_write``) before any record. When the
 file outgrows ``rotate_bytes`` it is replaced, atomically, by a compact one: the header of
 the model as it is then, and the records that rebuild its history (every operation of the
-history, then one undo per redo step). ``replay`` applies records to a Model; sessions use
-it for their operations.
+history, then one undo per redo step). ``replay`` applies records to a Model (sessions use
+it for their operations); ``Model.recover`` rebuilds a new Model from a journal, and
+``restore`` replays one into a Model without edits (the widget's "restore").
 """
 from __future__ import annotations
 
@@ -33,8 +34,8 @@ from typing import Callable
 
 from .errors import MSketchError, SessionError
 from .fileio import atomic_write
-from .session import (check_header, check_limit, check_operation, decode, parameter_spec_of,
-                      parse_json, read_bytes)
+from .session import (check_header, check_limit, check_operation, check_prototype, decode,
+                      parameter_spec, parameter_spec_of, parse_json, prototype_name, read_bytes)
 
 JOURNAL_FORMAT = "msketch-journal"
 JOURNAL_VERSION = 1
@@ -216,3 +217,32 @@ def replay(model, records: list, where: str, *, journal: bool = True, first: int
             raise SessionError(f"{where}: {what} {i} failed: {exc}") from None
         except (MSketchError, KeyError, TypeError, ValueError, OverflowError) as exc:
             raise SessionError(f"{where}: {what} {i} ({rec!r:.80}) failed: {exc}") from None
+
+
+def restore(model, path, limit: int = 100_000) -> int:
+    """Replay the journal at ``path`` into ``model`` (which has no edits yet, and is of the
+    journal's prototype): its parameter sets, k, then every record; the journal is then
+    marked restored. Returns the number of records replayed. SessionError otherwise, with
+    ``model`` as it was (the journal is first recovered into a Model of its own)."""
+    type(model).recover(path, limit=limit)       # warns of a torn last line
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        head, records = read_journal(path, limit)
+    session, where = head["session"], str(path)
+    check_prototype(session, model.prototype, where)
+    if prototype_name(session) != model.prototype.name:
+        raise SessionError(f"{where}: a journal of the {prototype_name(session)!r} prototype "
+                           f"cannot be restored into a {model.prototype.name!r} model")
+    if model.can_undo or model.can_redo:
+        raise SessionError(f"{where}: restore into a model without edits (this one has a "
+                           "history); open a new widget to restore it")
+    try:
+        model.params = parameter_spec(session, Path(path))
+        model.k = session["k"]
+    except SessionError:
+        raise
+    except (MSketchError, OSError) as exc:
+        raise SessionError(f"{where}: bad session header: {exc}") from None
+    replay(model, records, where, first=2)
+    mark(path, {"closed": "restored"})
+    return len(records)

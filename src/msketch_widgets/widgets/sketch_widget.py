@@ -15,7 +15,13 @@ their new shape and lift (sketch): the tool moves them, the mesh and the report 
     w.to_canvas(points)            # world mm -> pen-layer pixels for the current view
 
 ``view``, ``phase`` and ``k`` are traits: bad values are refused (ViewError, SketchError,
-MeasurementError) and ``w.observe(fn, "view")`` hears changes. A redraw sends the mesh first
+MeasurementError) and ``w.observe(fn, "view")`` hears changes.
+
+Autosave: the Model journals every change (``core/journal.py``) to a file in ``.msketch/``
+beside the exports (the notebook's folder by default; ``journal=False`` for none, or a
+folder). Opened where a journal with unsaved changes was left behind (a crash, a closed
+kernel), the widget offers to restore it (``restore_journal``) or throw it away
+(``discard_journal``). A redraw sends the mesh first
 (what the pen-up latency is about); markers, harness, report and limits follow one throttle
 interval later, latest wins, each computed once.
 """
@@ -24,6 +30,7 @@ from __future__ import annotations
 import html
 import os
 import time
+import warnings
 from pathlib import Path
 
 import ipywidgets as W
@@ -31,7 +38,8 @@ import numpy as np
 import traitlets
 
 from ..core import export as X
-from ..core.errors import MeasurementError, SketchError
+from ..core import journal as J
+from ..core.errors import MeasurementError, MSketchError, SketchError
 from ..core.model import Model
 from ..core.params import list_parameter_sets
 from ..core.sketch import SketchTool
@@ -71,10 +79,13 @@ class ModelSketchWidget(W.VBox):
 
     def __init__(self, model: Model | None = None, view: str = "front", *, width: int = 480,
                  height: int = 560, focus: str = "head", export_dir=None,
-                 throttle: float = 0.05, **kwargs):
+                 throttle: float = 0.05, journal=True, **kwargs):
         check_view(view)
         self.model = m = Model() if model is None else model
         self.export_dir = Path(export_dir) if export_dir is not None else Path(os.getcwd())
+        self.journal_dir = (self.export_dir / ".msketch" if journal is True
+                            else Path(journal) if journal else None)
+        self.unsaved_journals: list = []   # (path, changes) left unsaved here, newest first
         self.width, self.height = int(width), int(height)
         self.timings: list[dict] = []
         self.last_stroke = self.last_error = self.last_export = None
@@ -108,7 +119,14 @@ class ModelSketchWidget(W.VBox):
                                       min_width=f"{self.width + 8}px", flex="0 0 auto"))
         body = W.HBox([left, self.panel], layout=W.Layout(align_items="flex-start",
                                                           flex_flow="row wrap"))
-        super().__init__([W.HTML(f"<style>{CSS}</style>"), body, self.status], **kwargs)
+        self.restore_text = W.HTML()
+        self.restore_button = W.Button(description="Restore", button_style="warning")
+        self.discard_button = W.Button(description="Discard")
+        self.restore_bar = W.HBox([self.restore_text, self.restore_button, self.discard_button],
+                                  layout=W.Layout(display="none"))
+        self.restore_bar.add_class("msk-restore")
+        super().__init__([W.HTML(f"<style>{CSS}</style>"), self.restore_bar, body,
+                          self.status], **kwargs)
         self.add_class("msk-sketch-widget")
 
         self.tool = SketchTool(m, "front")
@@ -119,6 +137,8 @@ class ModelSketchWidget(W.VBox):
         self._draw_overlays()
         self._set_mode()
         self._info("Ready: drag the pen through landmarks, lift, then draw their new shape.")
+        if self.journal_dir is not None:
+            self._guard(self._start_journal)()
 
     # ================================================================== traits
     @traitlets.validate("view")
@@ -235,6 +255,65 @@ class ModelSketchWidget(W.VBox):
         c.sets.observe(g(self._on_sets), "value")
         c.k_slider.observe(g(lambda ch: setattr(self, "k", float(ch["new"]))), "value")
         self.panel.observe(g(lambda ch: self._draw_limits()), "selected")
+        self.restore_button.on_click(g(lambda b: self.restore_journal()))
+        self.discard_button.on_click(g(lambda b: self.discard_journal()))
+
+    # ================================================================== journal
+    def _start_journal(self) -> None:
+        """Find the journals left unsaved in ``journal_dir`` (offering the newest), remove the
+        fully saved ones, and journal this widget's model there (unless it keeps one)."""
+        folder = self.journal_dir
+        folder.mkdir(parents=True, exist_ok=True)
+        self.unsaved_journals = J.unsaved_journals(folder)
+        offered = {p for p, _ in self.unsaved_journals}
+        for path in folder.glob("*.jsonl"):
+            if path not in offered and self._finished(path):
+                path.unlink(missing_ok=True)
+        if self.model.journal is None:
+            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+            self.model.keep_journal(folder / f"{stamp}-{os.getpid()}-{id(self):x}.jsonl")
+        self._offer_restore()
+
+    @staticmethod
+    def _finished(path) -> bool:
+        """Whether a journal nobody writes holds nothing unsaved (so it can go)."""
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                head, records = J.read_journal(path, 100_000)
+        except MSketchError:
+            return False
+        return not J.unsaved(records) and not J.is_live(head, path)
+
+    def _offer_restore(self) -> None:
+        if not self.unsaved_journals:
+            self.restore_bar.layout.display = "none"
+            return
+        path, n = self.unsaved_journals[0]
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(path.stat().st_mtime))
+        self.restore_text.value = (f"&#9888; Unsaved work from {html.escape(when)}: {n} "
+                                   f"change(s) in <code>{html.escape(str(path))}</code>. ")
+        self.restore_bar.layout.display = "flex"
+
+    def restore_journal(self) -> None:
+        """Replay the offered unsaved journal into this widget's model (which must have no
+        edits yet); SessionError, model unchanged, otherwise."""
+        if not self.unsaved_journals:
+            raise SketchError("there is no unsaved journal to restore")
+        path, _ = self.unsaved_journals[0]
+        n = J.restore(self.model, path)
+        self.unsaved_journals.pop(0)
+        self._offer_restore()
+        self._info(f"Restored {n} change(s) from {path.name}.")
+
+    def discard_journal(self) -> None:
+        """Throw the offered unsaved journal away (the file is removed)."""
+        if not self.unsaved_journals:
+            raise SketchError("there is no unsaved journal to discard")
+        path, _ = self.unsaved_journals.pop(0)
+        path.unlink(missing_ok=True)
+        self._offer_restore()
+        self._info(f"Discarded the unsaved journal {path.name}.")
 
     # ================================================================== status
     def _info(self, text: str) -> None:
