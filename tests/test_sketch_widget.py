@@ -455,7 +455,7 @@ def test_part_colours_are_one_table_for_the_views_and_the_export(model_factory, 
     m = model_factory()
     scene = trimesh.load(msk.export_glb(m, tmp_path / "m.glb"))
     view = msk.prototype_view(m.prototype)
-    sketch = msk.ModelSketchWidget(m).scene
+    sketch = msk.ModelSketchWidget(m, export_dir=tmp_path).scene
     assert isinstance(view.mesh, MeshLayer) and isinstance(sketch.mesh, MeshLayer)
     assert not isinstance(sketch, type(view))          # composed, not inherited
     for part, geom in scene.geometry.items():
