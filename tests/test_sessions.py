@@ -222,6 +222,7 @@ def test_sessions_beyond_the_limit_are_refused_and_the_limit_can_be_raised(saved
 @pytest.mark.parametrize("case, match", [
     ("deep", "nested too deeply"), ("prototype 5", "'prototype' must be"),
     ("on 'false'", "true or false"), ("k text", "'k' must be"), ("k true", "'k' must be"),
+    ("k huge", "'k' must be"),
     ("huge number", "failed"), ("params repr", "params"), ("edited text", "sha256"),
     ("version true", "version"), ("not utf-8", "UTF-8"),
 ])
@@ -234,6 +235,7 @@ def test_malformed_sessions_are_session_errors(saved, tmp_path, case, match):
                                                "landmark": None}]),
         "k text": dict(saved, k="1"),
         "k true": dict(saved, k=True),
+        "k huge": dict(saved, k=10**400),
         "huge number": json.dumps(dict(saved, operations=[dict(move, xyz=[0, 0, 0])]))
                            .replace('"xyz": [0, 0, 0]', '"xyz": [' + "9" * 400 + ', 0, 0]'),
         "params repr": dict(saved, params=[repr(msk.load_parameter_set("3dfn-european-female"))]),

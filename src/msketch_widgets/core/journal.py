@@ -96,7 +96,10 @@ class Journal:
                 _open_here.discard(os.path.realpath(self.path))
 
     def __del__(self):
-        self.close()
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - at interpreter exit os may be half torn down
+            pass
 
 
 # ---------------------------------------------------------------------------- reading

@@ -4,7 +4,7 @@ Schema (version 2; ``SESSION_VERSION``)::
 
     {"format": "msketch-session",
      "version": 2,
-     "package_version": "0.1.0",          # refused when the major.minor (0.x: x) differs
+     "package_version": "0.1.0",          # refused unless the same major (below 1.0: 0.minor)
      "prototype": {"name": "female",       # refused when this package's prototype of that
                    "checksum": "<sha256>"},  # name has another checksum (Prototype.checksum)
      "params": [{"name": "3dfn-european-female",   # the set's file name (without .csv)
@@ -194,7 +194,7 @@ def check_header(data: dict, where: str) -> None:
                               "{'name': <prototype name>, 'checksum': <sha256>}")
                            + f", not {proto!r:.80}")
     k = data.get("k")
-    if isinstance(k, bool) or not isinstance(k, (int, float)) or not math.isfinite(k) or k <= 0:
+    if not _positive_number(k):
         raise SessionError(f"{where}: 'k' must be a number above 0, not {k!r:.40}")
     params = data.get("params")
     if version == 1:
@@ -214,6 +214,16 @@ def check_header(data: dict, where: str) -> None:
             if _sha256(rec["text"]) != rec["sha256"]:
                 raise SessionError(f"{where}: params[{i}] ({rec['name']!r}): its text does "
                                    "not match its sha256 (edited or damaged)")
+
+
+def _positive_number(value) -> bool:
+    """Whether ``value`` is a finite JSON number above 0 (not a boolean, not a huge integer)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value)) and value > 0
+    except OverflowError:
+        return False
 
 
 def check_operation(op, where: str) -> None:
@@ -279,7 +289,7 @@ def parameter_spec_of(records: list, where) -> object:
                 raise SessionError(f"{where}: cannot store parameter set {rec['name']!r} in "
                                    f"{file.parent}: {exc.strerror or exc}") from None
             atomic_write(file, rec["text"])
-        spec.append(file)
+        spec.append(str(file))
     return spec[0] if len(spec) == 1 else spec
 
 
