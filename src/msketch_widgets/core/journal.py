@@ -40,6 +40,7 @@ from .session import (check_header, check_limit, check_operation, check_prototyp
 JOURNAL_FORMAT = "msketch-journal"
 JOURNAL_VERSION = 1
 ROTATE_BYTES = 8_000_000
+MAX_RECORDS = 100_000                # records read by default (a ``limit`` can raise it)
 MARKS = ("saved", "closed")          # records that change nothing in the model
 
 _open_here: set[str] = set()         # real paths of the journals this process is writing
@@ -163,7 +164,7 @@ def is_live(head: dict, path) -> bool:
     return True
 
 
-def unsaved_journals(folder, limit: int = 100_000) -> list[tuple[Path, int]]:
+def unsaved_journals(folder, limit: int = MAX_RECORDS) -> list[tuple[Path, int]]:
     """``(path, changes)`` of the journals (``*.jsonl``) in ``folder`` whose writer is gone and
     which hold changes after their last save, newest first. Unreadable files are skipped."""
     found = []
@@ -222,7 +223,7 @@ def replay(model, records: list, where: str, *, journal: bool = True, first: int
             raise SessionError(f"{where}: {what} {i} ({rec!r:.80}) failed: {exc}") from None
 
 
-def restore(model, path, limit: int = 100_000) -> int:
+def restore(model, path, limit: int = MAX_RECORDS) -> int:
     """Replay the journal at ``path`` into ``model`` (which has no edits yet, and is of the
     journal's prototype): its parameter sets, k, then every record; the journal is then
     marked restored. Returns the number of records replayed. SessionError otherwise, with

@@ -37,7 +37,7 @@ from .geometry import face_normals
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
-from .journal import Journal, read_journal, replay
+from .journal import MAX_RECORDS, Journal, read_journal, replay
 from .session import (MAX_OPERATIONS, check_prototype, parameter_record, parameter_spec,
                       prototype_name, read_session, session_dict, session_header,
                       write_session)
@@ -458,12 +458,10 @@ class Model:
         return op is op0 and sets is sets0 and (cursor, n, k) == (cursor0, n0, k0)
 
     def _header(self) -> dict:
-        records = []
-        for pset in self._reporter.sets:
-            if pset not in self._param_records:
-                self._param_records[pset] = parameter_record(pset)
-            records.append(self._param_records[pset])
-        return session_header(self.prototype, records, self.k)
+        """The session header of the model now (parameter texts as read when first used)."""
+        self._param_records = {s: self._param_records.get(s) or parameter_record(s)
+                               for s in self._reporter.sets}
+        return session_header(self.prototype, list(self._param_records.values()), self.k)
 
     def _journal_snapshot(self) -> tuple[dict, list]:
         """(header, records) that rebuild this model's history: every operation, then an
@@ -544,7 +542,7 @@ class Model:
         return model
 
     @classmethod
-    def recover(cls, path, *, limit: int = 100_000, journal=None) -> "Model":
+    def recover(cls, path, *, limit: int = MAX_RECORDS, journal=None) -> "Model":
         """The model a journal (``Model(journal=path)``) recorded, rebuilt exactly: its
         history (undo and redo included), parameter sets and k, bit-identical vertices. A
         last line torn by a crash is dropped with a RuntimeWarning; more than ``limit``

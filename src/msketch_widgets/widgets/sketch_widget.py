@@ -280,7 +280,7 @@ class ModelSketchWidget(W.VBox):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                head, records = J.read_journal(path, 100_000)
+                head, records = J.read_journal(path, J.MAX_RECORDS)
         except MSketchError:
             return False
         return not J.unsaved(records) and not J.is_live(head, path)
