@@ -48,7 +48,15 @@ _open_lock = threading.Lock()
 
 
 def _line(record: dict) -> bytes:
-    return (json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n").encode("utf-8")
+    return (json.dumps(record, separators=(",", ":")) + "\n").encode("utf-8")
+
+
+def _write(fd: int, data: bytes) -> None:
+    """All of ``data`` to ``fd``, then fsync."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+    os.fsync(fd)
 
 
 class Journal:
@@ -83,8 +91,7 @@ class Journal:
     def append(self, record: dict) -> None:
         """Write ``record`` as one line and fsync it (then rotate when the file is large)."""
         line = _line(record)
-        os.write(self._fd, line)
-        os.fsync(self._fd)
+        _write(self._fd, line)
         self._size += len(line)
         if self._size > self._next_rotation:
             self._start()
@@ -186,8 +193,7 @@ def mark(path, record: dict) -> None:
     """Append a mark (``{"closed": …}``) to a journal nobody is writing (a line, fsync'd)."""
     fd = os.open(path, os.O_WRONLY | os.O_APPEND)
     try:
-        os.write(fd, _line(record))
-        os.fsync(fd)
+        _write(fd, _line(record))
     finally:
         os.close(fd)
 

@@ -484,7 +484,7 @@ class Model:
             return
         try:
             self._journal.append(record)
-        except (OSError, MSketchError) as exc:
+        except (OSError, MSketchError, TypeError, ValueError) as exc:  # e.g. disk full
             warnings.warn(f"the journal {self._journal.path} cannot be written ({exc}); "
                           "autosave is off", RuntimeWarning, stacklevel=4)
             self.close_journal()
