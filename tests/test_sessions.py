@@ -157,7 +157,9 @@ def test_a_session_carries_its_own_parameter_sets_to_another_folder(tmp_path, mo
     saved = model.save_session(there / "s.json")
     (here / "my-face.csv").unlink()                            # the set's file is gone
     monkeypatch.chdir(there)
+    monkeypatch.setattr("msketch_widgets.core.cache.cache_dir", lambda: tmp_path / "cache")
     loaded = msk.Model.load_session(saved)
+    assert [p.name for p in (tmp_path / "cache" / "params").glob("*/*.csv")] == ["my-face.csv"]
     assert [s.name for s in loaded.parameter_sets] == ["my-face", "farkas-naw-female"]
     report = loaded.report()
     assert report.equals(model.report())
