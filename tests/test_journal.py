@@ -227,3 +227,43 @@ def test_a_killed_process_loses_no_committed_edit(tmp_path):
     for i in range(n):
         expect.move_landmark("prn", expect.landmark_position("prn") + [0.0, 0.0, 0.01])
     assert np.array_equal(back.vertices, expect.vertices)
+
+
+# ---- fuzz: a damaged journal recovers or is a SessionError ---------------------------------
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, event, given, settings, strategies as st  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def journal_bytes(proto, tmp_path_factory):
+    path = tmp_path_factory.mktemp("j") / "j.jsonl"
+    _recording(proto, path)
+    return path.read_bytes()
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_damaged_journals_recover_or_are_session_errors(journal_bytes, tmp_path, data):
+    raw = bytearray(journal_bytes)
+    for _ in range(data.draw(st.integers(1, 4))):
+        at = data.draw(st.integers(0, len(raw) - 1))
+        kind = data.draw(st.sampled_from(["flip", "delete", "insert"]))
+        if kind == "flip":
+            raw[at] ^= 1 << data.draw(st.integers(0, 7))
+        elif kind == "delete":
+            del raw[at:at + data.draw(st.integers(1, 50))]
+        else:
+            raw[at:at] = data.draw(st.binary(min_size=1, max_size=20))
+    path = tmp_path / "fuzz.jsonl"
+    path.write_bytes(bytes(raw))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            model = msk.Model.recover(path)
+        except msk.SessionError as exc:
+            assert str(path) in str(exc)
+            event("refused")
+        else:
+            assert np.isfinite(model.vertices).all()
+            event("accepted")

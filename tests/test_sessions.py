@@ -256,3 +256,51 @@ def test_malformed_sessions_are_session_errors(saved, tmp_path, case, match):
 def test_a_folder_as_a_session_path_is_a_session_error(tmp_path):
     with pytest.raises(msk.SessionError, match="is a folder"):
         msk.Model.load_session(tmp_path)
+
+
+# ---- fuzz: any change to a session file loads or is a SessionError --------------------------
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, event, given, settings, strategies as st  # noqa: E402
+
+_json = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.just(10**400)
+    | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=20),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner,
+                                                                 max_size=4),
+    max_leaves=12)
+
+
+def _paths(value, path=()):
+    """Every (key path) into a JSON value, the value itself first."""
+    yield path
+    items = value.items() if isinstance(value, dict) else \
+        enumerate(value) if isinstance(value, list) else ()
+    for k, v in items:
+        if not (isinstance(v, str) and len(v) > 200):   # not into the set's text
+            yield from _paths(v, path + (k,))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_fuzzed_sessions_load_or_are_session_errors(saved, tmp_path, data):
+    doc = json.loads(json.dumps(saved))
+    paths = list(_paths(doc))[1:]
+    where = data.draw(st.sampled_from(paths))
+    parent = doc
+    for k in where[:-1]:
+        parent = parent[k]
+    if data.draw(st.booleans()) and isinstance(parent, dict):
+        del parent[where[-1]]
+    else:
+        parent[where[-1]] = data.draw(_json)
+    path = tmp_path / "fuzz.json"
+    path.write_text(json.dumps(doc))
+    try:
+        model = msk.Model.load_session(path)
+    except msk.SessionError as exc:
+        assert str(path) in str(exc)
+        event("refused")
+    else:
+        assert np.isfinite(model.vertices).all()
+        event("accepted")
