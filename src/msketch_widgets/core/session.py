@@ -20,8 +20,9 @@ a name, ``"params"`` names or paths; relative paths resolved against the session
 are still read. Loading applies the operations again, so a replayed model is bit-identical
 to the saved one.
 
-Bounds: a file of more than ``limit`` operations (default ``MAX_OPERATIONS``) or more than
-``limit × MAX_BYTES_PER_OPERATION`` bytes is refused before it is parsed or replayed, with a
+Bounds: a file of more than ``limit`` operations (default ``MAX_OPERATIONS``; counted by
+their ``"op"`` keys before parsing, exactly after) or of more than
+``1 MB + limit × MAX_BYTES_PER_OPERATION`` bytes is refused before it is replayed, with a
 ``SessionError`` that says how to raise ``limit``. Every refusal is a ``SessionError``
 naming the file.
 """
@@ -135,7 +136,12 @@ def read_session(path, limit: int = MAX_OPERATIONS) -> dict:
     bounded by ``limit``; SessionError naming the file otherwise."""
     limit = check_limit(limit)
     path = Path(path)
-    data = parse_json(decode(read_bytes(path, limit), str(path)), str(path))
+    raw = read_bytes(path, limit)
+    n_ops = raw.count(b'"op"')        # each operation has one: refused before parsing
+    if n_ops > limit:
+        raise SessionError(f"{path}: about {n_ops} operations, more than limit={limit}; pass "
+                           "a larger limit= to replay it")
+    data = parse_json(decode(raw, str(path)), str(path))
     if not isinstance(data, dict) or data.get("format") != SESSION_FORMAT:
         raise SessionError(f"{path}: not an msketch session (no 'format': "
                            f"'{SESSION_FORMAT}')")
