@@ -213,7 +213,10 @@ def test_a_session_of_an_incompatible_package_version_is_refused_naming_both(sav
 
 def test_sessions_beyond_the_limit_are_refused_and_the_limit_can_be_raised(saved, tmp_path):
     ops = saved["operations"] * 5
-    _refused(tmp_path, dict(saved, operations=ops), "more than limit=4", limit=4)
+    _refused(tmp_path, dict(saved, operations=ops), "about 5 operations, more than limit=4",
+             limit=4)                                  # counted before parsing
+    escaped = json.dumps(dict(saved, operations=ops)).replace('"op"', '"\\u006fp"')
+    _refused(tmp_path, escaped, ": 5 operations, more than limit=4", limit=4)
     path = tmp_path / "bad.json"
     assert len(msk.Model.load_session(path, limit=5).operations) == 5
     padded = json.dumps(saved) + " " * 1_100_000                # > 1 MB + 16 kB per op
