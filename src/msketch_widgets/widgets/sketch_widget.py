@@ -15,15 +15,15 @@ their new shape and lift (sketch): the tool moves them, the mesh and the report 
     w.to_canvas(points)            # world mm -> pen-layer pixels for the current view
 
 ``view``, ``phase`` and ``k`` are traits: bad values are refused (ViewError, SketchError,
-MeasurementError) and ``w.observe(fn, "view")`` hears changes.
+MeasurementError) and ``w.observe(fn, "view")`` hears changes. A redraw sends the mesh first
+(what the pen-up latency is about); markers, harness, report and limits follow one throttle
+interval later, latest wins, each computed once.
 
 Autosave: the Model journals every change (``core/journal.py``) to a file in ``.msketch/``
 beside the exports (the notebook's folder by default; ``journal=False`` for none, or a
 folder). Opened where a journal with unsaved changes was left behind (a crash, a closed
 kernel), the widget offers to restore it (``restore_journal``) or throw it away
-(``discard_journal``). A redraw sends the mesh first
-(what the pen-up latency is about); markers, harness, report and limits follow one throttle
-interval later, latest wins, each computed once.
+(``discard_journal``).
 """
 from __future__ import annotations
 
@@ -65,8 +65,9 @@ class Checked(traitlets.Any):
 
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
-    ``pen``, ``panel``, ``controls``, ``status``. ``timings``: per pen-up, kernel-side ms:
-    ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up to the mesh sent,
+    ``pen``, ``panel``, ``controls``, ``status``, ``restore_bar`` (shown while an unsaved
+    journal is offered: ``unsaved_journals``, ``restore_journal``, ``discard_journal``).
+    ``timings``: per pen-up, kernel-side ms: ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up to the mesh sent,
     ``tool_ms`` in ``tool.stroke`` (the Model's edit and notice included), ``mesh_ms`` in
     sending the mesh, ``overlays_ms`` the redraw that follows; ``epoch_up`` and
     ``epoch_mesh_sent`` (``time.time()``) for the browser benchmark."""
