@@ -67,10 +67,11 @@ class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
     ``pen``, ``panel``, ``controls``, ``status``, ``restore_bar`` (shown while an unsaved
     journal is offered: ``unsaved_journals``, ``restore_journal``, ``discard_journal``).
-    ``timings``: per pen-up, kernel-side ms: ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up to the mesh sent,
-    ``tool_ms`` in ``tool.stroke`` (the Model's edit and notice included), ``mesh_ms`` in
-    sending the mesh, ``overlays_ms`` the redraw that follows; ``epoch_up`` and
-    ``epoch_mesh_sent`` (``time.time()``) for the browser benchmark."""
+    ``timings``: per pen-up, kernel-side ms: ``handler_ms`` the whole pen-up handler,
+    ``sketch_ms`` of it up to the mesh sent, ``tool_ms`` in ``tool.stroke`` (the Model's edit
+    and notice included), ``mesh_ms`` in sending the mesh, ``overlays_ms`` the redraw that
+    follows; ``epoch_up`` and ``epoch_mesh_sent`` (``time.time()``) for the browser
+    benchmark."""
 
     view = Checked("front", help="the view: front, back, left, right, top, bottom or "
                                  "perspective")
