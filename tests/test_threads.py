@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 import threading
+import warnings
 
 import numpy as np
 import pytest
@@ -75,3 +76,18 @@ def test_a_listener_that_raises_is_reported_and_the_change_stands(model):
 def test_a_listener_must_be_callable(model):
     with pytest.raises(TypeError, match="callable"):
         model.observe("redraw")
+
+
+def test_listeners_all_run_even_when_warnings_are_errors(model):
+    heard = []
+
+    def broken(m):
+        raise RuntimeError("boom")
+
+    model.observe(broken)
+    model.observe(lambda m: heard.append(m.state))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(RuntimeWarning, match="boom"):
+            model.move_landmark("prn", model.landmark_position("prn") + [0, 0, 1.0])
+    assert heard == [model.state] and model.can_undo     # reported only after all ran

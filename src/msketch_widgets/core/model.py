@@ -406,16 +406,18 @@ class Model:
 
     def _notify(self, change: str | None = None) -> None:
         """Journal the change that just happened (``change``: "undo", "redo", or None for a
-        committed edit or new k / parameter sets), then call every listener."""
-        if self._journal is not None:
-            self._write_journal(change)
+        committed edit or new k / parameter sets), then call every listener; what failed is
+        reported (RuntimeWarning) once all have run."""
+        problems = [] if self._journal is None else self._write_journal(change)
         for cb in list(self._listeners):
             try:
                 cb(self)
             except Exception as exc:  # noqa: BLE001 - reported; the change is committed
-                warnings.warn(f"a model listener ({getattr(cb, '__qualname__', cb)!r:.80}) "
-                              f"raised {type(exc).__name__}: {exc}; the change stands and the "
-                              "other listeners ran", RuntimeWarning, stacklevel=3)
+                problems.append(f"a model listener ({getattr(cb, '__qualname__', cb)!r:.80}) "
+                                f"raised {type(exc).__name__}: {exc}; the change stands and "
+                                "the other listeners ran")
+        for text in problems:
+            warnings.warn(text, RuntimeWarning, stacklevel=4)
 
     # ---- the journal (autosave) ------------------------------------------------------------
     @property
@@ -470,7 +472,8 @@ class Model:
         saved = [{"saved": "as it was"}] if self._is_saved() else []
         return self._header(), [dict(op) for op in self._operations] + undos + saved
 
-    def _write_journal(self, change: str | None) -> None:
+    def _write_journal(self, change: str | None) -> list[str]:
+        """Append the change to the journal; [] or the problem (autosave then off)."""
         last_op, k, sets = self._journaled
         if change is not None:
             record = {"history": change}
@@ -481,14 +484,15 @@ class Model:
         elif self._k != k:
             record = {"k": self._k}
         else:
-            return
+            return []
+        self._journaled = (self._last_op(), self._k, self._reporter.sets)
         try:
             self._journal.append(record)
         except (OSError, MSketchError, TypeError, ValueError) as exc:  # e.g. disk full
-            warnings.warn(f"the journal {self._journal.path} cannot be written ({exc}); "
-                          "autosave is off", RuntimeWarning, stacklevel=4)
+            path = self._journal.path
             self.close_journal()
-        self._journaled = (self._last_op(), self._k, self._reporter.sets)
+            return [f"the journal {path} cannot be written ({exc}); autosave is off"]
+        return []
 
     # ---- sessions ------------------------------------------------------------------------
     @_serialised
