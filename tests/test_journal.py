@@ -183,6 +183,10 @@ def test_unsaved_journals_are_those_with_changes_after_the_last_save(proto, tmp_
     assert J.unsaved_journals(folder) == [(folder / "a.jsonl", 1)]
     J.mark(folder / "a.jsonl", {"closed": "discarded"})
     assert J.unsaved_journals(folder) == []
+    loaded = msk.Model.load_session(tmp_path / "s.json")   # a saved model's journal starts
+    loaded.keep_journal(folder / "b.jsonl")                # saved
+    loaded.close_journal()
+    assert J.unsaved_journals(folder) == []
 
 
 CHILD = textwrap.dedent("""
