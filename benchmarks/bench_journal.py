@@ -53,8 +53,8 @@ def main() -> None:
     print(f"move, no journal      {base:7.2f} ms")
     print(f"move, journaled       {journaled:7.2f} ms   ({journaled / base:.1f}x, "
           f"+{journaled - base:.2f} ms for write + fsync)")
-    print(f"recover {args.repeat + 1} edits     {t_recover:7.1f} ms   ({size / 1024:.0f} kB journal; "
-          f"load_session of the same: {t_load:.1f} ms, {t_recover / t_load:.2f}x)")
+    print(f"recover {args.repeat + 1} edits     {t_recover:7.1f} ms   ({size / 1024:.0f} kB "
+          f"journal; load_session of the same: {t_load:.1f} ms, {t_recover / t_load:.2f}x)")
 
 
 if __name__ == "__main__":

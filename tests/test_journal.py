@@ -245,8 +245,8 @@ def journal_bytes(proto, tmp_path_factory):
     return path.read_bytes()
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.function_scoped_fixture])
+@settings(max_examples=80, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_damaged_journals_recover_or_are_session_errors(journal_bytes, tmp_path, data):
     raw = bytearray(journal_bytes)

@@ -283,8 +283,8 @@ def _paths(value, path=()):
             yield from _paths(v, path + (k,))
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.function_scoped_fixture])
+@settings(max_examples=80, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_fuzzed_sessions_load_or_are_session_errors(saved, tmp_path, data):
     doc = json.loads(json.dumps(saved))

@@ -283,7 +283,8 @@ def parameter_spec_of(records: list, where) -> object:
     shipped = set(list_parameter_sets())
     spec = []
     for rec in records:
-        if rec["name"] in shipped and _file_sha256(parameter_set_path(rec["name"])) == rec["sha256"]:
+        if rec["name"] in shipped and \
+                _file_sha256(parameter_set_path(rec["name"])) == rec["sha256"]:
             spec.append(rec["name"])
             continue
         name = re.sub(r"[^A-Za-z0-9_.\-]", "_", rec["name"])[:100] or "set"
