@@ -526,14 +526,17 @@ def test_a_widget_opened_where_work_was_left_unsaved_offers_to_restore_it(model_
     left.move_landmark("prn", left.landmark_position("prn") + [0, -1.0, 2.0])
     left.scale_eye("r", 1.1)
     left.k = 1.5
+    left.params = ["3dfn-european-female", "farkas-naw-female"]
     left.close_journal()                                       # as if the kernel died
     widget = msk.ModelSketchWidget(model_factory(), export_dir=tmp_path)
-    assert widget.unsaved_journals == [(tmp_path / ".msketch" / "left.jsonl", 3)]
+    assert widget.unsaved_journals == [(tmp_path / ".msketch" / "left.jsonl", 4)]
     assert widget.restore_bar.layout.display == "flex"
-    assert "3 change(s)" in widget.restore_text.value
+    assert "4 change(s)" in widget.restore_text.value
     widget.restore_button.click()
     assert widget.last_error is None
     assert np.array_equal(widget.model.vertices, left.vertices) and widget.model.k == 1.5
+    assert widget.controls.sets.value == ("3dfn-european-female", "farkas-naw-female")
+    assert widget.model.report().equals(left.report())
     assert widget.restore_bar.layout.display == "none"
     assert np.array_equal(msk.Model.recover(widget.model.journal).vertices, left.vertices)
     again = msk.ModelSketchWidget(model_factory(), export_dir=tmp_path)

@@ -108,9 +108,8 @@ class ModelSketchWidget(W.VBox):
             grid_template_columns=f"{self.width}px", width=f"{self.width}px",
             height=f"{self.height}px"))
         stack.add_class("msk-stack")
-        current = [m.params] if isinstance(m.params, str) else [str(p) for p in m.params]
         self.controls = c = Controls("front", focus, m.state.symmetric, list_parameter_sets(),
-                                     current, m.k)
+                                     self._current_sets(), m.k)
         self.panel = ReportPanel(self.height, above=(c.sets, c.k_slider), guard=self._guard)
         self.mode = W.HTML()
         self.mode.add_class("msk-mode")
@@ -260,6 +259,11 @@ class ModelSketchWidget(W.VBox):
         self.restore_button.on_click(g(lambda b: self.restore_journal()))
         self.discard_button.on_click(g(lambda b: self.discard_journal()))
 
+    def _current_sets(self) -> list:
+        """The model's parameter sets as the chooser lists them."""
+        p = self.model.params
+        return [p] if isinstance(p, str) else [str(x) for x in p]
+
     # ================================================================== journal
     def _start_journal(self) -> None:
         """Find the journals left unsaved in ``journal_dir`` (offering the newest), remove the
@@ -304,6 +308,9 @@ class ModelSketchWidget(W.VBox):
             raise SketchError("there is no unsaved journal to restore")
         path, _ = self.unsaved_journals[0]
         n = J.restore(self.model, path)
+        sets, current = self.controls.sets, self._current_sets()
+        sets.options = sorted(set(sets.options) | set(current))
+        sets.value = current               # the restored sets (the Model has them already)
         self.unsaved_journals.pop(0)
         self._offer_restore()
         self._info(f"Restored {n} change(s) from {path.name}.")
