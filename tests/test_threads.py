@@ -18,8 +18,10 @@ def model():
     return msk.Model(msk.load_prototype())
 
 
-def _editor(model, names, n, errors, barrier):
-    """Edit ``names`` in turn ``n`` times (relative moves, a few undo/redo, reports)."""
+def _editor(model, names, n, errors, barrier, dropped):
+    """Edit ``names`` in turn ``n`` times (relative moves, a few undo/redo, reports). An
+    edit of the other thread between an undo and its redo drops the undone step (as it
+    would for one user): counted in ``dropped``."""
     try:
         barrier.wait()
         for i in range(n):
@@ -27,7 +29,8 @@ def _editor(model, names, n, errors, barrier):
             model.move_landmark(name, model.landmark_position(name) + [0.0, 0.0, 0.05])
             if i % 7 == 3:
                 model.undo()
-                model.redo()
+                if not model.redo():
+                    dropped.append(name)
             if i % 5 == 0:
                 model.report()
     except Exception as exc:  # noqa: BLE001 - handed to the test
@@ -38,8 +41,9 @@ def test_two_threads_editing_one_model_save_a_session_equal_to_it(model, tmp_pat
     interval = sys.getswitchinterval()
     sys.setswitchinterval(1e-6)                 # switch threads as often as possible
     try:
-        errors, barrier, n = [], threading.Barrier(2), 60
-        threads = [threading.Thread(target=_editor, args=(model, names, n, errors, barrier))
+        errors, dropped, barrier, n = [], [], threading.Barrier(2), 60
+        threads = [threading.Thread(target=_editor,
+                                    args=(model, names, n, errors, barrier, dropped))
                    for names in (["prn", "sn"], ["go_l", "ch_r", "en_l"])]
         for t in threads:
             t.start()
@@ -48,7 +52,7 @@ def test_two_threads_editing_one_model_save_a_session_equal_to_it(model, tmp_pat
     finally:
         sys.setswitchinterval(interval)
     assert not errors
-    assert len(model.operations) == 2 * n       # no edit lost
+    assert len(model.operations) == 2 * n - len(dropped)   # no edit lost
     loaded = msk.Model.load_session(model.save_session(tmp_path / "s.json"))
     assert np.array_equal(loaded.vertices, model.vertices)
     assert np.array_equal(loaded.state.landmarks, model.state.landmarks)
