@@ -18,12 +18,19 @@ their new shape and lift (sketch): the tool moves them, the mesh and the report 
 MeasurementError) and ``w.observe(fn, "view")`` hears changes. A redraw sends the mesh first
 (what the pen-up latency is about); markers, harness, report and limits follow one throttle
 interval later, latest wins, each computed once.
+
+Autosave: the Model journals every change (``core/journal.py``) to a file in ``.msketch/``
+beside the exports (the notebook's folder by default; ``journal=False`` for none, or a
+folder). Opened where a journal with unsaved changes was left behind (a crash, a closed
+kernel), the widget offers to restore it (``restore_journal``) or throw it away
+(``discard_journal``).
 """
 from __future__ import annotations
 
 import html
 import os
 import time
+import warnings
 from pathlib import Path
 
 import ipywidgets as W
@@ -31,7 +38,8 @@ import numpy as np
 import traitlets
 
 from ..core import export as X
-from ..core.errors import MeasurementError, SketchError
+from ..core import journal as J
+from ..core.errors import MeasurementError, MSketchError, SketchError
 from ..core.model import Model
 from ..core.params import list_parameter_sets
 from ..core.sketch import SketchTool
@@ -57,11 +65,13 @@ class Checked(traitlets.Any):
 
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
-    ``pen``, ``panel``, ``controls``, ``status``. ``timings``: per pen-up, kernel-side ms:
-    ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up to the mesh sent,
-    ``tool_ms`` in ``tool.stroke`` (the Model's edit and notice included), ``mesh_ms`` in
-    sending the mesh, ``overlays_ms`` the redraw that follows; ``epoch_up`` and
-    ``epoch_mesh_sent`` (``time.time()``) for the browser benchmark."""
+    ``pen``, ``panel``, ``controls``, ``status``, ``restore_bar`` (shown while an unsaved
+    journal is offered: ``unsaved_journals``, ``restore_journal``, ``discard_journal``).
+    ``timings``: per pen-up, kernel-side ms: ``handler_ms`` the whole pen-up handler,
+    ``sketch_ms`` of it up to the mesh sent, ``tool_ms`` in ``tool.stroke`` (the Model's edit
+    and notice included), ``mesh_ms`` in sending the mesh, ``overlays_ms`` the redraw that
+    follows; ``epoch_up`` and ``epoch_mesh_sent`` (``time.time()``) for the browser
+    benchmark."""
 
     view = Checked("front", help="the view: front, back, left, right, top, bottom or "
                                  "perspective")
@@ -71,10 +81,13 @@ class ModelSketchWidget(W.VBox):
 
     def __init__(self, model: Model | None = None, view: str = "front", *, width: int = 480,
                  height: int = 560, focus: str = "head", export_dir=None,
-                 throttle: float = 0.05, **kwargs):
+                 throttle: float = 0.05, journal=True, **kwargs):
         check_view(view)
         self.model = m = Model() if model is None else model
         self.export_dir = Path(export_dir) if export_dir is not None else Path(os.getcwd())
+        self.journal_dir = (self.export_dir / ".msketch" if journal is True
+                            else Path(journal) if journal else None)
+        self.unsaved_journals: list = []   # (path, changes) left unsaved here, newest first
         self.width, self.height = int(width), int(height)
         self.timings: list[dict] = []
         self.last_stroke = self.last_error = self.last_export = None
@@ -95,9 +108,8 @@ class ModelSketchWidget(W.VBox):
             grid_template_columns=f"{self.width}px", width=f"{self.width}px",
             height=f"{self.height}px"))
         stack.add_class("msk-stack")
-        current = [m.params] if isinstance(m.params, str) else [str(p) for p in m.params]
         self.controls = c = Controls("front", focus, m.state.symmetric, list_parameter_sets(),
-                                     current, m.k)
+                                     self._current_sets(), m.k)
         self.panel = ReportPanel(self.height, above=(c.sets, c.k_slider), guard=self._guard)
         self.mode = W.HTML()
         self.mode.add_class("msk-mode")
@@ -108,7 +120,14 @@ class ModelSketchWidget(W.VBox):
                                       min_width=f"{self.width + 8}px", flex="0 0 auto"))
         body = W.HBox([left, self.panel], layout=W.Layout(align_items="flex-start",
                                                           flex_flow="row wrap"))
-        super().__init__([W.HTML(f"<style>{CSS}</style>"), body, self.status], **kwargs)
+        self.restore_text = W.HTML()
+        self.restore_button = W.Button(description="Restore", button_style="warning")
+        self.discard_button = W.Button(description="Discard")
+        self.restore_bar = W.HBox([self.restore_text, self.restore_button, self.discard_button],
+                                  layout=W.Layout(display="none"))
+        self.restore_bar.add_class("msk-restore")
+        super().__init__([W.HTML(f"<style>{CSS}</style>"), self.restore_bar, body,
+                          self.status], **kwargs)
         self.add_class("msk-sketch-widget")
 
         self.tool = SketchTool(m, "front")
@@ -119,6 +138,8 @@ class ModelSketchWidget(W.VBox):
         self._draw_overlays()
         self._set_mode()
         self._info("Ready: drag the pen through landmarks, lift, then draw their new shape.")
+        if self.journal_dir is not None:
+            self._guard(self._start_journal)()
 
     # ================================================================== traits
     @traitlets.validate("view")
@@ -235,6 +256,73 @@ class ModelSketchWidget(W.VBox):
         c.sets.observe(g(self._on_sets), "value")
         c.k_slider.observe(g(lambda ch: setattr(self, "k", float(ch["new"]))), "value")
         self.panel.observe(g(lambda ch: self._draw_limits()), "selected")
+        self.restore_button.on_click(g(lambda b: self.restore_journal()))
+        self.discard_button.on_click(g(lambda b: self.discard_journal()))
+
+    def _current_sets(self) -> list:
+        """The model's parameter sets as the chooser lists them."""
+        p = self.model.params
+        return [p] if isinstance(p, str) else [str(x) for x in p]
+
+    # ================================================================== journal
+    def _start_journal(self) -> None:
+        """Find the journals left unsaved in ``journal_dir`` (offering the newest), remove the
+        fully saved ones, and journal this widget's model there (unless it keeps one)."""
+        folder = self.journal_dir
+        folder.mkdir(parents=True, exist_ok=True)
+        self.unsaved_journals = J.unsaved_journals(folder)
+        offered = {p for p, _ in self.unsaved_journals}
+        for path in folder.glob("*.jsonl"):
+            if path not in offered and self._finished(path):
+                path.unlink(missing_ok=True)
+        if self.model.journal is None:
+            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+            self.model.keep_journal(folder / f"{stamp}-{os.getpid()}-{id(self):x}.jsonl")
+        self._offer_restore()
+
+    @staticmethod
+    def _finished(path) -> bool:
+        """Whether a journal nobody writes holds nothing unsaved (so it can go)."""
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                head, records = J.read_journal(path, J.MAX_RECORDS)
+        except MSketchError:
+            return False
+        return not J.unsaved(records) and not J.is_live(head, path)
+
+    def _offer_restore(self) -> None:
+        if not self.unsaved_journals:
+            self.restore_bar.layout.display = "none"
+            return
+        path, n = self.unsaved_journals[0]
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(path.stat().st_mtime))
+        self.restore_text.value = (f"&#9888; Unsaved work from {html.escape(when)}: {n} "
+                                   f"change(s) in <code>{html.escape(str(path))}</code>. ")
+        self.restore_bar.layout.display = "flex"
+
+    def restore_journal(self) -> None:
+        """Replay the offered unsaved journal into this widget's model (which must have no
+        edits yet); SessionError, model unchanged, otherwise."""
+        if not self.unsaved_journals:
+            raise SketchError("there is no unsaved journal to restore")
+        path, _ = self.unsaved_journals[0]
+        n = J.restore(self.model, path)
+        sets, current = self.controls.sets, self._current_sets()
+        sets.options = sorted(set(sets.options) | set(current))
+        sets.value = current               # the restored sets (the Model has them already)
+        self.unsaved_journals.pop(0)
+        self._offer_restore()
+        self._info(f"Restored {n} change(s) from {path.name}.")
+
+    def discard_journal(self) -> None:
+        """Throw the offered unsaved journal away (the file is removed)."""
+        if not self.unsaved_journals:
+            raise SketchError("there is no unsaved journal to discard")
+        path, _ = self.unsaved_journals.pop(0)
+        path.unlink(missing_ok=True)
+        self._offer_restore()
+        self._info(f"Discarded the unsaved journal {path.name}.")
 
     # ================================================================== status
     def _info(self, text: str) -> None:
