@@ -178,7 +178,10 @@ def test_folded_faces_are_the_triangles_an_edit_turns_over(model):
     rest = np.cross(proto.vertices[f[:, 1]] - proto.vertices[f[:, 0]],
                     proto.vertices[f[:, 2]] - proto.vertices[f[:, 0]])
     assert model.folded_faces().size == 0
-    model.move_landmark("sn", model.landmark_position("sn") + [0, -15, 0])   # far too far
+    far = {"op": "move_landmark", "name": "sn",                 # far too far: it folds
+           "xyz": model.landmark_position("sn") + [0, -15, 0]}
+    with pytest.warns(msk.FoldWarning, match="triangle"):
+        model.apply(model.edit_for(far), folds="warn")           # kept, with a warning
     v = model.vertices
     now = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     expected = np.flatnonzero((now * rest).sum(axis=1) < 0)
@@ -246,12 +249,16 @@ def test_symmetry_mirrors_and_can_be_turned_off(model):
     assert np.array_equal(model.vertices, proto.vertices)
 
 
+@pytest.mark.filterwarnings("ignore::msketch_widgets.FoldWarning")
 def test_volume_spheres_hold(model):
     spheres = {s.name: s for s in model.deformer.spheres}
     # push the upper lid into the eyeball, the lips into the teeth, the vertex into the skull
+    # (far enough to fold: applied with a warning, as a refusal would test nothing)
     for name, delta, key in [("ps_l", [0, 0, -12.0], "eye_l"), ("ls", [0, 0, -25.0], "teeth"),
                              ("v", [0, -60.0, 0], "skull")]:
-        model.move_landmark(name, model.landmark_position(name) + delta)
+        model.apply(model.edit_for({"op": "move_landmark", "name": name,
+                                    "xyz": model.landmark_position(name) + delta}),
+                    folds="warn")
         cp = model.control_points
         s = spheres[key]
         centre = s.centre

@@ -24,7 +24,7 @@ def test_every_error_class_derives_from_the_base_and_keeps_its_builtin_base():
     assert len(classes) >= 9
     for cls in classes:
         assert issubclass(cls, msk.MSketchError), cls
-        assert issubclass(cls, (ValueError, OSError)), cls
+        assert issubclass(cls, (ValueError, OSError, UserWarning)), cls   # FoldWarning
         assert getattr(msk, cls.__name__) is cls  # exported at top level
     assert issubclass(msk.ExportError, OSError)
 

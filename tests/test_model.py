@@ -182,6 +182,7 @@ def test_edit_without_offsets_keeps_them(model):
 # ---- per-State cache -------------------------------------------------------------------------
 def test_derived_geometry_is_computed_once_per_state(model, monkeypatch):
     d = model.deformer
+    base = model.vertices                                  # the base State's, cached
     vertices = counting(d.vertices)
     monkeypatch.setattr(d, "vertices", vertices)
     model.move_landmark("prn", model.landmark_position("prn") + [0, 0, 1.0])
@@ -194,10 +195,10 @@ def test_derived_geometry_is_computed_once_per_state(model, monkeypatch):
     assert model.control_points is cp and control.calls == 1
     folded = model.folded_faces()
     assert model.folded_faces() is folded and not folded.flags.writeable
-    model.undo()
-    assert model.vertices is not v and vertices.calls == 2
+    model.undo()                                           # the fold check read the base's
+    assert model.vertices is base and vertices.calls == 1
     model.redo()
-    assert model.vertices is v and vertices.calls == 2     # the redone State is still cached
+    assert model.vertices is v and vertices.calls == 1     # the redone State is still cached
     assert np.array_equal(v, d.vertices.fn(*(getattr(model.state, a) for a in
                                               ("landmarks", "offsets", "eye_scale"))))
 

@@ -335,6 +335,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given, settings, HealthCheck, strategies as st  # noqa: E402
 
 
+@pytest.mark.filterwarnings("ignore::msketch_widgets.FoldWarning")
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(section=st.sampled_from(SECTIONS), amplitude=st.floats(-12, 12),
        noise=st.floats(0, 1.5), n=st.integers(2, 400), shift=st.floats(0, 40),
@@ -365,6 +366,9 @@ def test_random_strokes(model, section, amplitude, noise, n, shift, reverse, see
     assert v.shape == vertices.shape and np.isfinite(v).all()
     mesh = model.prototype.body_trimesh(v)
     assert mesh.is_watertight and len(mesh.faces) == len(model.prototype.body_faces)
+    # never folds: a stroke that would is shortened to its fold-free part (issue 11)
+    body = model.folded_faces() < len(model.prototype.body_faces)
+    assert not body.any() and v[model.prototype.groups["body"], 1].min() >= 0.0
 
 
 # ---- undo / redo -------------------------------------------------------------------------------

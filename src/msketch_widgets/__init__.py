@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from importlib import import_module
 
-from .core.errors import (EditError, ExportError, HarnessTableError, MeasurementError,
-                          MSketchError, ParameterFileError, PrototypeAssetError, SessionError,
-                          SketchError, ViewError)
+from .core.errors import (EditError, ExportError, FoldWarning, HarnessTableError,
+                          MeasurementError, MSketchError, ParameterFileError,
+                          PrototypeAssetError, SessionError, SketchError, ViewError)
 from .core.prototype import PROTOTYPE_NAMES, Prototype, load_prototype
 from .core.params import (LANDMARK_NAMES, ParameterSet,
                           list_parameter_sets, load_parameter_set, load_parameter_sets)
@@ -32,7 +32,7 @@ _LAZY = {
     "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
 }
 
-__all__ = ["MSketchError", "EditError", "ExportError", "HarnessTableError",
+__all__ = ["MSketchError", "EditError", "ExportError", "FoldWarning", "HarnessTableError",
            "MeasurementError", "ParameterFileError", "PrototypeAssetError", "SessionError",
            "SketchError", "ViewError",
            "export_glb", "export_obj", "export_report_csv", "save_session",

@@ -5,9 +5,12 @@ State it gives, the State it was made from, the JSON-able operation record sessi
 ``EditRules`` (one per Model) turns targets into States (``propose``) and operation records
 into Edits (``edit_for``), applying what follows a moved landmark (DESIGN.md, "Coincident
 landmarks"): landmarks on the same vertex move as one, the eye landmarks follow ``en`` and
-stay on the eye sphere, landmarks are pushed out of the sculpt spheres, and with symmetry
-the mirror twins (landmarks and curves) follow. Nothing here changes a Model; ``Model.apply``
-commits.
+stay on the eye sphere, landmarks are pushed out of the sculpt spheres, with symmetry the
+mirror twins (landmarks and curves) follow, and the landmark constraints hold
+(``core/constraints.py``: targets projected onto their planes, limb landmarks kept out of
+the limbs; targets beyond ``MAX_MOVE_MM`` from rest refused). ``partial`` makes the Edit
+doing a fraction of another (States are linear in targets, offsets and eye scales, so a
+blend is a State). Nothing here changes a Model; ``Model.apply`` checks and commits.
 """
 from __future__ import annotations
 
@@ -15,8 +18,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .constraints import MAX_MOVE_MM, Constraints, Guards, check_reach
 from .errors import EditError
-from .symmetry import MIDLINE, MIRROR, base_name, twin_name
+from .symmetry import MIRROR, base_name, twin_name
 
 EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
 
@@ -25,13 +29,15 @@ EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sph
 class State:
     """Everything that changes. landmarks (n_lm, 3) mm; offsets (n_cp, 3) mm added to the
     harness control points; eye_scale (2,) left, right; symmetric: edits mirror to twins
-    except for the landmark base names in ``asymmetric``."""
+    except for the landmark base names in ``asymmetric``; ``released``: landmarks let off
+    their plane constraint (``core/constraints.py``)."""
 
     landmarks: np.ndarray
     offsets: np.ndarray
     eye_scale: np.ndarray
     symmetric: bool = True
     asymmetric: frozenset = frozenset()
+    released: frozenset = frozenset()
 
     def __post_init__(self):
         for a in (self.landmarks, self.offsets, self.eye_scale):
@@ -65,6 +71,8 @@ class EditRules:
         self._coincident = {n: tuple(by_vertex[int(v)])
                             for n, v in prototype.landmarks["vertex"].items()}
         self._eye_children = {f"en_{s}": tuple(f"{c}_{s}" for c in EYE_CHILDREN) for s in "lr"}
+        self.constraints = Constraints(prototype, self.names)
+        self.guards = Guards(prototype, self.names, self.constraints.floor)
         self.initial = State(deformer.L0.copy(), np.zeros_like(deformer.C0), np.ones(2))
 
     # ---- checked arguments --------------------------------------------------------------------
@@ -88,17 +96,21 @@ class EditRules:
             raise EditError(f"{what}: coordinates must be finite numbers, got {p.tolist()}")
         return p
 
+    def target(self, name, xyz, what: str) -> np.ndarray:
+        """(3,) mm target of landmark ``name`` checked: a known landmark, three finite numbers
+        within MAX_MOVE_MM of its rest position."""
+        i = self.index(name)
+        p = self.point(xyz, f"{what}({name!r})")
+        check_reach(name, p, self.deformer.L0[i], f"{what}({name!r})")
+        return p
+
     def targets(self, targets, what: str) -> dict[str, np.ndarray]:
-        """{name: (3,) mm} checked: known landmarks, three finite numbers each ({} for None)."""
+        """{name: (3,) mm} checked as ``target`` ({} for None)."""
         if targets is None:
             return {}
         if not isinstance(targets, dict):
             raise EditError(f"{what}: give landmark targets as a {{name: (x, y, z)}} dict")
-        out = {}
-        for name, xyz in targets.items():
-            self.index(name)
-            out[name] = self.point(xyz, f"{what}({name!r})")
-        return out
+        return {name: self.target(name, xyz, what) for name, xyz in targets.items()}
 
     def check_curves(self, curves, what: str) -> None:
         for cname in curves:
@@ -114,7 +126,7 @@ class EditRules:
         off = np.asarray(offsets, float)
         if off.shape != self.deformer.C0.shape or not np.isfinite(off).all():
             raise EditError(f"{what}: offsets must be finite with shape {self.deformer.C0.shape}")
-        return {c: off[self.harness[c].cp] for c in curves}
+        return self._curve_rows({c: off[self.harness[c].cp] for c in curves}, what)
 
     def _curve_rows(self, rows, what: str) -> dict[str, np.ndarray]:
         """{curve: (n_control, 3) mm} checked: known curves, finite rows of the right shape."""
@@ -129,6 +141,10 @@ class EditRules:
             if r is None or r.shape != shape or not np.isfinite(r).all():
                 raise EditError(f"{what}: the offsets of curve {cname!r} must be finite "
                                 f"numbers with shape {shape}")
+            far = float(np.linalg.norm(r, axis=1).max(initial=0.0))
+            if far > MAX_MOVE_MM:
+                raise EditError(f"{what}: an offset of curve {cname!r} is {far:.0f} mm; "
+                                f"control points move at most {MAX_MOVE_MM:g} mm")
             out[cname] = r
         return out
 
@@ -159,22 +175,22 @@ class EditRules:
         return state
 
     def _mirrored(self, state: State, targets: dict) -> dict:
-        """``targets`` plus their mirror twins' (symmetry; midline targets held on x = 0)."""
+        """``targets`` plus their mirror twins' (symmetry), all projected onto their planes
+        (midline landmarks on x = 0 by the plane constraint, whatever the symmetry)."""
         todo = dict(targets)
         if state.symmetric:
             for name, p in targets.items():
                 if base_name(name) in state.asymmetric:
                     continue
                 twin = twin_name(name)
-                if twin == name:
-                    todo[name] = p * MIDLINE  # midline stays on x = 0
-                elif twin not in targets:
+                if twin != name and twin not in targets:
                     todo[twin] = p * MIRROR
-        return todo
+        return self.constraints.on_planes(todo, state.released)
 
     def _moved(self, state: State, targets: dict[str, np.ndarray]) -> State:
         """A new State with landmarks moved to ``targets`` plus what follows them: coincident
-        landmarks, eye children of ``en``, mirror twins (symmetry), the eye-sphere constraint."""
+        landmarks, eye children of ``en``, mirror twins (symmetry), the eye-sphere constraint,
+        the planes, the sculpt spheres and the limb volumes."""
         d = self.deformer
         L = state.landmarks.copy()
         todo = self._mirrored(state, targets)
@@ -196,7 +212,8 @@ class EditRules:
                 n = np.linalg.norm(rel)
                 if n > 0:
                     L[c] = centre + rel * (rest * scale / n)
-        return replace(state, landmarks=d.constrain_landmarks(L, state.eye_scale))
+        L = self.constraints.outside_volumes(d.constrain_landmarks(L, state.eye_scale), d.L0)
+        return replace(state, landmarks=L)
 
     def _with_offsets(self, state: State, rows: dict) -> np.ndarray:
         """(n_cp, 3) offsets of ``state`` with each curve's rows replaced (and its twin's,
@@ -226,12 +243,11 @@ class EditRules:
 
     OPERATIONS = {"move_landmark": "_move_landmark", "move_landmarks": "_move_landmarks",
                   "edit": "_edit", "scale_eye": "_scale_eye", "set_symmetry": "_set_symmetry",
-                  "reset": "_reset"}
+                  "set_plane_constraint": "_set_plane_constraint", "reset": "_reset"}
 
     def _move_landmark(self, state, op):
         name = op["name"]
-        self.index(name)
-        p = self.point(op["xyz"], f"move_landmark({name!r})")
+        p = self.target(name, op["xyz"], "move_landmark")
         return self._moved(state, {name: p}), {"name": name, "xyz": p.tolist()}
 
     def _move_landmarks(self, state, op):
@@ -283,5 +299,56 @@ class EditRules:
             new = replace(state, asymmetric=frozenset(asym))
         return new, {"on": on, "landmark": landmark}
 
+    def _set_plane_constraint(self, state, op):
+        """Hold (``on``) or release a landmark's plane; held again, it goes onto the plane
+        (with what follows it)."""
+        on, name = op["on"], op["landmark"]
+        i = self.index(name)
+        if not isinstance(on, bool):
+            raise EditError(f"set_plane_constraint: 'on' must be true or false, not {on!r}")
+        if name not in self.constraints.plane_of:
+            raise EditError(f"set_plane_constraint: {name!r} is on no plane; the planes hold "
+                            + ", ".join(f"{p.name} ({len(p.landmarks)} landmarks)"
+                                        for p in self.constraints.planes))
+        released = state.released - {name} if on else state.released | {name}
+        new = replace(state, released=frozenset(released))
+        if on:
+            new = self._moved(new, {name: state.landmarks[i].copy()})
+        return new, {"landmark": name, "on": on}
+
     def _reset(self, state, op):
         return replace(self.initial, symmetric=state.symmetric), {}
+
+    # ---- a fraction of an edit ---------------------------------------------------------------
+    PARTIAL = ("move_landmark", "move_landmarks", "edit", "scale_eye")
+
+    def partial(self, edit: Edit, t: float) -> Edit:
+        """The Edit doing the fraction ``t`` (0 … 1) of ``edit`` from its base: landmark
+        targets, curve offsets and the eye scale each ``blend``-ed from the base's values
+        (what follows them follows again). EditError for edits that are not a motion
+        (symmetry, planes, reset: ``PARTIAL`` lists those that are)."""
+        op, base = dict(edit.operation), edit.base
+        kind = op["op"]
+        if kind not in self.PARTIAL:
+            raise EditError(f"{kind}: an edit of this kind has no fraction")
+        L = base.landmarks
+
+        def moved(targets):
+            return {n: blend(L[self._index[n]], np.asarray(p, float), t).tolist()
+                    for n, p in targets.items()}
+        if kind == "move_landmark":
+            op["xyz"] = moved({op["name"]: op["xyz"]})[op["name"]]
+        elif kind == "move_landmarks":
+            op["targets"] = moved(op["targets"])
+        elif kind == "edit":
+            op["targets"] = moved(op["targets"])
+            op["offsets"] = {c: blend(base.offsets[self.harness[c].cp], np.asarray(r, float),
+                                      t) for c, r in op["offsets"].items()}
+        else:
+            op["scale"] = float(blend(base.eye_scale["lr".index(op["side"])], op["scale"], t))
+        return self.edit_for(base, op)
+
+
+def blend(a, b, t: float):
+    """a + t·(b − a): the fraction ``t`` of the way from ``a`` to ``b`` (arrays or numbers)."""
+    return a + t * (b - a)

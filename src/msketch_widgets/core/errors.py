@@ -53,6 +53,11 @@ class SessionError(MSketchError, ValueError):
     """A session file is corrupt, truncated or not a session; nothing was changed."""
 
 
+class FoldWarning(MSketchError, UserWarning):
+    """An edit was applied although it turns body triangles over (or the pen applied only
+    the fold-free part of a stroke); the message names the nearest landmark and the count."""
+
+
 class SketchError(MSketchError, ValueError):
     """A stroke was refused; the model is unchanged. The message says what to do instead."""
 

@@ -14,6 +14,7 @@ Derived data (vertices, control points, folded faces, report, limits) is cached 
 from __future__ import annotations
 
 import math
+import warnings
 from functools import lru_cache
 from pathlib import Path
 
@@ -23,7 +24,8 @@ import pandas as pd
 from .cache import load_deformer
 from .deform import Deformer
 from .edits import Edit, EditRules, State
-from .errors import EditError, MeasurementError, SessionError
+from .constraints import Breach, safe_fraction
+from .errors import EditError, FoldWarning, MeasurementError, SessionError
 from .geometry import face_normals
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
@@ -240,28 +242,91 @@ class Model:
         "name", "xyz"}``, ``{"op": "move_landmarks", "targets"}``, ``{"op": "edit",
         "targets", "curves", "offsets": {curve: (n_control, 3) rows}, "inputs"?}``,
         ``{"op": "scale_eye", "side", "scale"}``, ``{"op": "set_symmetry", "on",
-        "landmark"}``, ``{"op": "reset"}``. Bad arguments raise EditError."""
+        "landmark"}``, ``{"op": "set_plane_constraint", "landmark", "on"}``,
+        ``{"op": "reset"}``. Bad arguments raise EditError."""
         return self._rules.edit_for(self.state if state is None else state, operation)
 
     # ---- the one commit -----------------------------------------------------------------------
-    def apply(self, edit: Edit) -> None:
+    FOLDS = ("refuse", "warn")
+    # what apply does with an edit that turns triangles over, by operation (default refuse):
+    # a landmark move asks for exact positions (scripts, fits), so it is refused with the
+    # safe fraction to retry with; an eye scale is one knob in a checked range, seen at once
+    # and undone in one step, so it is applied with a warning
+    FOLD_POLICY = {"scale_eye": "warn"}
+
+    def apply(self, edit: Edit, *, folds: str | None = None) -> None:
         """Commit ``edit`` as one undo step (redo steps beyond it are dropped) and notify the
         observers. Refused with EditError, leaving the model as it was, when the edit was
-        made for another State than the current one or gives non-finite vertices."""
+        made for another State than the current one, gives non-finite vertices, or puts a
+        body vertex under the floor. An edit that turns body triangles over (``breach``) is
+        refused too (``folds="refuse"``), naming the region and the largest fold-free
+        fraction of it (``safe_fraction``), or applied with a FoldWarning naming the nearest
+        landmark and the count (``folds="warn"``). By default ``FOLD_POLICY`` decides per
+        operation: eye scales warn, everything else (landmark moves, edits, session
+        replay) is refused; the sketch tool applies the fold-free fraction of a stroke
+        instead (``SketchTool.propose``)."""
         if not isinstance(edit, Edit):
             raise EditError(f"apply: give an Edit (from model.edit_for), not {edit!r:.60}")
         op = edit.operation.get("op")
+        folds = self.FOLD_POLICY.get(op, "refuse") if folds is None else folds
+        if folds not in self.FOLDS:
+            raise EditError(f"apply: folds must be one of {', '.join(self.FOLDS)}, not "
+                            f"{folds!r}")
         if edit.base is not self.state:
             raise EditError(f"{op}: the edit was made for another state of the model (it has "
                             "changed since); make it again from model.state")
         if not np.isfinite(self.vertices_of(edit.state)).all():
             raise EditError(f"{op}: the edit gives non-finite vertices; nothing was changed")
+        breach = self.breach(edit)
+        if breach is not None and (folds == "refuse" or breach.under.size):
+            raise EditError(f"{op}: the edit {breach}; {self._safe_part(edit)}. Nothing was "
+                            "changed")
         del self._history[self._cursor + 1:]
         del self._operations[self._cursor:]
         self._history.append(edit.state)
         self._operations.append(dict(edit.operation))
         self._cursor += 1
         self._notify()
+        if breach is not None:
+            warnings.warn(FoldWarning(f"{op}: applied, but the edit {breach}; undo it, or "
+                                      "make a smaller change"), stacklevel=2)
+
+    def breach(self, edit: Edit) -> Breach | None:
+        """What ``edit`` would break on the mesh (``constraints.Breach``: body triangles it
+        turns over that were not, body vertices it puts under the floor), or None."""
+        return self._rules.guards.breach(self.vertices_of(edit.base),
+                                         self.vertices_of(edit.state), edit.state.landmarks)
+
+    def partial(self, edit: Edit, t: float) -> Edit:
+        """The Edit doing the fraction ``t`` (0 … 1) of ``edit`` from its base (landmark
+        targets, curve offsets and eye scale blended linearly; ``EditRules.partial``)."""
+        return self._rules.partial(edit, float(t))
+
+    def safe_fraction(self, edit: Edit) -> float:
+        """The largest fraction t (0 … 1, to 1/256) of ``edit`` whose ``partial`` Edit
+        breaks nothing on the mesh (1.0 when ``edit`` itself breaks nothing); by bisection,
+        the trial meshes computed outside the per-State cache."""
+        if self.breach(edit) is None:
+            return 1.0
+        d, guards, V_base = self.deformer, self._rules.guards, self.vertices_of(edit.base)
+
+        def breaks(t):
+            s = self._rules.partial(edit, t).state
+            V = d.vertices(s.landmarks, s.offsets, s.eye_scale)
+            return not np.isfinite(V).all() or guards.breach(V_base, V, s.landmarks) is not None
+        return safe_fraction(breaks)
+
+    def _safe_part(self, edit: Edit) -> str:
+        """Words for the largest safe fraction of a refused edit."""
+        if edit.operation.get("op") not in self._rules.PARTIAL:
+            return "no part of it is safe"
+        t = self.safe_fraction(edit)
+        if t == 0.0:
+            return "no fraction of it is safe (not even 1/256)"
+        part = self._rules.partial(edit, t).operation
+        what = {"move_landmark": lambda: f": xyz = {np.round(part['xyz'], 2).tolist()}",
+                "scale_eye": lambda: f": scale = {part['scale']:.3f}"}.get(part["op"])
+        return f"the largest safe fraction of it is {t:.2f}{what() if what else ''}"
 
     # ---- commands (each: one Edit, applied) -------------------------------------------------
     def move_landmark(self, name: str, xyz) -> None:
@@ -291,6 +356,13 @@ class Model:
     def set_symmetry(self, on: bool, landmark: str | None = None) -> None:
         """Turn mirroring on or off for all edits, or (``landmark``) for one landmark pair."""
         self.apply(self.edit_for({"op": "set_symmetry", "on": on, "landmark": landmark}))
+
+    def set_plane_constraint(self, landmark: str, on: bool) -> None:
+        """Hold a landmark on its plane (``prototype/constraints.csv``: the midline landmarks
+        on x = 0, the soles at their height) or release it (``on=False``: e.g. a deviated
+        nose); held again, it goes back onto the plane. An undoable edit."""
+        self.apply(self.edit_for({"op": "set_plane_constraint", "landmark": landmark,
+                                  "on": on}))
 
     def reset(self) -> None:
         """Back to the prototype as built (itself an undoable edit)."""

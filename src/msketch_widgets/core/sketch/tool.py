@@ -11,19 +11,28 @@ done by ``strokes`` (input checks, smoothing, identifiable points), ``selection`
 curves are projected onto the canonical plane of the tool's view (``core/views.py``) and
 moved points keep their depth. A sketch is one ``Model.edit_for`` record (op "edit") that
 keeps the strokes as its inputs; ``propose`` returns that Edit without applying it.
+
+Never folding silently: a stroke whose edit would turn body triangles over (or sink the body
+under the floor) gets its largest safe fraction instead (``Model.safe_fraction``, recorded as
+``inputs["fraction"]``), and ``sketch`` says so with a FoldWarning; a stroke of which not
+even MIN_FRACTION is safe is refused with SketchError.
 """
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 
 from .. import views as V
-from ..errors import EditError, SketchError
+from ..edits import blend
+from ..errors import EditError, FoldWarning, SketchError
 from . import selection as sel
 from .fitting import SketchResult, solve
 from .selection import Selection
 from .strokes import plane_stroke
 
 PHASES = ("highlight", "sketch")
+MIN_FRACTION = 0.05   # a sketch shortened below this is refused
 
 
 class SketchTool:
@@ -141,7 +150,9 @@ class SketchTool:
     # ---- sketch -------------------------------------------------------------------------------
     def propose(self, points) -> tuple:
         """(Edit, SketchResult): the edit a sketch stroke would make, not applied
-        (``model.apply(edit)`` commits it). SketchError when the stroke is refused."""
+        (``model.apply(edit)`` commits it): the whole fit, or its largest safe fraction
+        (``result.fraction`` < 1, ``result.breach`` what the whole would have broken) when
+        the whole would fold the mesh. SketchError when the stroke is refused."""
         result, offsets = self._fit(points)
         s = self._selection
         inputs = {"tool": "sketch", "view": self._view, "selected": list(s.names),
@@ -151,17 +162,28 @@ class SketchTool:
                               "margin": self.margin}}
         rows = ({} if s.curve is None
                 else {s.curve: offsets[self.model.harness[s.curve].cp]})
+        record = {"op": "edit", "targets": result.targets, "curves": list(rows),
+                  "offsets": rows, "inputs": inputs}
+        m = self.model
         try:
-            edit = self.model.edit_for({"op": "edit", "targets": result.targets,
-                                        "curves": list(rows), "offsets": rows,
-                                        "inputs": inputs})
+            edit = m.edit_for(record)
+            breach = m.breach(edit)
+            if breach is not None:
+                t = m.safe_fraction(edit)
+                if t < MIN_FRACTION:
+                    raise SketchError(f"the sketch {breach}, and less than {MIN_FRACTION:.0%} "
+                                      "of it is safe; draw a gentler stroke")
+                inputs["fraction"] = t
+                edit = m.partial(m.edit_for(record), t)
+                result.fraction, result.breach = t, breach
         except EditError as exc:
             raise SketchError(f"the sketch was refused by the model ({exc}); draw a gentler "
                               "stroke") from None
         return edit, result
 
     def sketch(self, points) -> SketchResult:
-        """Fit the selection to a stroke: one undoable edit of the model."""
+        """Fit the selection to a stroke: one undoable edit of the model. When the whole fit
+        would fold the mesh, its largest safe fraction is applied and a FoldWarning says so."""
         edit, result = self.propose(points)
         try:
             self.model.apply(edit)
@@ -170,6 +192,11 @@ class SketchTool:
                               "stroke") from None
         self.last = result
         self._phase = "highlight"
+        if result.breach is not None:
+            warnings.warn(FoldWarning(
+                f"the whole sketch {result.breach}; {result.fraction:.0%} of it was applied "
+                "(the largest part that folds nothing): undo, or draw a gentler stroke"),
+                stacklevel=2)
         return result
 
     def preview(self, points) -> SketchResult:
@@ -209,7 +236,8 @@ def rerun(model, inputs: dict):
     """Re-run a recorded sketch (the ``inputs`` of a sketch ``edit`` operation) on ``model``
     as it is now, without editing it: returns (landmark targets {name: (3,)}, offsets
     (n_cp, 3)). On the same machine and package version this reproduces the recorded
-    operation bit for bit; sessions replay the recorded results, so they never depend on it."""
+    operation bit for bit (a shortened sketch: the recorded fraction of the fit); sessions
+    replay the recorded results, so they never depend on it."""
     if not isinstance(inputs, dict) or inputs.get("tool") != "sketch":
         raise SketchError("rerun: give the 'inputs' dict of a sketch operation")
     tool = SketchTool(model, inputs["view"], **inputs.get("options", {}))
@@ -218,4 +246,9 @@ def rerun(model, inputs: dict):
                             tool.reach)
     if offsets is None:
         offsets = model.state.offsets.copy()
-    return result.targets, offsets
+    t = inputs.get("fraction")
+    if t is None:
+        return result.targets, offsets
+    L, idx = model.state.landmarks, {n: i for i, n in enumerate(model.landmark_names)}
+    return ({n: blend(L[idx[n]], p, t) for n, p in result.targets.items()},
+            blend(model.state.offsets, offsets, t))

@@ -1,0 +1,299 @@
+"""Landmark constraints and the guards on the mesh every edit passes (issue 11).
+
+Declared as data in ``prototype/constraints.csv`` (one row per constraint, see its header):
+
+- planes (the thesis' parameter-file Planes): landmarks stay on ``axis = at`` (the midline
+  landmarks on the mirror plane x = 0, the soles at their height above the floor); a move
+  off a plane is projected onto it. On by default, independent of the symmetry switch, and
+  released per landmark (``State.released``, ``Model.set_plane_constraint``);
+- volumes: a limb landmark stays outside a tube round its bones (``prototype.joints``), as
+  the Deformer's sculpt spheres keep the face's landmarks out of the skull, eyes and teeth;
+- the floor: no body vertex goes below ``axis = at``.
+
+``Constraints`` applies the first two to landmark targets (``EditRules`` calls it for every
+State it makes). ``Guards.breach`` checks the mesh an edit gives: body triangles it turns
+over (normal more than 90° from the prototype's, as ``Model.folded_faces``) and body
+vertices it puts under the floor, looking only at the triangles whose vertices moved.
+``safe_fraction`` finds, by bisection, the largest fraction of an edit that breaks neither.
+Targets farther than ``MAX_MOVE_MM`` from the landmark's rest position are refused.
+"""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .errors import EditError, PrototypeAssetError
+from .paths import prototype_dir
+from .symmetry import side_of
+
+MAX_MOVE_MM = 200.0        # a target farther than this from the landmark's rest position
+BISECTION_STEPS = 8        # safe_fraction: the fraction to 1/256
+AXES = {"x": 0, "y": 1, "z": 2}
+KINDS = ("plane", "volume", "floor")
+COLUMNS = ["name", "kind", "axis", "at", "landmarks", "path"]
+
+
+def constraints_table_path() -> Path:
+    """The shipped constraints table (beside the prototype assets' folder)."""
+    assets = prototype_dir()
+    for candidate in (assets / "constraints.csv", assets.parent / "constraints.csv"):
+        if candidate.is_file():
+            return candidate
+    raise PrototypeAssetError(f"constraints.csv not found near {assets}")
+
+
+def read_table(path: Path | None = None) -> list[dict]:
+    """The rows of the constraints table (``{s}`` rows expanded for both sides), checked for
+    their kind and axis; PrototypeAssetError naming the file and line otherwise."""
+    path = Path(path) if path is not None else constraints_table_path()
+    lines = [(i + 1, ln) for i, ln in enumerate(path.read_text().splitlines())
+             if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines or [c.strip() for c in lines[0][1].split(",")] != COLUMNS:
+        raise PrototypeAssetError(f"{path}: the header must be {','.join(COLUMNS)}")
+    rows = []
+    for (line, _), values in zip(lines[1:], csv.reader(ln for _, ln in lines[1:])):
+        if len(values) != len(COLUMNS):
+            raise PrototypeAssetError(f"{path}:{line}: {len(values)} columns, not "
+                                      f"{len(COLUMNS)}")
+        row = dict(zip(COLUMNS, (v.strip() for v in values)), line=line, path=values[5].strip())
+        if row["kind"] not in KINDS:
+            raise PrototypeAssetError(f"{path}:{line}: column kind: {row['kind']!r} is not "
+                                      f"one of {', '.join(KINDS)}")
+        if row["kind"] != "volume" and row["axis"] not in AXES:
+            raise PrototypeAssetError(f"{path}:{line}: column axis: give x, y or z, not "
+                                      f"{row['axis']!r}")
+        sides = ("l", "r") if "{s}" in ",".join(values) else (None,)
+        for s in sides:
+            expand = (lambda v, s=s: v.replace("{s}", s).replace("{S}", s.upper())
+                      if s else v)
+            rows.append({k: expand(v) if isinstance(v, str) else v for k, v in row.items()})
+    return rows
+
+
+@dataclass(frozen=True)
+class Plane:
+    """Landmarks ``landmarks`` (k,) (rows of State.landmarks) stay on coordinate ``axis`` =
+    ``at`` (k,) mm."""
+
+    name: str
+    axis: int
+    landmarks: np.ndarray
+    at: np.ndarray
+
+
+@dataclass(frozen=True)
+class Volume:
+    """Landmarks ``landmarks`` (k,) stay at least ``radius`` (k,) mm from the polyline
+    ``bones`` (m, 3) mm (the rest skeleton's joints)."""
+
+    name: str
+    landmarks: np.ndarray
+    bones: np.ndarray
+    radius: np.ndarray
+
+
+def nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """(n, 3) closest points of the (m, 3) polyline ``poly`` to (n, 3) ``points``, mm."""
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    t = np.einsum("nmj,mj->nm", points[:, None] - a[None], ab) / np.einsum("ij,ij->i", ab, ab)
+    q = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]           # (n, m-1, 3)
+    k = np.linalg.norm(q - points[:, None], axis=2).argmin(axis=1)
+    return q[np.arange(len(points)), k]
+
+
+class Constraints:
+    """The landmark constraints of one prototype (``planes``, ``volumes``) and its ``floor``
+    ((axis, at) or None), from the constraints table (default: the shipped one)."""
+
+    def __init__(self, proto, names: list, table: Path | None = None):
+        rows = read_table(table)
+        where = str(table or constraints_table_path())
+        index = {n: i for i, n in enumerate(names)}
+        L0 = proto.vertices[proto.landmarks["vertex"].to_numpy()]
+        body = proto.vertices[proto.groups["body"]]
+        self.planes, self.volumes, self.floor = [], [], None
+        self.plane_of: dict[str, Plane] = {}
+        self._hold: dict[str, tuple] = {}      # landmark -> (axis, coordinate) of its plane
+        for row in rows:
+            at_line = f"{where}:{row['line']}"
+            names_ = ([n for n in names if side_of(n) is None] if row["landmarks"] == "midline"
+                      else row["landmarks"].split())
+            unknown = [n for n in names_ if n not in index]
+            if unknown:
+                raise PrototypeAssetError(f"{at_line}: column landmarks: unknown landmark(s) "
+                                          f"{', '.join(unknown)}")
+            lm = np.array([index[n] for n in names_], int)
+            try:
+                at = None if row["at"] == "rest" else float(row["at"])
+            except ValueError:
+                raise PrototypeAssetError(f"{at_line}: column at: give mm or rest, not "
+                                          f"{row['at']!r}") from None
+            if row["kind"] == "floor":
+                self.floor = (AXES[row["axis"]], float(at))
+            elif row["kind"] == "plane":
+                axis = AXES[row["axis"]]
+                plane = Plane(row["name"], axis, lm,
+                              L0[lm, axis].copy() if at is None else np.full(len(lm), at))
+                self.planes.append(plane)
+                for i, a in zip(lm, plane.at):
+                    self.plane_of[names[i]], self._hold[names[i]] = plane, (axis, float(a))
+            else:
+                joints = row["path"].split()
+                missing = [j for j in joints if j not in proto.joints.index]
+                if len(joints) < 2 or missing:
+                    raise PrototypeAssetError(f"{at_line}: column path: give two or more "
+                                              f"joints of the prototype (unknown: "
+                                              f"{', '.join(missing) or '-'})")
+                bones = proto.joints.loc[joints, ["x", "y", "z"]].to_numpy(float)
+                inscribed = cKDTree(body).query(nearest_on_polyline(L0[lm], bones))[0]
+                self.volumes.append(Volume(row["name"], lm, bones,
+                                           np.maximum(inscribed - float(at), 0.0)))
+
+    def on_planes(self, targets: dict, released: frozenset) -> dict:
+        """{name: (3,) mm} ``targets`` projected onto their planes (names in ``released``
+        and names on no plane as given)."""
+        out = {}
+        for name, p in targets.items():
+            hold = self._hold.get(name)
+            if hold is not None and name not in released:
+                p = p.copy()
+                p[hold[0]] = hold[1]
+            out[name] = p
+        return out
+
+    def outside_volumes(self, L: np.ndarray, rest: np.ndarray) -> np.ndarray:
+        """(n_lm, 3) landmarks ``L`` with those inside a limb's tube pushed radially out onto
+        it (away from the nearest bone point; a landmark on the bone goes out the way it
+        lies at ``rest``, the (n_lm, 3) rest landmarks)."""
+        for vol in self.volumes:
+            p = L[vol.landmarks]
+            q = nearest_on_polyline(p, vol.bones)
+            rel = p - q
+            d = np.linalg.norm(rel, axis=1)
+            inside = d < vol.radius
+            if not inside.any():
+                continue
+            away = rest[vol.landmarks] - nearest_on_polyline(rest[vol.landmarks], vol.bones)
+            rel = np.where((d > 1e-9)[:, None], rel, away)
+            unit = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+            L = L.copy()
+            L[vol.landmarks[inside]] = (q + unit * vol.radius[:, None])[inside]
+        return L
+
+
+def check_reach(name: str, p: np.ndarray, rest: np.ndarray, what: str) -> None:
+    """EditError unless target ``p`` (3,) mm lies within MAX_MOVE_MM of the rest position."""
+    diff = np.abs(p - rest)
+    d = float(np.linalg.norm(diff)) if diff.max() <= MAX_MOVE_MM else float(diff.max())
+    if d > MAX_MOVE_MM:
+        raise EditError(f"{what}: the target is {d:.4g} mm from {name!r}'s rest position; "
+                        f"a landmark moves at most {MAX_MOVE_MM:g} mm from it")
+
+
+# ---- guards on the mesh -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Breach:
+    """What an edit would break: ``folded`` (k,) indices into ``prototype.faces`` of the body
+    triangles it turns over, ``under`` (m,) body vertices it puts under the floor (``depth``
+    mm at the deepest), and ``near``, the landmark nearest the region."""
+
+    folded: np.ndarray
+    under: np.ndarray
+    depth: float
+    near: str
+    floor: str = ""
+
+    def __str__(self) -> str:
+        parts = []
+        if self.folded.size:
+            parts.append(f"turns {self.folded.size} body triangle(s) over")
+        if self.under.size:
+            parts.append(f"puts {self.under.size} body vertex(es) up to {self.depth:.1f} mm "
+                         f"under the floor ({self.floor})")
+        return " and ".join(parts) + f" near {self.near!r}"
+
+
+class Guards:
+    """The mesh checks of one prototype: ``breach(V_base, V_new, L_new)``."""
+
+    def __init__(self, proto, names: list, floor: tuple | None):
+        self.names = names
+        self.faces = proto.body_faces                        # (F, 3), the first F faces
+        self.n_body = len(proto.groups["body"])              # the first n_body vertices
+        self.rest = self._normals(proto.vertices, self.faces)  # (F, 3) unnormalised
+        self.floor = floor
+        # the faces of each body vertex, CSR-like: faces _vf[_vf_start[v]:_vf_start[v + 1]]
+        corners = self.faces.ravel()
+        self._vf = np.argsort(corners, kind="stable") // 3
+        self._vf_start = np.r_[0, np.cumsum(np.bincount(corners, minlength=self.n_body))]
+
+    @staticmethod
+    def _normals(V: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        """(k, 3) unnormalised normals (e1 × e2) of the (k, 3) triangles ``faces``."""
+        a = V[faces[:, 0]]
+        return np.cross(V[faces[:, 1]] - a, V[faces[:, 2]] - a)
+
+    def _faces_of(self, vertices: np.ndarray) -> np.ndarray:
+        """Sorted indices of the body faces with a corner among ``vertices`` (k,)."""
+        start = self._vf_start[vertices]
+        count = self._vf_start[vertices + 1] - start
+        at = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
+        mask = np.zeros(len(self.faces), bool)
+        mask[self._vf[at]] = True
+        return np.flatnonzero(mask)
+
+    def _turned(self, V: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        """(k,) bool: the body faces (indices) whose normal in ``V`` is more than 90° from
+        the prototype's."""
+        return np.einsum("ij,ij->i", self._normals(V, self.faces[faces]), self.rest[faces]) < 0
+
+    def breach(self, V_base: np.ndarray, V_new: np.ndarray, L_new: np.ndarray):
+        """The Breach of going from vertices ``V_base`` to ``V_new`` ((N, 3) mm; landmarks
+        ``L_new`` (n_lm, 3) name the region), or None: body triangles turned over that were
+        not already, body vertices moved down under the floor. Only the triangles with a
+        moved vertex are looked at."""
+        vb, vn = V_base[:self.n_body], V_new[:self.n_body]
+        differs = vb != vn
+        moved = differs[:, 0] | differs[:, 1] | differs[:, 2]
+        verts = np.flatnonzero(moved)
+        if not verts.size:
+            return None
+        touched = self._faces_of(verts)
+        folded = touched[self._turned(vn, touched)]
+        if folded.size:
+            folded = folded[~self._turned(vb, folded)]
+        under, depth, floor = verts[:0], 0.0, ""
+        if self.floor is not None:
+            axis, at = self.floor
+            y_new = vn[verts, axis]
+            under = verts[(y_new < at) & (y_new < vb[verts, axis])]
+            depth = float(at - vn[under, axis].min()) if under.size else 0.0
+            floor = f"{'xyz'[axis]} = {at:g}"
+        if not folded.size and not under.size:
+            return None
+        return Breach(folded, under, depth, self._nearest(vn, L_new, folded, under), floor)
+
+    def _nearest(self, V, L, folded, under) -> str:
+        """The landmark nearest the most vertices of the region (folded triangles' corners
+        and vertices under the floor)."""
+        region = V[np.r_[self.faces[folded].ravel(), under]]
+        d = np.linalg.norm(region[:, None, :] - L[None], axis=2)
+        return self.names[int(np.bincount(d.argmin(axis=1), minlength=len(L)).argmax())]
+
+
+def safe_fraction(breaks, steps: int = BISECTION_STEPS) -> float:
+    """The largest fraction t in [0, 1] (to 2**-steps) with ``breaks(t)`` False, found by
+    bisection, given ``breaks(0)`` False and ``breaks(1)`` True."""
+    lo, hi = 0.0, 1.0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        if breaks(mid):
+            hi = mid
+        else:
+            lo = mid
+    return lo
