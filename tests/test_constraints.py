@@ -1,0 +1,106 @@
+"""Landmark constraints from prototype/constraints.csv (issue 11): planes, limb volumes."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import msketch_widgets as msk
+from msketch_widgets.core.constraints import Constraints, nearest_on_polyline, read_table
+
+
+@pytest.fixture(scope="module")
+def shared_model():
+    return msk.Model("female")
+
+
+@pytest.fixture
+def model(shared_model):
+    while shared_model.undo():
+        pass
+    return shared_model
+
+
+def test_the_table_declares_a_plane_per_group():
+    rows = read_table()
+    kinds = {r["name"]: r["kind"] for r in rows}
+    assert kinds["midline"] == "plane" and kinds["soles"] == "plane" and kinds["floor"] == "floor"
+    assert kinds["arm_l"] == kinds["arm_r"] == kinds["leg_l"] == "volume"   # {s} rows, both sides
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_midline_landmarks_are_projected_onto_the_mirror_plane(model, symmetric):
+    model.set_symmetry(symmetric)
+    p = model.landmark_position("prn") + [6.0, -1.0, 2.0]
+    model.move_landmark("prn", p)
+    assert model.landmark_position("prn").tolist() == [0.0, p[1], p[2]]
+
+
+def test_a_midline_landmark_can_be_released_and_held_again(model, tmp_path):
+    model.set_plane_constraint("prn", False)             # a deviated nose
+    p = model.landmark_position("prn") + [4.0, 0.0, 0.0]
+    model.move_landmark("prn", p)
+    assert np.array_equal(model.landmark_position("prn"), p)
+    assert model.operations[0] == {"op": "set_plane_constraint", "landmark": "prn", "on": False}
+    loaded = msk.Model.load_session(model.save_session(tmp_path / "s.json"))
+    assert np.array_equal(loaded.vertices, model.vertices)
+    model.set_plane_constraint("prn", True)              # back onto the plane
+    assert model.landmark_position("prn")[0] == 0.0
+    model.undo()
+    assert np.array_equal(model.landmark_position("prn"), p)   # undo is exact
+    model.undo(), model.undo()
+    assert "prn" not in model.state.released
+    with pytest.raises(msk.EditError, match="on no plane"):
+        model.set_plane_constraint("en_l", False)
+    with pytest.raises(msk.EditError, match="true or false"):
+        model.set_plane_constraint("prn", "no")
+
+
+def test_the_soles_keep_their_height(model):
+    rest = model.landmark_position("floor_l")
+    model.move_landmark("floor_l", rest + [10.0, -30.0, 5.0])
+    got = model.landmark_position("floor_l")
+    assert got[1] == rest[1] and got[0] == rest[0] + 10.0
+    assert model.vertices[model.prototype.groups["body"], 1].min() >= 0.0
+
+
+@pytest.mark.parametrize("name", ["radiale_l", "tibiale_r", "stylion_l"])
+def test_a_limb_landmark_cannot_be_pushed_inside_the_limb(model, name):
+    c = model._rules.constraints
+    vol = next(v for v in c.volumes if model._rules.index(name) in v.landmarks)
+    k = list(vol.landmarks).index(model._rules.index(name))
+    p = model.landmark_position(name)
+    axis = nearest_on_polyline(p[None], vol.bones)[0]
+    inward = (axis - p) / np.linalg.norm(axis - p)
+    proposed = model.propose({name: p + 40.0 * inward})     # 40 mm into the limb
+    got = proposed.landmarks[model._rules.index(name)]
+    d = np.linalg.norm(got - nearest_on_polyline(got[None], vol.bones)[0])
+    assert d == pytest.approx(vol.radius[k]) and vol.radius[k] > 5.0
+    # a move along the surface is left alone
+    along = np.cross(inward, [0.0, 0.0, 1.0])
+    free = model.propose({name: p + 3.0 * along / np.linalg.norm(along)})
+    assert np.array_equal(free.landmarks[model._rules.index(name)],
+                          p + 3.0 * along / np.linalg.norm(along))
+
+
+def test_the_rest_shape_satisfies_every_constraint(model):
+    L0 = model.deformer.L0
+    c = model._rules.constraints
+    assert np.array_equal(c.outside_volumes(L0, L0), L0)
+    held = c.on_planes({n: L0[i].copy() for i, n in enumerate(model.landmark_names)},
+                       frozenset())
+    assert all(np.array_equal(held[n], L0[i]) for i, n in enumerate(model.landmark_names))
+
+
+@pytest.mark.parametrize("row, match", [
+    ("midline,wall,x,0,midline,", "column kind"),
+    ("midline,plane,w,0,midline,", "column axis"),
+    ("midline,plane,x,0,nope,", "unknown landmark"),
+    ("arm,volume,,2,radiale_l,nojoint wrist.L", "column path"),
+    ("midline,plane,x,high,midline,", "column at"),
+])
+def test_bad_table_rows_name_the_line(model, tmp_path, row, match):
+    path = tmp_path / "constraints.csv"
+    path.write_text("# a comment\nname,kind,axis,at,landmarks,path\n" + row + "\n")
+    with pytest.raises(msk.PrototypeAssetError, match=match) as info:
+        Constraints(model.prototype, model.landmark_names, path)
+    assert f"{path}:3" in str(info.value)
