@@ -140,9 +140,10 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     sel = widget.selected
     hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 10]
     widget.stroke(_dense(widget.to_canvas(hard)))
-    n = m.folded_faces().size
-    assert m.can_undo and n > 0
-    assert f"turns {n} triangle(s) of the mesh over near" in widget.status.value, widget.status.value
+    # the fold-free part of the sketch is applied (issue 11), and the status says so and where
+    assert m.can_undo and m.folded_faces().size == 0
+    assert "triangle(s) over near &#x27;" in widget.status.value, widget.status.value
+    assert "of it was applied" in widget.status.value
     widget.controls.undo_button.click()
     assert m.folded_faces().size == 0
 
@@ -351,7 +352,7 @@ def test_a_redraw_computes_each_derived_thing_once(widget, monkeypatch):
     widget.stroke(_dense(widget.to_canvas(target)))
     assert m.can_undo
     assert calls == {"report": 1, "landmark_limits": 1, "parameter_limits": 0,
-                     "folded_faces": 1} and mesh["set_vertices"] == 1
+                     "folded_faces": 0} and mesh["set_vertices"] == 1   # folds: the core's
     timing = widget.timings[-1]
     assert timing["phase"] == "sketch" and 0 < timing["overlays_ms"] < timing["handler_ms"]
     assert timing["epoch_up"] <= timing["epoch_mesh_sent"]

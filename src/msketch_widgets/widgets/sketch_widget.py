@@ -24,6 +24,7 @@ from __future__ import annotations
 import html
 import os
 import time
+import warnings
 from pathlib import Path
 
 import ipywidgets as W
@@ -31,7 +32,7 @@ import numpy as np
 import traitlets
 
 from ..core import export as X
-from ..core.errors import MeasurementError, SketchError
+from ..core.errors import FoldWarning, MeasurementError, SketchError
 from ..core.model import Model
 from ..core.params import list_parameter_sets
 from ..core.sketch import SketchTool
@@ -299,7 +300,7 @@ class ModelSketchWidget(W.VBox):
             self.last_stroke = {"pixels": pixels, "world": world, "view": view,
                                 "phase": self.phase}
             t_tool = time.perf_counter()
-            self.tool.stroke(world)
+            self._stroke_tool(world)
             timing["tool_ms"] = 1e3 * (time.perf_counter() - t_tool)
         except Exception as exc:
             self._timing = None
@@ -326,22 +327,27 @@ class ModelSketchWidget(W.VBox):
             self._check_folds()
             self._timing = None
 
-    def _check_folds(self) -> None:
-        """After a sketch: warn in the status line if it turned triangles over, and where."""
-        done, self._sketched = self._sketched, None
-        if done is None:
-            return
-        folded = self.model.folded_faces()
-        if folded.size:
-            self._warn(f"{done}, but it turns {folded.size} triangle(s) of the mesh over "
-                       f"near {self._nearest_landmark(folded)}: Undo, or draw a smaller "
-                       "change.")
+    _folds: str | None = None   # the core's FoldWarning for the last stroke, if any
 
-    def _nearest_landmark(self, faces: np.ndarray) -> str:
-        """Name of the landmark nearest the centre of the given triangles (indices)."""
-        centre = self.model.vertices[self.model.prototype.faces[faces].ravel()].mean(axis=0)
-        lm = self.model.state.landmarks
-        return self.model.landmark_names[int(np.argmin(np.linalg.norm(lm - centre, axis=1)))]
+    def _stroke_tool(self, world) -> None:
+        """``tool.stroke(world)``; a FoldWarning it gives (a sketch shortened to its
+        fold-free part) is kept for the status line, other warnings pass on."""
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", FoldWarning)
+            self.tool.stroke(world)
+        self._folds = None
+        for w in caught:
+            if issubclass(w.category, FoldWarning):
+                self._folds = str(w.message)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+    def _check_folds(self) -> None:
+        """After a sketch: the core's FoldWarning about it, if any, in the status line."""
+        done, self._sketched = self._sketched, None
+        folds, self._folds = self._folds, None
+        if done is not None and folds:
+            self._warn(f"{done}, but {folds}.")
 
     # ================================================================== control handlers
     def _on_orbit(self, change) -> None:
