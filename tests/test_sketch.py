@@ -14,6 +14,7 @@ import pytest
 import msketch_widgets as msk
 from msketch_widgets.core import views as V
 from msketch_widgets.core.sketch import SketchError, SketchTool, fit_errors
+from msketch_widgets.core.sketch import selection as sel_module
 from msketch_widgets.core.sketch.strokes import polyline_distance
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -120,12 +121,52 @@ def test_landmarks_not_on_the_candidate_curves_are_skipped(model):
 
 def test_the_curve_holding_most_of_the_stroke_wins_over_the_first_one_met(model):
     # left view: from glabella to nasion; os_l (the brow, which g is on too) lies within the
-    # tolerance of that line. Both curves hold two of the three landmarks passed: the
-    # profile, which is drawn in this view, wins, though the stroke met os_l before n
+    # default tolerance of that line, though not within half its spacing from g, so it is no
+    # longer passed (issue 11). Passed all the same, both curves hold two of the three
+    # landmarks: the profile, which is drawn in this view, wins, though os_l came before n
     tool = SketchTool(model, "left")
     sel = tool.highlight(through(model, ["g", "n"], "left"))
     assert tool.curve == "profile" and sel[0] == "g" and sel[-1] == "n", (sel, tool.curve)
-    assert "os_l" in tool.refused
+    assert "os_l" not in sel
+    selected, curves, refused = sel_module.pick(model, "left", ["g", "os_l", "n"])
+    assert selected == ["g", "n"] and refused == ["os_l"] and "profile" in curves
+
+
+@pytest.mark.parametrize("lid, other", [("ps_l", "crease_l"), ("crease_l", "ps_l")])
+def test_the_landmark_drawn_over_wins_where_landmarks_crowd(model, lid, other):
+    """The upper lid and its crease lie closer than the default tolerance: a stroke drawn
+    through one selects it, not the other (issue 11)."""
+    tool = SketchTool(model, "front")
+    gap = np.linalg.norm(V.project(model.landmark_position(lid) - model.landmark_position(other),
+                                   "front"))
+    assert gap < tool.tolerance                          # both within reach of the stroke
+    sel = tool.highlight(through(model, ["en_l", lid, "ex_l"], "front"))
+    assert lid in sel and other not in sel and other not in tool.refused, (sel, tool.refused)
+    p = model.landmark_position(lid)
+    assert tool.highlight(np.array([p - [1.5, 0, 0], p + [1.5, 0, 0]])) == [lid]
+
+
+def test_a_perspective_stroke_is_over_the_nearest_visible_landmark_along_the_ray(model,
+                                                                                  tmp_path):
+    from msketch_widgets.widgets.projection import Camera, look_quaternion
+
+    # two marks on one ray, 60 mm apart in depth: the front one is what the pen is over
+    back = np.array([0.5, 0.3, 0.8]) / np.linalg.norm([0.5, 0.3, 0.8])
+    cam = Camera("perspective", position=back * 600, quaternion=look_quaternion(back),
+                 width=800, height=600, centre=np.zeros(3))
+    front, behind = back * 100, -back * 40.0 + [3.0, 0, 0]
+    px = cam.to_canvas(front[None])
+    assert np.linalg.norm(cam.to_canvas(behind[None]) - px) < np.linalg.norm(
+        cam.to_canvas(front[None] + [3.0, 0, 0]) - px)  # behind is the nearer on screen
+    assert cam.over(px, np.array([behind, front])).tolist() == [1]
+    # in the widget's perspective view, a stroke over the left upper lip selects its landmarks
+    # (the far jaw angle, nearer on screen, is hidden behind the lip)
+    widget = msk.ModelSketchWidget(model, export_dir=tmp_path)
+    widget.view = "perspective"
+    L = model.landmarks.loc[["ch_l", "cph_l"]].to_numpy()
+    pixels = widget.to_canvas(L[0] + np.linspace(0, 1, 40)[:, None] * (L[1] - L[0]))
+    widget.stroke(pixels)
+    assert widget.selected == ["ch_l", "cph_l"], (widget.selected, widget.status.value)
 
 
 def test_select_by_name_and_view_setter(model):

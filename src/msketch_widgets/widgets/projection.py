@@ -10,7 +10,8 @@ frustum with zoom, or perspective field of view with zoom), plus the viewport si
 view plane through the centre; for any other camera (orbited, perspective) the nearest
 canonical plane, as the thesis does for strokes drawn in perspective. ``from_canvas_over``
 puts each pixel at the depth of the landmarks it is drawn over, which is what matters when
-the camera is not canonical.
+the camera is not canonical: the nearest visible one along the ray (marks far behind
+another near the same pixel are hidden by the surface in front of them).
 
 No widget library is imported here.
 """
@@ -19,13 +20,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from ..core.errors import SketchError
 from ..core.views import VIEWS, check_view, view_basis
 
 # Canonical views: camera direction (from the centre towards the camera) and screen up,
 # from the one table in core.views.
+NEAR_MM = 6.0    # marks this much (on screen, in mm at the mark) beyond the nearest one …
+LAYER_MM = 15.0  # … and more than this behind the front-most of them are taken as hidden
 CANONICAL = {v: (tuple(view_basis(v)[2]), tuple(view_basis(v)[1])) for v in VIEWS}
 
 
@@ -73,15 +74,18 @@ class Camera:
         dy = (self.top - self.bottom) / (2 * self.zoom)
         return cx - dx, cx + dx, cy + dy, cy - dy
 
-    def mm_per_pixel(self, at=None) -> float:
-        """Size of one pixel in mm (at the scene origin, or at the world point ``at``)."""
+    def mm_per_pixel(self, at=None):
+        """Size of one pixel in mm (at the scene origin, or at the world point ``at`` (3,);
+        for (n, 3) points an (n,) array)."""
+        p = self.centre if at is None else np.asarray(at, float)
         if self.kind == "orthographic":
             l, r, _, _ = self._ortho_extent()
-            return (r - l) / self.width
-        p = self.centre if at is None else np.asarray(at, float)
-        depth = -(self.rotation.T @ (p - self.centre - self.position))[2]
-        f = self.zoom / np.tan(np.radians(self.fov) / 2)
-        return float(2 * max(depth, 1e-6) / (f * self.height))
+            size = np.full(np.shape(p)[:-1], (r - l) / self.width)
+        else:
+            f = self.zoom / np.tan(np.radians(self.fov) / 2)
+            size = 2 * np.maximum(self.depth_of(p), 1e-6) / (f * self.height)
+            size = size.reshape(np.shape(p)[:-1])
+        return float(size) if size.ndim == 0 else size
 
     def to_canvas(self, points) -> np.ndarray:
         """(n, 3) world mm -> (n, 2) pixels (x right, y down) on the pen layer."""
@@ -125,6 +129,27 @@ class Camera:
             origins = np.broadcast_to(self.position + self.centre, dirs.shape).copy()
         return origins, dirs
 
+    def depth_of(self, points) -> np.ndarray:
+        """(n,) distance of (n, 3) world points in front of the camera along its axis, mm."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        return -((p - self.centre - self.position) @ self.rotation)[:, 2]
+
+    def over(self, pixels, marks) -> np.ndarray:
+        """(n,) index of the mark each pixel is drawn over: among the (m, 3) ``marks`` near
+        the pixel on screen (within NEAR_MM of the nearest), those on the front-most layer
+        (within LAYER_MM of the nearest to the camera) compete, and the nearest on screen
+        wins. A mark far behind another at the same place is hidden by the surface there
+        (from an oblique camera the far jaw angle shows through the upper lip)."""
+        px = np.atleast_2d(np.asarray(pixels, dtype=float))[:, :2]
+        marks = np.atleast_2d(np.asarray(marks, dtype=float))
+        screen = np.linalg.norm(px[:, None, :] - self.to_canvas(marks)[None], axis=2)
+        depth = self.depth_of(marks)
+        near_px = NEAR_MM / self.mm_per_pixel(marks)
+        close = screen <= screen.min(axis=1, keepdims=True) + near_px[None]
+        front = np.where(close, depth[None], np.inf).min(axis=1, keepdims=True)
+        shown = close & (depth[None] <= front + LAYER_MM)
+        return np.where(shown, screen, np.inf).argmin(axis=1)
+
     def nearest_view(self) -> str:
         """The canonical view whose camera direction is closest to this camera's."""
         b = self.back
@@ -147,8 +172,9 @@ class Camera:
                          along: bool = False) -> np.ndarray:
         """(n, 2) pixels -> (n, 3) world mm on the plane of canonical ``view`` (default: the
         nearest), each at the depth of the (m, 3) world points ``marks`` it is drawn over:
-        the one nearest on screen, or with ``along`` (the stroke redraws the ordered marks,
-        from either end) their depths spread along the stroke by arc length. Canonical
+        the nearest visible one along the ray (``over``), or with ``along`` (the stroke
+        redraws the ordered marks, from either end) their depths spread along the stroke by
+        arc length. Canonical
         cameras look along the normal, so depth changes nothing; orbited or in perspective
         it does (37° off the axis, 1 mm of depth is 0.75 mm sideways)."""
         view = view or self.nearest_view()
@@ -162,7 +188,7 @@ class Camera:
                 marks_px, depth = marks_px[::-1], depth[::-1]
             d = np.interp(_arc_fractions(px), _arc_fractions(marks_px), depth)
         else:
-            d = depth[cKDTree(marks_px).query(px)[1]]
+            d = depth[self.over(px, marks)]
         through = self.centre + np.outer(d - self.centre @ normal, normal)
         return self.from_canvas(px, view, through)
 

@@ -1,7 +1,10 @@
 """Selection: a highlight stroke (or names) -> the landmarks to reshape and their curve.
 
-Thesis §6.3.3. A landmark is picked when the stroke passes within ``tolerance`` mm of it in
-the view plane, in the order the stroke passes them. Landmarks on the far side of the model
+Thesis §6.3.3. A landmark is picked when the stroke passes within its tolerance in the view
+plane, in the order the stroke passes them: ``tolerance`` mm, or half the distance to the
+nearest other pickable landmark where they crowd (the upper lid ``ps`` and its crease lie
+3.4 mm apart in the front view: a stroke along the one passes within 4 mm of the other).
+Landmarks on the far side of the model
 in the view are never picked (``visible``). The harness curve holding the most picked
 landmarks wins; the picked landmarks not on it are refused. With more than one landmark a
 curve is designated (one drawn in this view's plane first, then the one nearest the stroke),
@@ -100,14 +103,30 @@ def _neighbours(proto, view: str) -> tuple:
 
 
 # ---- highlight and select --------------------------------------------------------------------
+def tolerances(L: np.ndarray, vis: np.ndarray, tolerance: float) -> np.ndarray:
+    """(n,) pick radius of each of the (n, 2) plane landmarks ``L``, mm: ``tolerance``, or
+    half the distance to the nearest other pickable (``vis``) landmark when that is less
+    (landmarks on one point, e.g. coincident ones, do not count)."""
+    from scipy.spatial import cKDTree
+
+    tol = np.full(len(L), float(tolerance))
+    if vis.sum() < 2:
+        return tol
+    k = min(8, int(vis.sum()))
+    d, _ = cKDTree(L[vis]).query(L, k=k)
+    d = np.where(d > 1e-6, d, np.inf).min(axis=1)
+    return np.minimum(tol, 0.5 * d)
+
+
 def passed_landmarks(model, view: str, uv: np.ndarray, tolerance: float,
                      vis: np.ndarray) -> list[str]:
-    """The pickable (``vis``) landmarks the plane stroke ``uv`` (n, 2) passes within
-    ``tolerance`` mm, in stroke order; SketchError naming the nearest one when none."""
+    """The pickable (``vis``) landmarks the plane stroke ``uv`` (n, 2) passes within their
+    ``tolerances``, in stroke order; SketchError naming the nearest one when none."""
     names = model.landmark_names
     L = V.project(model.state.landmarks, view)
     lo, hi = uv.min(axis=0) - tolerance, uv.max(axis=0) + tolerance
     cand = np.flatnonzero(vis & np.all((L >= lo) & (L <= hi), axis=1))
+    tol = tolerances(L, vis, tolerance)[cand]
     passed = []
     if len(cand):
         a, b = uv[:-1], uv[1:]
@@ -121,7 +140,7 @@ def passed_landmarks(model, view: str, uv: np.ndarray, tolerance: float,
         dmin = d[np.arange(len(cand)), k]
         s_at = s_seg[k] + t[np.arange(len(cand)), k] * np.sqrt(L2[k])
         for i in np.argsort(s_at, kind="stable"):
-            if dmin[i] <= tolerance:
+            if dmin[i] <= tol[i]:
                 passed.append(names[cand[i]])
     if not passed:
         far = np.flatnonzero(vis)
@@ -130,7 +149,8 @@ def passed_landmarks(model, view: str, uv: np.ndarray, tolerance: float,
         near = (f"; the nearest pickable landmark is {names[far[j]]!r}, {dist[j]:.0f} mm "
                 "away" if len(far) else "")
         raise SketchError(f"the highlight stroke passes no landmark that can be picked in "
-                          f"the {view} view (within {tolerance:g} mm){near}. "
+                          f"the {view} view (within {tolerance:g} mm, half their spacing where "
+                          f"landmarks crowd){near}. "
                           "Draw through the landmarks to reshape (model.landmarks lists "
                           "them), or change the view")
     return passed
