@@ -249,8 +249,14 @@ class Guards:
 
     def _turned(self, V: np.ndarray, faces: np.ndarray) -> np.ndarray:
         """(k,) bool: the body faces (indices) whose normal in ``V`` is more than 90° from
-        the prototype's."""
-        return np.einsum("ij,ij->i", self._normals(V, self.faces[faces]), self.rest[faces]) < 0
+        the prototype's: (e1 × e2) · n_rest < 0, written out (faster than np.cross and a
+        dot product on a few thousand faces)."""
+        f = self.faces[faces]
+        a = V[f[:, 0]]
+        b, c, r = V[f[:, 1]] - a, V[f[:, 2]] - a, self.rest[faces]
+        return ((b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1]) * r[:, 0]
+                + (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2]) * r[:, 1]
+                + (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]) * r[:, 2]) < 0
 
     def breach(self, V_base: np.ndarray, V_new: np.ndarray, L_new: np.ndarray):
         """The Breach of going from vertices ``V_base`` to ``V_new`` ((N, 3) mm; landmarks

@@ -47,8 +47,10 @@ class SketchResult:
     targets: dict                     # landmark -> (3,) world position asked of the model
     features: tuple = field(default=())
     section: tuple | None = None      # (u_start, u_end) of the fitted part of ``curve``
-    fraction: float = 1.0             # the part of the fit applied (< 1: shortened, no folds)
-    breach: object = None             # what the whole fit would have broken (constraints.Breach)
+    # the part of the fit applied: < 1 when the whole would fold the mesh (mapped and targets
+    # are the whole fit's), and ``breach`` (constraints.Breach) what the whole would break
+    fraction: float = 1.0
+    breach: object = None
 
 
 def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
