@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .errors import EditError, PrototypeAssetError
 from .paths import prototype_dir
@@ -150,7 +149,8 @@ class Constraints:
                                               f"joints of the prototype (unknown: "
                                               f"{', '.join(missing) or '-'})")
                 bones = proto.joints.loc[joints, ["x", "y", "z"]].to_numpy(float)
-                inscribed = cKDTree(body).query(nearest_on_polyline(L0[lm], bones))[0]
+                axis = nearest_on_polyline(L0[lm], bones)                 # (k, 3)
+                inscribed = np.sqrt(((body[None] - axis[:, None]) ** 2).sum(axis=2).min(axis=1))
                 self.volumes.append(Volume(row["name"], lm, bones,
                                            np.maximum(inscribed - float(at), 0.0)))
 
@@ -166,12 +166,16 @@ class Constraints:
             out[name] = p
         return out
 
-    def outside_volumes(self, L: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    def outside_volumes(self, L: np.ndarray, rest: np.ndarray,
+                        before: np.ndarray | None = None) -> np.ndarray:
         """(n_lm, 3) landmarks ``L`` with those inside a limb's tube pushed radially out onto
         it (away from the nearest bone point; a landmark on the bone goes out the way it
-        lies at ``rest``, the (n_lm, 3) rest landmarks)."""
+        lies at ``rest``, the (n_lm, 3) rest landmarks). A tube whose landmarks are as in
+        ``before`` (a State's landmarks, which hold already) is skipped."""
         for vol in self.volumes:
             p = L[vol.landmarks]
+            if before is not None and np.array_equal(p, before[vol.landmarks]):
+                continue
             q = nearest_on_polyline(p, vol.bones)
             rel = p - q
             d = np.linalg.norm(rel, axis=1)

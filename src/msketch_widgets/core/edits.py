@@ -212,7 +212,8 @@ class EditRules:
                 n = np.linalg.norm(rel)
                 if n > 0:
                     L[c] = centre + rel * (rest * scale / n)
-        L = self.constraints.outside_volumes(d.constrain_landmarks(L, state.eye_scale), d.L0)
+        L = self.constraints.outside_volumes(d.constrain_landmarks(L, state.eye_scale), d.L0,
+                                             state.landmarks)
         return replace(state, landmarks=L)
 
     def _with_offsets(self, state: State, rows: dict) -> np.ndarray:
