@@ -223,14 +223,17 @@ def landmark_targets(model, target: ShapeTarget) -> dict[str, np.ndarray]:
 
 
 def reproduce_by_landmarks(model, target: ShapeTarget) -> tuple:
-    """Move the landmarks to the target (one edit; symmetry set by the target). Returns the
-    warnings' messages; an edit the model refuses (MSketchError) propagates, unchanged model."""
+    """Move the landmarks to the target (one edit; symmetry set by the target), applied even
+    if it folds (``folds="warn"``: the folds are counted by ``score``, not hidden by a
+    refusal). Returns the warnings' messages; an edit the model refuses for another reason
+    (MSketchError) propagates, unchanged model."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         _symmetry_for(model, target)
         moves = landmark_targets(model, target)
         if moves:
-            model.move_landmarks(moves)
+            model.apply(model.edit_for({"op": "move_landmarks", "targets": moves}),
+                        folds="warn")
     return tuple(str(w.message) for w in caught)
 
 
