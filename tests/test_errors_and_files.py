@@ -96,7 +96,8 @@ def test_a_saved_session_keeps_the_mode_of_the_file_it_replaces(tmp_path, model)
     assert stat.S_IMODE(path.stat().st_mode) == 0o644
 
 
-@pytest.mark.parametrize("bad", [-1, 0, float("nan"), float("inf"), "two", None, 10**400])
+@pytest.mark.parametrize("bad", [-1, 0, float("nan"), float("inf"), 1e308, 101, "two", "2", True,
+                                 None, 10**400])
 def test_k_refuses_what_is_not_a_positive_finite_number(model, bad):
     before = model.k
     with pytest.raises(msk.MeasurementError, match="k must be"):

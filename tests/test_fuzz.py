@@ -43,13 +43,9 @@ class AcceptedBadInput(Exception):
     non-boolean was taken for a boolean."""
 
 
-#: Escapes in other engineers' files (issue 13, first half; edits.py): category -> types.
-KNOWN = {
-    # edits.py: 10**400 in move_landmark / scale_eye -> OverflowError; a move to 1e308 mm is
-    # accepted and the report then holds inf; set_symmetry("false") turns symmetry on
-    "model calls": (OverflowError, AcceptedBadInput),
-    "sessions": (OverflowError, AttributeError, RecursionError, TypeError),  # session/model.py
-}
+#: Escapes still open: category -> exception types counted (not failed) there. Empty: every
+#: escape found so far is fixed, so any escape fails the run.
+KNOWN: dict[str, tuple] = {}
 
 COUNTS: dict[str, Counter] = defaultdict(Counter)
 ESCAPES: dict[str, Counter] = defaultdict(Counter)

@@ -88,8 +88,8 @@ class EditRules:
         """(3,) float mm from ``xyz``; EditError (prefixed ``what``) unless three finite numbers."""
         try:
             p = np.asarray(xyz, dtype=float)
-        except (TypeError, ValueError):
-            raise EditError(f"{what}: give three numbers (x, y, z) in mm, not {xyz!r}") from None
+        except (TypeError, ValueError, OverflowError):
+            raise EditError(f"{what}: give three numbers (x, y, z) in mm, not {xyz!r:.80}") from None
         if p.shape != (3,):
             raise EditError(f"{what}: give three numbers (x, y, z) in mm, got shape {p.shape}")
         if not np.isfinite(p).all():
@@ -276,10 +276,12 @@ class EditRules:
         side, scale = op["side"], op["scale"]
         if side not in ("l", "r"):
             raise EditError(f"scale_eye: side must be 'l' or 'r', not {side!r}")
+        if isinstance(scale, (bool, np.bool_, str, bytes)):
+            raise EditError(f"scale_eye: scale must be a number, not {scale!r:.40}")
         try:
             s = float(scale)
-        except (TypeError, ValueError):
-            raise EditError(f"scale_eye: scale must be a number, not {scale!r}") from None
+        except (TypeError, ValueError, OverflowError):
+            raise EditError(f"scale_eye: scale must be a number, not {scale!r:.40}") from None
         if not np.isfinite(s) or not 0.5 <= s <= 2.0:
             raise EditError(f"scale_eye: scale {s} is outside 0.5–2.0")
         es = state.eye_scale.copy()
@@ -290,7 +292,10 @@ class EditRules:
         return self._moved(replace(state, eye_scale=es), {}), {"side": side, "scale": s}
 
     def _set_symmetry(self, state, op):
-        on, landmark = bool(op["on"]), op.get("landmark")
+        on, landmark = op["on"], op.get("landmark")
+        if not isinstance(on, (bool, np.bool_)):
+            raise EditError(f"set_symmetry: 'on' must be True or False, not {on!r:.40}")
+        on = bool(on)
         if landmark is None:
             new = replace(state, symmetric=on)
         else:
@@ -305,8 +310,9 @@ class EditRules:
         (with what follows it)."""
         on, name = op["on"], op["landmark"]
         i = self.index(name)
-        if not isinstance(on, bool):
-            raise EditError(f"set_plane_constraint: 'on' must be true or false, not {on!r}")
+        if not isinstance(on, (bool, np.bool_)):
+            raise EditError(f"set_plane_constraint: 'on' must be True or False, not {on!r:.40}")
+        on = bool(on)
         if name not in self.constraints.plane_of:
             raise EditError(f"set_plane_constraint: {name!r} is on no plane; the planes hold "
                             + ", ".join(f"{p.name} ({len(p.landmarks)} landmarks)"

@@ -48,6 +48,9 @@ DEFAULT_PARAMS = "3dfn-european-female"
 __all__ = ["Model", "State", "Edit", "deformer_for", "DEFAULT_PARAMS"]
 
 
+MAX_K = 100.0  # limits wider than mean ± 100 SD say nothing (and overflow near 1e308)
+
+
 def _serialised(method):
     """``method`` run holding the model's lock (one public call at a time per Model)."""
     @functools.wraps(method)
@@ -207,12 +210,15 @@ class Model:
 
     @staticmethod
     def _check_k(value) -> float:
+        if isinstance(value, (bool, np.bool_, str, bytes)):
+            raise MeasurementError(f"k must be a number of SDs, not {value!r:.40}")
         try:
             k = float(value)
         except (TypeError, ValueError, OverflowError):
-            raise MeasurementError(f"k must be a number of SDs, not {value!r}") from None
-        if not (math.isfinite(k) and k > 0):
-            raise MeasurementError(f"k must be a finite number of SDs above 0, not {value!r}")
+            raise MeasurementError(f"k must be a number of SDs, not {value!r:.40}") from None
+        if not (math.isfinite(k) and 0 < k <= MAX_K):
+            raise MeasurementError(f"k must be a number of SDs above 0 and at most {MAX_K:g}, "
+                                   f"not {value!r:.40}")
         return k
 
     @property
