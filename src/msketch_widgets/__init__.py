@@ -22,6 +22,8 @@ from .core.model import Model
 from .core.edits import Edit, State
 from .core.harness import Harness
 from .core.export import export_glb, export_obj, export_report_csv, save_session
+from .core.batch import measure, measure_meshes, read_measurements, write_measurements
+from .core.mesh_io import MeshFileError
 
 __version__ = "0.1.0"
 
@@ -40,7 +42,8 @@ __all__ = ["MSketchError", "EditError", "ExportError", "HarnessTableError",
            "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
            "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
-           "violations", "Model", "State", "Edit", "Harness", "__version__", *_LAZY]
+           "violations", "Model", "State", "Edit", "Harness", "measure", "measure_meshes",
+           "read_measurements", "write_measurements", "MeshFileError", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):

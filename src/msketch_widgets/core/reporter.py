@@ -32,6 +32,7 @@ from . import measures
 from .errors import MeasurementError
 from .landmark_mesh import LandmarkMesh, as_landmark_mesh
 from .measures.ratio import ratio, ratio_bounds, ratio_grad
+from .measures.vectors import Axes
 from .params import load_parameter_sets
 
 REPORT_COLUMNS = ("parameter", "set", "side", "type", "landmark1", "landmark2", "landmark3",
@@ -230,7 +231,13 @@ class Reporter:
 
     def report_arrays(self, positions, k: float = 1.0, mesh=None) -> dict[str, np.ndarray]:
         """The numeric report columns as arrays (no DataFrame): value, mean, sd, min, … ok."""
-        v = self.values(positions, mesh)
+        return self.judge(self.values(positions, mesh), k)
+
+    def judge(self, values, k: float = 1.0) -> dict[str, np.ndarray]:
+        """The numeric report columns for ``values`` (n_parameters,) or a batch of them
+        (B, n_parameters): value, mean, sd, min, max, difference, violation, z, percentile,
+        ok, each of the shape of ``values`` (the caller's own arrays)."""
+        v = np.asarray(values, dtype=float)
         lo, hi = self.limits_of(k)
         mean, sd = self._mean, self._sd
         viol = np.where(v > hi, v - hi, np.where(v < lo, v - lo, 0.0))
@@ -238,10 +245,56 @@ class Reporter:
         z = (v - mean) / sd
         from scipy.special import ndtr  # imported on first use: keeps the package import light
         # copies of the compiled arrays: a report is the caller's to change
-        return {"value": v, "mean": mean.copy(), "sd": sd.copy(), "min": lo.copy(),
-                "max": hi.copy(),
+        def full(a):
+            return np.broadcast_to(a, v.shape).copy()
+        return {"value": v, "mean": full(mean), "sd": full(sd), "min": full(lo),
+                "max": full(hi),
                 "difference": v - mean, "violation": viol, "z": z,
                 "percentile": ndtr(z) * 100.0, "ok": viol == 0.0}
+
+    # -- a batch of landmark configurations (core/batch.py) ------------------------------
+    @property
+    def parameter_columns(self) -> dict:
+        """The report's non-numeric columns (parameter, set, side, type, landmark1..4, axis,
+        unit), one entry per report row (read-only: copy before changing)."""
+        return dict(self._static)
+
+    def values_batch(self, positions, meshes=None) -> np.ndarray:
+        """(B, n_parameters) reported values of a batch of positions (B, n_landmarks, 3) mm.
+
+        Each landmark type is evaluated once for the whole batch, on the flattened positions
+        (B·n_landmarks, 3) with its compiled landmark indices offset per sample, so every
+        value is computed by the same operations as ``values`` (bit-identical). A type whose
+        compiled rows are not index arrays and ``Axes`` (tangential; a plug-in) is evaluated
+        per sample. ``meshes``: one ``mesh=`` argument per sample (as for ``values``), needed
+        only when a set has tangential rows.
+        """
+        P = np.asarray(positions, dtype=float)
+        n_lm = len(self.landmark_names)
+        if P.ndim != 3 or P.shape[1:] != (n_lm, 3):
+            raise MeasurementError(f"a batch of positions must be (B, {n_lm}, 3), got {P.shape}")
+        B = len(P)
+        if self.needs_mesh:
+            if meshes is None:
+                raise MeasurementError("these parameter sets have tangential (surface) "
+                                       "rows: give one mesh per sample")
+            meshes = list(meshes)
+            if len(meshes) != B:
+                raise MeasurementError(f"{len(meshes)} meshes for {B} samples")
+        out = np.full((B, len(self.rows)), np.nan)
+        flat = P.reshape(B * n_lm, 3)
+        for t, ids, compiled in self._groups:
+            tiled = _batched(compiled, B, n_lm)
+            if tiled is not None and not t.needs_mesh:
+                out[:, ids] = t.values(tiled, flat).reshape(B, len(ids))
+                continue
+            for b in range(B):   # surface distances: one geodesic solve per mesh
+                lm = self.landmark_mesh(meshes[b]) if t.needs_mesh else None
+                out[b, ids] = t.values(compiled, P[b], lm)
+        pos, num, den = self._quotient
+        if len(pos):
+            out[:, pos] = ratio(out[:, num], out[:, den])
+        return out[:, self.reported]
 
     def report(self, positions, k: float = 1.0, mesh=None) -> pd.DataFrame:
         """The report DataFrame (see module docstring for the columns), the caller's own."""
@@ -304,6 +357,24 @@ class Reporter:
         P = self.positions(positions)
         per_param = _limits.parameter_limits(self, P, k, mesh, only)
         return per_param, _limits.landmark_limits(per_param, P, self.landmark_names, iterations)
+
+
+def _batched(compiled, B: int, n_lm: int):
+    """``compiled`` for B samples stacked as (B·n_lm, 3) positions: landmark index arrays
+    (n, …) become (B·n, …) with sample b's offset by b·n_lm, ``Axes`` rows are repeated;
+    None when ``compiled`` holds anything else."""
+    parts = compiled if isinstance(compiled, tuple) else (compiled,)
+    offset = (np.arange(B, dtype=np.intp) * n_lm)
+    out = []
+    for c in parts:
+        if isinstance(c, np.ndarray) and c.dtype.kind in "iu":
+            shifted = offset.reshape((B,) + (1,) * c.ndim) + c[None]
+            out.append(shifted.reshape((B * len(c),) + c.shape[1:]))
+        elif isinstance(c, Axes):
+            out.append(Axes(np.tile(c.rows, (B, 1))))
+        else:
+            return None
+    return tuple(out) if isinstance(compiled, tuple) else out[0]
 
 
 def _axis_label(r) -> str | None:
