@@ -312,10 +312,11 @@ def measure(landmarks, params=DEFAULT_PARAMS, *, names=None, meshes=None, k: flo
     if client is None:
         cols = job.run(P, vertices)
     else:
+        slices = _partitions(len(P), partition_size, client)
         shared = client.scatter(job, broadcast=True)
         futures = [client.submit(_run_partition, shared, P[s],
                                  None if vertices is None else vertices[s], pure=False)
-                   for s in _partitions(len(P), partition_size, client)]
+                   for s in slices]
         cols = _concat(client.gather(futures))
     return _table(job.reporter, cols, labels, provenance(job, len(P), "given"), wide)
 
@@ -354,8 +355,8 @@ def measure_meshes(sources, params=DEFAULT_PARAMS, *, landmarks: str = "topology
             parts = [job.run_sources(sources[s], labels[s], bar.update)
                      for s in _chunks(len(sources), MESH_CHUNK)]
         else:
-            shared = client.scatter(job, broadcast=True)
             slices = _partitions(len(sources), partition_size, client)
+            shared = client.scatter(job, broadcast=True)
             futures = [client.submit(_run_sources, shared, sources[s], labels[s], pure=False)
                        for s in slices]
             _follow(futures, slices, bar)
