@@ -75,10 +75,14 @@ class BatchJob:
 
     def __getstate__(self):
         state = dict(self.__dict__, reporter=None, _rules=None)
+        if self.prototype is load_prototype(self.prototype.name):
+            state["prototype"] = self.prototype.name   # a shipped one: loaded by the worker
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+        if isinstance(self.prototype, str):
+            self.prototype = load_prototype(self.prototype)
         self.reporter = Reporter(self.sets, self.names)
 
     @property
