@@ -160,7 +160,8 @@ def check_topology(V: np.ndarray, prototype, name: str) -> None:
         raise MeshFileError(name, f"{int(bad.sum())} vertices are not finite (first: "
                                   f"{int(np.flatnonzero(bad)[0])})")
     e, rest = _edges(prototype)
-    ratio = np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1) / rest
+    d = V[e[:, 1]] - V[e[:, 0]]
+    ratio = np.sqrt(np.einsum("ij,ij->i", d, d)) / rest
     lo, hi = EDGE_RATIO_RANGE
     stretched = np.mean((ratio < lo) | (ratio > hi))
     if stretched > MAX_STRETCHED:
