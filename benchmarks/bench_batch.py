@@ -150,23 +150,28 @@ def write_obj_files(model, folder: Path, n: int) -> list[Path]:
 def bench_meshes(model, paths: list[Path]) -> None:
     n = len(paths)
     proto = model.prototype
-    t = time.perf_counter()
-    for p in paths:
-        p.read_bytes()
-    t_bytes = time.perf_counter() - t
-    t = time.perf_counter()
-    for p in paths:
-        mesh_io._obj_vertices(p.read_bytes(), str(p))
-    t_parse = time.perf_counter() - t
-    t = time.perf_counter()
-    table = msk.measure_meshes(paths, SETS, progress=False)
-    t_all = time.perf_counter() - t
+    t_bytes = t_parse = t_all = 0.0
+    rows = 0
+    # interleaved in chunks of 100 files, so a change of machine load hits all three alike
+    for i in range(0, n, 100):
+        chunk = paths[i:i + 100]
+        t = time.perf_counter()
+        for p in chunk:
+            p.read_bytes()
+        t_bytes += time.perf_counter() - t
+        t = time.perf_counter()
+        for p in chunk:
+            mesh_io._obj_vertices(p.read_bytes(), str(p))
+        t_parse += time.perf_counter() - t
+        t = time.perf_counter()
+        rows += len(msk.measure_meshes(chunk, SETS, progress=False))
+        t_all += time.perf_counter() - t
     size = sum(p.stat().st_size for p in paths) / 1e6
     print(f"\nmsk.measure_meshes: {n:,} OBJ files ({size:,.0f} MB, page cache warm), "
-          f"{len(table):,} rows")
+          f"{rows:,} rows")
     print(f"  read bytes only                      {t_bytes:9.2f} s")
     print(f"  read + parse vertex lines            {t_parse:9.2f} s   (read-only time)")
-    print(f"  measure_meshes (read, check, measure){t_all:9.2f} s   "
+    print(f"  measure_meshes by 100 (read, check, measure) {t_all:6.2f} s  "
           f"{t_all / t_parse:5.2f}x read-only, {t_all / n * 1e3:.1f} ms per file")
     V = mesh_io.read_vertices(paths[0], proto)
     t_check = median_ms(lambda: mesh_io.check_topology(V, proto, "x"), 20)
@@ -183,15 +188,17 @@ def bench_dask(model, n: int, paths: list[Path]) -> None:
                       dashboard_address=None) as cluster, Client(cluster) as client:
         print(f"\nDask LocalCluster, 2 worker processes x 1 thread: msk.measure on {n:,} "
               f"configurations (local: {t_local:.0f} ms)")
-        counts, times = [], []
-        for parts in (2, 8, 32, 64):
-            size = -(-n // parts)
-            fn = lambda: msk.measure(P, SETS, client=client, partition_size=size)  # noqa: E731
-            assert fn().equals(local)
-            t = median_ms(fn, 5)
-            counts.append(parts)
-            times.append(t)
-            print(f"  {parts:3d} partitions of {size:6,d}      {t:9.0f} ms")
+        counts = [2, 8, 32, 64]
+        best = {c: np.inf for c in counts}
+        for sweep in range(4):   # sweeps in turn, best of each: load changes hit all alike
+            for parts in counts:
+                t = time.perf_counter()
+                table = msk.measure(P, SETS, client=client, partition_size=-(-n // parts))
+                best[parts] = min(best[parts], (time.perf_counter() - t) * 1e3)
+                assert sweep or table.equals(local)
+        times = [best[c] for c in counts]
+        for parts, t in zip(counts, times):
+            print(f"  {parts:3d} partitions of {-(-n // parts):6,d}      {t:9.0f} ms")
         slope, icpt = np.polyfit(counts, times, 1)
         print(f"  overhead per partition (slope)       {slope:9.1f} ms; fixed {icpt:.0f} ms "
               "(scatter of the job, the table built on the client)")

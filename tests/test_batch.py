@@ -4,6 +4,7 @@ and the files written with their provenance."""
 from __future__ import annotations
 
 import hashlib
+import pickle
 
 import numpy as np
 import pandas as pd
@@ -270,6 +271,9 @@ def test_a_mesh_not_of_the_prototypes_topology_is_refused_by_name(tmp_path):
     with pytest.raises(MeshFileError, match="not finite .first: 7"):
         measure_meshes([nan], SETS[:1])
     assert issubclass(MeshFileError, msk.MSketchError)
+    again = pickle.loads(pickle.dumps(err.value))   # errors travel back from Dask workers
+    assert (again.source, again.problem, str(again)) == (err.value.source, err.value.problem,
+                                                         str(err.value))
 
 
 def test_progress_bar_on_request(capsys):

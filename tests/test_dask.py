@@ -71,5 +71,6 @@ def test_measure_meshes_reads_files_on_the_workers(client, tmp_path):
                                 progress=True)
     pd.testing.assert_frame_equal(remote, local, check_exact=True)
     (tmp_path / "bad.obj").write_text("v 0 0 0\n")
-    with pytest.raises(msk.MeshFileError, match=r"bad\.obj: has 1 vertices"):
+    with pytest.raises(msk.MeshFileError, match=r"bad\.obj: has 1 vertices") as err:
         msk.measure_meshes(paths + [tmp_path / "bad.obj"], SETS[:1], client=client)
+    assert err.value.source == str(tmp_path / "bad.obj")

@@ -222,6 +222,11 @@ def _client_workers(client) -> int:
     return max(1, len(client.scheduler_info().get("workers", {})))
 
 
+def _chunks(B: int, size: int) -> list[slice]:
+    """Slices of ``size`` samples covering 0 … B."""
+    return [slice(i, min(i + size, B)) for i in range(0, B, size)]
+
+
 def _partitions(B: int, size, client) -> list[slice]:
     """Slices of the batch: ``size`` samples each (default: two partitions per worker)."""
     if size is None:
@@ -229,7 +234,7 @@ def _partitions(B: int, size, client) -> list[slice]:
     size = int(size)
     if size < 1:
         raise MeasurementError(f"partition_size must be >= 1, got {size}")
-    return [slice(i, min(i + size, B)) for i in range(0, B, size)]
+    return _chunks(B, size)
 
 
 # ----------------------------------------------------------------------------- provenance
@@ -318,9 +323,11 @@ def measure(landmarks, params=DEFAULT_PARAMS, *, names=None, meshes=None, k: flo
     else:
         slices = _partitions(len(P), partition_size, client)
         shared = client.scatter(job, broadcast=True)
-        futures = [client.submit(_run_partition, shared, P[s],
-                                 None if vertices is None else vertices[s], pure=False)
-                   for s in slices]
+        chunks = client.scatter([P[s] for s in slices])   # data, not task-graph payload
+        meshes = [None] * len(slices) if vertices is None else \
+            client.scatter([vertices[s] for s in slices])
+        futures = [client.submit(_run_partition, shared, c, m, pure=False)
+                   for c, m in zip(chunks, meshes)]
         cols = _concat(client.gather(futures))
     return _table(job.reporter, cols, labels, provenance(job, len(P), "given"), wide)
 
@@ -361,18 +368,15 @@ def measure_meshes(sources, params=DEFAULT_PARAMS, *, landmarks: str = "topology
         else:
             slices = _partitions(len(sources), partition_size, client)
             shared = client.scatter(job, broadcast=True)
-            futures = [client.submit(_run_sources, shared, sources[s], labels[s], pure=False)
-                       for s in slices]
+            parts = client.scatter([sources[s] for s in slices])   # paths or arrays
+            futures = [client.submit(_run_sources, shared, c, labels[s], pure=False)
+                       for c, s in zip(parts, slices)]
             _follow(futures, slices, bar)
             parts = client.gather(futures)
     finally:
         bar.close()
     cols = _concat([c for _, c in parts])
     return _table(job.reporter, cols, labels, provenance(job, len(sources), "topology"), wide)
-
-
-def _chunks(B: int, size: int) -> list[slice]:
-    return [slice(i, min(i + size, B)) for i in range(0, B, size)]
 
 
 class _NoBar:

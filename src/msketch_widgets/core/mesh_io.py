@@ -33,7 +33,7 @@ EDGE_RATIO_RANGE = (0.2, 5.0)
 #: a mesh is refused when more than this fraction of the prototype's edges is stretched
 MAX_STRETCHED = 0.01
 SUFFIXES = (".obj", ".ply", ".glb", ".gltf")
-_OBJ_VERTEX = re.compile(rb"^v[ \t]+(.*?)\s*$", re.M)
+_OBJ_VERTEX = re.compile(rb"^v[ \t]([^\n]*)", re.M)   # fromstring skips the \r
 
 
 class MeshFileError(MSketchError, ValueError):
@@ -44,6 +44,9 @@ class MeshFileError(MSketchError, ValueError):
         self.source = str(source)
         self.problem = problem
         super().__init__(f"{self.source}: {problem}")
+
+    def __reduce__(self):   # pickled as its arguments (errors travel back from Dask workers)
+        return type(self), (self.source, self.problem)
 
 
 def source_name(source, i: int) -> str:
