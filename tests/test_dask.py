@@ -51,6 +51,9 @@ def test_measure_on_the_cluster_is_the_local_table(client, shapes):
     remote = msk.measure(shapes, SETS, client=client, partition_size=128)   # 5 partitions
     pd.testing.assert_frame_equal(remote, local, check_exact=True)
     assert remote.attrs == local.attrs
+    for _ in range(3):   # the same call again: fresh keys, nothing released under it
+        again = msk.measure(shapes, SETS, client=client, partition_size=300)
+        pd.testing.assert_frame_equal(again, local, check_exact=True)
     wide = msk.measure(shapes[:50], SETS, client=client, wide=True)   # default partitions
     pd.testing.assert_frame_equal(wide, msk.measure(shapes[:50], SETS, wide=True),
                                   check_exact=True)

@@ -322,10 +322,12 @@ def measure(landmarks, params=DEFAULT_PARAMS, *, names=None, meshes=None, k: flo
         cols = job.run(P, vertices)
     else:
         slices = _partitions(len(P), partition_size, client)
-        shared = client.scatter(job, broadcast=True)
-        chunks = client.scatter([P[s] for s in slices])   # data, not task-graph payload
+        shared = client.scatter(job, broadcast=True, hash=False)
+        # scattered as data (not task-graph payload), under fresh keys: a key equal to a
+        # previous call's could be released while this call uses it
+        chunks = client.scatter([P[s] for s in slices], hash=False)
         meshes = [None] * len(slices) if vertices is None else \
-            client.scatter([vertices[s] for s in slices])
+            client.scatter([vertices[s] for s in slices], hash=False)
         futures = [client.submit(_run_partition, shared, c, m, pure=False)
                    for c, m in zip(chunks, meshes)]
         cols = _concat(client.gather(futures))
@@ -367,8 +369,8 @@ def measure_meshes(sources, params=DEFAULT_PARAMS, *, landmarks: str = "topology
                      for s in _chunks(len(sources), MESH_CHUNK)]
         else:
             slices = _partitions(len(sources), partition_size, client)
-            shared = client.scatter(job, broadcast=True)
-            parts = client.scatter([sources[s] for s in slices])   # paths or arrays
+            shared = client.scatter(job, broadcast=True, hash=False)
+            parts = client.scatter([sources[s] for s in slices], hash=False)
             futures = [client.submit(_run_sources, shared, c, labels[s], pure=False)
                        for c, s in zip(parts, slices)]
             _follow(futures, slices, bar)
