@@ -42,7 +42,7 @@ from .edits import EditRules
 from .errors import MeasurementError
 from .mesh_io import landmark_vertices, read_vertices, source_name
 from .params import ParameterSet, load_parameter_sets
-from .prototype import Prototype, load_prototype
+from .prototype import PROTOTYPE_NAMES, Prototype, load_prototype
 from .model import DEFAULT_PARAMS, deformer_for
 from .reporter import REPORT_COLUMNS, Reporter
 
@@ -75,8 +75,9 @@ class BatchJob:
 
     def __getstate__(self):
         state = dict(self.__dict__, reporter=None, _rules=None)
-        if self.prototype is load_prototype(self.prototype.name):
-            state["prototype"] = self.prototype.name   # a shipped one: loaded by the worker
+        name = self.prototype.name
+        if name in PROTOTYPE_NAMES and self.prototype is load_prototype(name):
+            state["prototype"] = name   # a shipped one: loaded by the worker
         return state
 
     def __setstate__(self, state):
@@ -118,9 +119,9 @@ class BatchJob:
         meshes = self.mesh_args(vertices) if self.needs_mesh else None
         return self.reporter.judge(self.reporter.values_batch(P, meshes), self.k)
 
-    def run_sources(self, sources, names, tick=None) -> tuple[np.ndarray, dict]:
-        """(landmarks (B, n_lm, 3), numeric columns) of mesh sources read here (a worker
-        reads its own files); ``tick()`` after each mesh."""
+    def run_sources(self, sources, names, tick=None) -> dict[str, np.ndarray]:
+        """The numeric report columns (B, n_parameters) of B mesh sources read here (a
+        worker reads its own files), each landmark at its vertex; ``tick()`` after each."""
         lv = landmark_vertices(self.prototype)
         P = np.empty((len(sources), len(lv), 3))
         keep = [] if self.needs_mesh else None
@@ -131,7 +132,7 @@ class BatchJob:
                 keep.append(V)
             if tick is not None:
                 tick()
-        return P, self.run(P, keep)
+        return self.run(P, keep)
 
 
 def _run_partition(job: BatchJob, P, vertices):
@@ -377,7 +378,7 @@ def measure_meshes(sources, params=DEFAULT_PARAMS, *, landmarks: str = "topology
             parts = client.gather(futures)
     finally:
         bar.close()
-    cols = _concat([c for _, c in parts])
+    cols = _concat(parts)
     return _table(job.reporter, cols, labels, provenance(job, len(sources), "topology"), wide)
 
 
