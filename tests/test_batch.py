@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import pickle
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -22,6 +23,14 @@ SETS = ["3dfn-european-female", "canon-figure-drawing", "farkas-naw-female",
 NUMERIC = REPORT_COLUMNS[REPORT_COLUMNS.index("value"):]
 
 
+def _move(model, targets: dict) -> None:
+    """Move landmarks as one edit even where it turns triangles over (measurement, not the
+    mesh, is under test here)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", msk.FoldWarning)
+        model.apply(model.edit_for({"op": "move_landmarks", "targets": targets}), folds="warn")
+
+
 @pytest.fixture(scope="module")
 def edited():
     """(Model, list of (landmarks (86, 3), report)) for States made by Model edits:
@@ -31,7 +40,7 @@ def edited():
     shapes = [(model.state.landmarks, model.report())]
     for step in range(6):
         name = ["prn", "ex_l", "sto", "zy_r", "en_l", "ch_l"][step]
-        model.move_landmark(name, model.landmark_position(name) + rng.normal(0, 3, 3))
+        _move(model, {name: model.landmark_position(name) + rng.normal(0, 3, 3)})
         if step == 2:
             model.scale_eye("r", 1.15)
         if step == 3:
@@ -40,7 +49,11 @@ def edited():
             off = np.zeros_like(model.deformer.C0)
             curve = next(iter(model.harness.by_name))
             off[model.harness[curve].cp] = rng.normal(0, 1, (len(model.harness[curve].cp), 3))
-            model.edit(offsets=off, curves=[curve])
+            with warnings.catch_warnings():  # random offsets may turn a triangle over
+                warnings.simplefilter("ignore", msk.FoldWarning)
+                model.apply(model.edit_for({"op": "edit", "targets": {}, "curves": [curve],
+                                            "offsets": {curve: off[model.harness[curve].cp]}}),
+                            folds="warn")
         shapes.append((model.state.landmarks, model.report()))
     return model, shapes
 
@@ -133,7 +146,7 @@ def test_constrain_applies_the_models_rules(edited):
     raw = model.deformer.L0 + rng.normal(0, 2.0, model.deformer.L0.shape)
     m = msk.Model(params=SETS)
     m.set_symmetry(False)
-    m.move_landmarks(dict(zip(m.landmark_names, raw)))
+    _move(m, dict(zip(m.landmark_names, raw)))
     constrained = measure(raw, SETS, constrain=True)
     _same_as_report(constrained, 0, m.report())
     as_given = measure(raw, SETS)
@@ -185,7 +198,7 @@ def test_tangential_rows_need_meshes_and_match_the_model(tmp_path):
     s = _tangential_set(tmp_path)
     model = msk.Model(params=[s])
     shapes = [(model.state.landmarks, model.vertices, model.report())]
-    model.move_landmark("prn", model.landmark_position("prn") + [0.0, -2.0, 3.0])
+    _move(model, {"prn": model.landmark_position("prn") + [0.0, -2.0, 3.0]})
     shapes.append((model.state.landmarks, model.vertices, model.report()))
     P = np.stack([L for L, _, _ in shapes])
     V = np.stack([v for _, v, _ in shapes])
@@ -208,7 +221,7 @@ def _write_meshes(model, folder, n=3):
     rng = np.random.default_rng(5)
     paths, verts = [], []
     for i in range(n):
-        model.move_landmark("prn", model.landmark_position("prn") + rng.normal(0, 2, 3))
+        _move(model, {"prn": model.landmark_position("prn") + rng.normal(0, 2, 3)})
         verts.append(model.vertices)
         kind = ("obj", "ply", "glb")[i % 3]
         p = folder / f"shape{i}.{kind}"

@@ -51,7 +51,7 @@ def test_a_midline_landmark_can_be_released_and_held_again(model, tmp_path):
     assert "prn" not in model.state.released
     with pytest.raises(msk.EditError, match="on no plane"):
         model.set_plane_constraint("en_l", False)
-    with pytest.raises(msk.EditError, match="true or false"):
+    with pytest.raises(msk.EditError, match="True or False"):
         model.set_plane_constraint("prn", "no")
 
 

@@ -10,8 +10,8 @@ from importlib import import_module
 
 from .core.errors import (EditError, ExportError, FoldWarning, HarnessTableError,
                           MeasurementError, MSketchError, ParameterFileError,
-                          PrototypeAssetError, SessionError, SketchError, TargetFileError,
-                          ViewError)
+                          MeshFileError, PrototypeAssetError, SessionError, SketchError,
+                          TargetFileError, ViewError)
 from .core.prototype import PROTOTYPE_NAMES, Prototype, load_prototype
 from .core.params import (LANDMARK_NAMES, ParameterSet,
                           list_parameter_sets, load_parameter_set, load_parameter_sets)
@@ -24,7 +24,6 @@ from .core.edits import Edit, State
 from .core.harness import Harness
 from .core.export import export_glb, export_obj, export_report_csv, save_session
 from .core.batch import measure, measure_meshes, read_measurements, write_measurements
-from .core.mesh_io import MeshFileError
 
 __version__ = "0.1.0"
 

@@ -67,6 +67,19 @@ class TargetFileError(MSketchError, ValueError):
     the file and line."""
 
 
+class MeshFileError(MSketchError, ValueError):
+    """A mesh file (or array) is unreadable or not of the prototype's topology; ``source``
+    names it and the message says what was wrong."""
+
+    def __init__(self, source, problem: str):
+        self.source = str(source)
+        self.problem = problem
+        super().__init__(f"{self.source}: {problem}")
+
+    def __reduce__(self):   # pickled as its arguments (errors travel back from Dask workers)
+        return type(self), (self.source, self.problem)
+
+
 class ExportError(MSketchError, OSError):
     """A file could not be written; the message names the file and the reason. A file that
     was there before is left as it was."""

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MSketchError
+from .errors import MeshFileError, MSketchError
 
 #: an edge counts as "stretched" outside this range of its prototype length (ratio)
 EDGE_RATIO_RANGE = (0.2, 5.0)
@@ -34,19 +34,6 @@ EDGE_RATIO_RANGE = (0.2, 5.0)
 MAX_STRETCHED = 0.01
 SUFFIXES = (".obj", ".ply", ".glb", ".gltf")
 _OBJ_VERTEX = re.compile(rb"^v[ \t]([^\n]*)", re.M)   # fromstring skips the \r
-
-
-class MeshFileError(MSketchError, ValueError):
-    """A mesh file (or array) is unreadable or not of the prototype's topology; ``source``
-    names it and the message says what was wrong."""
-
-    def __init__(self, source, problem: str):
-        self.source = str(source)
-        self.problem = problem
-        super().__init__(f"{self.source}: {problem}")
-
-    def __reduce__(self):   # pickled as its arguments (errors travel back from Dask workers)
-        return type(self), (self.source, self.problem)
 
 
 def source_name(source, i: int) -> str:
