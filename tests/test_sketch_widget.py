@@ -147,6 +147,53 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     assert m.folded_faces().size == 0
 
 
+def _yellow(widget) -> int:
+    col = widget.scene.markers.geometry.attributes["color"].array.reshape(
+        len(widget.model.landmark_names), -1, 3)[:, 0]
+    return int(np.isclose(col, O.SELECTED_RGB).all(axis=1).sum())
+
+
+def test_status_and_selection_follow_undo_redo_reset_and_the_view(widget):
+    m = widget.model
+    widget.view = "left"
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    sel = widget.selected
+    assert _yellow(widget) == len(sel) and widget.scene.limits.count > 0
+    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 10]
+    widget.stroke(_dense(widget.to_canvas(hard)))
+    assert "&#9888;" in widget.status.value and m.folded_faces().size   # the fold warning
+    assert widget.phase == "highlight" and "data-mode='highlight'" in widget.mode.value
+    assert _yellow(widget) == 0 and widget.scene.limits.count == 0     # banner: Highlight
+    widget.controls.undo_button.click()
+    assert "&#9888;" not in widget.status.value and "Undone" in widget.status.value
+    assert widget.selected == [] and _yellow(widget) == 0 and widget.scene.limits.count == 0
+    widget.controls.redo_button.click()
+    assert "Redone" in widget.status.value and "&#9888;" not in widget.status.value
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    assert widget.phase == "sketch" and _yellow(widget)
+    widget.controls.reset_button.click()
+    assert "Reset" in widget.status.value and widget.phase == "highlight" and not _yellow(widget)
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
+    m.undo()                                   # from Python: the same
+    assert widget.selected == [] and not _yellow(widget) and "changed" in widget.status.value
+    widget.stroke([[5, 5], [5, 5]])            # an error, then a view change: it goes
+    assert "SketchError" in widget.status.value
+    widget.view = "front"
+    assert "Error" not in widget.status.value and "Front view" in widget.status.value
+    widget.k = 2.0                             # not a new shape: nothing dropped
+    widget.stroke(widget.to_canvas(m.landmarks.loc[["n", "prn", "sn"]].to_numpy()))
+    widget.k = 1.5
+    assert widget.phase == "sketch" and _yellow(widget)
+
+
+def test_view_changes_reset_the_page_camera_zoom(widget, monkeypatch):
+    sent = []
+    cam = widget.scene.stage.ortho_camera
+    monkeypatch.setattr(cam, "send_state", lambda key=None: sent.append(key))
+    widget.view = "left"
+    assert cam.zoom == 1.0 and any("zoom" in (k or ()) for k in sent), sent
+
+
 @pytest.mark.parametrize("call, message", [
     (lambda w: w.stroke([]), "got shape (0,)"),
     (lambda w: w.stroke([[10, 10], [np.nan, 20], [30, 30]]), "stroke point 1 is [nan, 20.0]"),
@@ -220,9 +267,21 @@ def test_exports_next_to_the_notebook(widget, tmp_path):
 
 
 def test_harness_toggle(widget):
+    harness = widget.scene.harness
+    assert not harness.visible and harness.group in widget.scene.stage.figure.children
     widget.controls.harness_toggle.value = True
-    pos = widget.scene.harness.segments
-    assert widget.scene.harness.visible and len(pos) == 2 * 63 * len(widget.model.harness.by_name)
+    pos = harness.segments
+    assert harness.visible and len(pos) == 2 * 63 * len(widget.model.harness.by_name)
+    # the page takes no new attribute into a shown geometry: the lines are a new object
+    # holding its attribute from the start, and an edit replaces only that attribute's array
+    lines, attr = harness.lines, harness.lines.geometry.attributes["position"]
+    assert harness.group.children == (lines,) and lines.material.depthTest is False
+    m = widget.model
+    m.move_landmark("prn", m.landmark_position("prn") + (0, 0, 4))
+    assert harness.lines is lines and lines.geometry.attributes["position"] is attr
+    assert not np.array_equal(harness.segments, pos)
+    widget.controls.harness_toggle.value = False
+    assert not harness.visible
 
 
 # ---------------------------------------------------------------- throttle
@@ -357,8 +416,8 @@ def test_a_redraw_computes_each_derived_thing_once(widget, monkeypatch):
     assert timing["epoch_up"] <= timing["epoch_mesh_sent"]
     for key in calls:
         calls[key] = 0
-    widget.k = 2.0                   # same State: the mesh is not sent again
-    assert calls == {"report": 1, "landmark_limits": 1, "parameter_limits": 0,
+    widget.k = 2.0                   # same State: the mesh is not sent again; no selection
+    assert calls == {"report": 1, "landmark_limits": 0, "parameter_limits": 0,   # is drawn
                      "folded_faces": 0} and mesh["set_vertices"] == 1
     widget.select_row(widget.panel.row_keys[0][0])
     assert calls["parameter_limits"] == 1 and calls["report"] == 1
@@ -400,8 +459,7 @@ def test_report_panel_selected_row_is_a_validated_trait(model_factory):
     panel.update(rep, 1.0)
     seen = []
     panel.observe(lambda ch: seen.append(ch["new"]), "selected")
-    z = np.abs(rep.set_index(["parameter", "set"])["z"]).reindex(panel.row_keys).to_numpy()
-    assert (np.diff(np.nan_to_num(z, nan=-1)) <= 0).all()          # sorted by |z|
+    _assert_grouped_by_abs_z(panel, rep)
     key = panel.row_keys[3]
     panel.rows[3].click()
     assert panel.selected == key and "msk-row-selected" in panel.rows[3]._dom_classes
@@ -415,6 +473,81 @@ def test_report_panel_selected_row_is_a_validated_trait(model_factory):
     panel.select(*key)
     panel.update(rep[rep["parameter"] != key[0]], 1.0)     # its row is gone: cleared
     assert panel.selected is None and seen == [key, None, key, None]
+
+
+def _assert_grouped_by_abs_z(panel, rep):
+    """Rows by set (report order), then feature (largest |z| first), then |z|."""
+    from msketch_widgets.widgets.report_panel import feature_of
+
+    z = rep.set_index(["parameter", "set"])["z"].abs().fillna(-1.0)
+    keys = panel.row_keys
+    assert sorted(keys) == sorted(zip(rep["parameter"], rep["set"]))
+    groups = [(k[1], feature_of(k[0])) for k in keys]
+    starts = [i for i in range(len(keys)) if i == 0 or groups[i] != groups[i - 1]]
+    assert len(starts) == len(set(groups)), "a group's rows are not together"
+    assert [g[0] for g in dict.fromkeys(groups)] == [s for s in dict.fromkeys(rep["set"])
+                                                    for _ in {g for g in groups if g[0] == s}]
+    for a, b in zip(starts, starts[1:] + [len(keys)]):
+        gz = z.reindex(keys[a:b]).to_numpy()
+        assert (np.diff(gz) <= 0).all(), groups[a]          # rows by |z| in a group
+    for a, b in zip(starts, starts[1:]):                     # features by their worst |z|
+        if groups[a][0] == groups[b][0]:
+            assert z[keys[a]] >= z[keys[b]], (groups[a], groups[b])
+
+
+def test_report_panel_groups_collapse_filter_and_precision(model_factory):
+    from msketch_widgets.widgets.report_panel import ROW_PX, ReportPanel, feature_of, fmt_value
+
+    assert [feature_of(p) for p in ("innercanthal_width", "nasal_width", "philtral_length",
+                                    "lower_lip_halfway_nose_chin", "head_breadth",
+                                    "ear_brow_to_nose_l", "stature_l", "heads_tall_l",
+                                    "biacromial_breadth")] == [
+        "eyes", "nose", "lips", "lips", "face", "face", "body", "body", "body"]
+    assert [fmt_value(x, u) for x, u in [(0.191212, "ratio"), (7.951457, "ratio"),
+                                         (1.425295, "ratio"), (35.8, "mm"), (12.345, "deg"),
+                                         (float("nan"), "mm")]] == [
+        "0.191", "7.95", "1.43", "35.8", "12.3", "–"]
+    m = model_factory()
+    m.params = ["3dfn-european-female", "ansur2-body-female", "canon-figure-drawing"]
+    rep = m.report()
+    panel = ReportPanel(560)
+    panel.update(rep, 1.0)
+    _assert_grouped_by_abs_z(panel, rep)
+    assert len(panel.rows) == len(rep) > 80
+    assert all(b.layout.height == f"{ROW_PX}px" and b.layout.flex == "0 0 auto"
+               for b in panel.rows_box.children), "a list item may shrink"
+    assert panel.rows_box.layout.overflow == "hidden auto"
+    ratio = rep[rep["unit"] == "ratio"].iloc[0]
+    shown = panel.rows[panel.row_keys.index((ratio["parameter"], ratio["set"]))].description
+    assert f"{ratio['value']:.3g}" in shown.split()
+    heads = [b.description for b in panel.headers]
+    sets = list(dict.fromkeys(rep["set"]))
+    assert [h.split()[1] for h in heads if h.split()[1] in sets] == sets
+    n_body = int((rep["set"] == "ansur2-body-female").sum())
+    panel.toggle(("set", "ansur2-body-female"))                  # collapse a set
+    assert len(panel.rows) == len(rep) - n_body
+    assert not any(k[1] == "ansur2-body-female" for k in panel.row_keys)
+    assert any(h.startswith("▸ ansur2-body-female") for h in
+               (b.description for b in panel.headers))
+    key = rep[rep["set"] == "ansur2-body-female"][["parameter", "set"]].iloc[0]
+    panel.select(key["parameter"], key["set"])                    # selecting opens its set
+    assert len(panel.rows) == len(rep) and tuple(key) in panel.row_keys
+    panel.toggle(("feature", "3dfn-european-female", "nose"))   # collapse a feature
+    assert not any(k[1] == "3dfn-european-female" and feature_of(k[0]) == "nose"
+                   for k in panel.row_keys)
+    panel.toggle(("feature", "3dfn-european-female", "nose"))
+    panel.filter.value = "Third"                                   # the filter, any case
+    assert sorted(k[0] for k in panel.row_keys) == ["lower_third", "middle_third",
+                                                    "mouth_third_nose_chin", "upper_third"]
+    panel.filter.value = "nose"                                    # a feature's name: all of it
+    assert {feature_of(k[0]) for k in panel.row_keys} >= {"nose"}
+    assert all(feature_of(k[0]) == "nose" or "nose" in k[0] for k in panel.row_keys)
+    panel.filter.value = ""
+    assert len(panel.rows) == len(rep)
+    m.params = "3dfn-european-female"                              # a set goes: its headers too
+    gone = panel.headers
+    panel.update(m.report(), 1.0)
+    assert all(h.comm is None for h in gone if "ansur2" in h.description)
 
 
 def test_scene_layers_take_arrays_and_update_in_place():

@@ -24,7 +24,14 @@ CSS = """
   white-space: pre !important; overflow: hidden; text-overflow: ellipsis;
   padding: 0 6px !important; }
 .msk-row-selected { outline: 2px solid #f0b400 !important; outline-offset: -2px;
-  font-weight: bold !important; }
+  font-weight: bold !important; position: sticky !important; top: 0; bottom: 0; z-index: 2; }
+.msk-report-rows { flex-wrap: nowrap !important; border-top: 1px solid #d8d8d8;
+  border-bottom: 1px solid #d8d8d8; }
+.msk-group button, button.msk-group { text-align: left !important;
+  justify-content: flex-start; white-space: pre !important; overflow: hidden;
+  text-overflow: ellipsis; padding: 0 6px !important; font-size: 12px !important; }
+button.msk-group-set { background: #e3e7ee !important; font-weight: bold !important; }
+button.msk-group-feature { background: #f3f4f7 !important; margin-left: 4% !important; }
 .msk-views button { padding: 0 4px !important; }
 .msk-mode { font-size: 13px; padding: 2px 6px; border-radius: 4px; }
 .msk-mode-highlight { background: #fff3c4; }

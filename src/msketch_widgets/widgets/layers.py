@@ -3,7 +3,7 @@
 * ``MeshLayer``: the figure's parts (body, eyes, teeth, tongue, eyelashes) in their
   ``core.appearance`` colours, sharing one position / normal / colour attribute;
 * ``MarkerLayer``: n spheres merged into one mesh (one draw call, one update per change);
-* ``LineLayer``: line segments (the harness drawing);
+* ``LineLayer``: line segments drawn over the figure (the harness drawing);
 * ``LimitLayer``: limit glyphs (boxes with arrows, spheres, panels, rays), replaced whole.
 
 A layer never reads a Model: whoever owns one pushes arrays into it. Each layer's
@@ -208,41 +208,49 @@ class MarkerLayer:
 
 
 class LineLayer:
-    """Line segments in one colour (``lines``), hidden until shown."""
+    """Line segments in one colour, drawn over the figure (no depth test, drawn last), in a
+    group (``group``) hidden until shown.
 
-    def __init__(self, colour: str, name: str, opacity: float = 0.8):
-        self.geometry = p3.BufferGeometry(attributes={})
-        self.lines = p3.LineSegments(
-            self.geometry, p3.LineBasicMaterial(color=colour, transparent=True,
-                                                opacity=opacity, depthTest=False),
-            visible=False, name=name)
+    The page cannot take a new attribute object into a geometry it shows (the harness
+    toggle once changed no pixels: the first ``set`` handed an empty, shown geometry its
+    position attribute). So a ``set`` with another segment count builds a new LineSegments
+    (``lines``) in the group; with the same count it replaces the attribute's array."""
+
+    def __init__(self, colour: str, name: str, opacity: float = 0.9):
+        self.material = p3.LineBasicMaterial(color=colour, transparent=True, opacity=opacity,
+                                             depthTest=False, depthWrite=False)
+        self.group = p3.Group(name=name, visible=False)
+        self.lines: p3.LineSegments | None = None
 
     @property
     def objects(self) -> list:
-        return [self.lines]
+        return [self.group]
 
     @property
     def visible(self) -> bool:
-        return bool(self.lines.visible)
+        return bool(self.group.visible)
 
     @visible.setter
     def visible(self, on: bool) -> None:
-        self.lines.visible = bool(on)
+        self.group.visible = bool(on)
 
     @property
     def segments(self) -> np.ndarray:
         """(2·m, 3) segment end points drawn, mm (empty before the first ``set``)."""
-        attr = self.geometry.attributes.get("position")
-        return np.zeros((0, 3)) if attr is None else np.asarray(attr.array)
+        if self.lines is None:
+            return np.zeros((0, 3))
+        return np.asarray(self.lines.geometry.attributes["position"].array)
 
     def set(self, segments) -> None:
         """Draw (2·m, 3) segment end points, mm (pairs of rows)."""
         seg = np.asarray(segments, float).reshape(-1, 3)
-        attr = self.geometry.attributes.get("position")
-        if attr is None or np.asarray(attr.array).shape != seg.shape:
-            self.geometry.attributes = {"position": attribute(seg)}
-        else:
-            _replace_array(attr, seg)
+        if self.lines is not None and self.segments.shape == seg.shape:
+            _replace_array(self.lines.geometry.attributes["position"], seg)
+            return
+        self.lines = p3.LineSegments(
+            p3.BufferGeometry(attributes={"position": attribute(seg)}), self.material,
+            renderOrder=10, name=self.group.name)
+        self.group.children = (self.lines,)
 
 
 class LimitLayer:

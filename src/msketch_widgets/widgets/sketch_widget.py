@@ -83,6 +83,7 @@ class ModelSketchWidget(W.VBox):
         self._drawn_state = m.state        # the State whose mesh the scene shows
         self._timing: dict | None = None   # the pen-up being timed
         self._sketched: str | None = None  # status of a sketch whose mesh is not yet checked
+        self._seen_state = m.state         # the State the selection and status were made on
 
         self.scene = SketchView(m.prototype, m.vertices, len(m.landmark_names),
                                 *focus_points(focus, m.landmarks, m.vertices),
@@ -130,6 +131,8 @@ class ModelSketchWidget(W.VBox):
         self.scene.set_view(change["new"])
         self.controls.view_buttons.value = change["new"]
         self._drop_selection()
+        self._info(f"{change['new'].capitalize()} view: drag the pen through landmarks, lift, "
+                   "then draw their new shape.")
 
     @traitlets.validate("phase")
     def _check_phase(self, proposal):
@@ -150,6 +153,8 @@ class ModelSketchWidget(W.VBox):
                 self.tool.phase = "sketch"     # sketch the kept selection once more
             self.pen.clear()
             self._draw_selection()
+        elif change["new"] == "highlight" and self.selected:   # kept, no longer drawn
+            self._draw_selection(self.panel.report)
         self.pen.ink = change["new"]
         self._set_mode()
 
@@ -224,9 +229,9 @@ class ModelSketchWidget(W.VBox):
         c.harness_toggle.observe(g(lambda ch: self._draw_harness()), "value")
         c.focus_buttons.observe(g(self._on_focus), "value")
         c.cancel_button.on_click(g(lambda _: self._cancel()))
-        c.undo_button.on_click(g(lambda _: m.undo()))
-        c.redo_button.on_click(g(lambda _: m.redo()))
-        c.reset_button.on_click(g(lambda _: m.reset()))
+        c.undo_button.on_click(g(lambda _: self._step(m.undo, "Undone")))
+        c.redo_button.on_click(g(lambda _: self._step(m.redo, "Redone")))
+        c.reset_button.on_click(g(lambda _: self._step(m.reset, "Reset to the prototype")))
         c.symmetry.observe(g(self._on_symmetry), "value")
         c.skin.observe(g(lambda ch: self.scene.mesh.set_skin(ch["new"])), "value")
         c.iris.observe(g(lambda ch: self.scene.mesh.set_iris(ch["new"])), "value")
@@ -277,6 +282,13 @@ class ModelSketchWidget(W.VBox):
         self.pen.clear()
         self._set_mode()
         self._draw_selection()
+
+    def _step(self, step, done: str) -> None:
+        """Undo, Redo or Reset: the Model steps (its notice drops the selection), and the
+        status says what was done."""
+        step()
+        self._info(f"{done}: the mesh and the report show the model as it is now; "
+                   "highlight to edit again.")
 
     def _cancel(self) -> None:
         self._drop_selection()
@@ -387,11 +399,22 @@ class ModelSketchWidget(W.VBox):
 
     # ================================================================== redraw
     def _on_model_change(self, model) -> None:
+        if model.state is not self._seen_state:
+            self._seen_state = model.state
+            if self._timing is None or "tool_ms" in self._timing:   # not by a sketch now
+                self._model_stepped()
         self.k = model.k
         c = self.controls
         c.undo_button.disabled, c.redo_button.disabled = not model.can_undo, not model.can_redo
         c.symmetry.value = bool(model.state.symmetric)
         self._mesh_throttle.submit(self._draw_mesh)
+
+    def _model_stepped(self) -> None:
+        """The Model changed under the widget (Undo, Redo, Reset, symmetry, a script): the
+        selection and any warning about the shape before go."""
+        self._sketched = None
+        self._drop_selection()
+        self._info("The model changed: highlight the landmarks to edit.")
 
     def _draw_mesh(self) -> None:
         """The new shape, if the State changed; the rest of the redraw one interval later."""
@@ -419,11 +442,16 @@ class ModelSketchWidget(W.VBox):
     def _draw_selection(self, report=None) -> None:
         """Landmark spheres (green in limits, red out, yellow selected) and the limits;
         ``report``: the Model's report, when the caller has it already."""
-        m, names = self.model, set(self.selected)
+        m, names = self.model, set(self._shown_selection())
         ok = O.landmark_status(m.report() if report is None else report, m.landmark_names)
         selected = np.array([n in names for n in m.landmark_names])
         self.scene.markers.set(centres=m.state.landmarks, colors=O.marker_colors(ok, selected))
         self._draw_limits()
+
+    def _shown_selection(self) -> list:
+        """The landmarks drawn as selected: the tool's selection while the next stroke
+        sketches it (after a sketch the tool keeps it, but the next stroke highlights)."""
+        return self.selected if self.phase == "sketch" else []
 
     def _draw_harness(self) -> None:
         harness = self.scene.harness
@@ -435,8 +463,8 @@ class ModelSketchWidget(W.VBox):
     def _draw_limits(self) -> None:
         """Boxes of the selected landmarks, and the exact region of the selected row."""
         boxes, shapes = [], []
-        if self.selected:
-            boxes = landmark_boxes(self.model.landmark_limits(), self.selected)
+        if self._shown_selection():
+            boxes = landmark_boxes(self.model.landmark_limits(), self._shown_selection())
         if self.panel.selected is not None:
             row_boxes, shapes = row_glyphs(self.model.parameter_limits(), *self.panel.selected)
             boxes += row_boxes
