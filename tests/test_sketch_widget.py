@@ -284,6 +284,53 @@ def test_harness_toggle(widget):
     assert not harness.visible
 
 
+def test_guides_toggle_draws_canon_lines_that_follow_an_edit(widget):
+    from msketch_widgets.widgets.guides import GUIDE_COLOURS
+
+    guides = widget.scene.guides
+    assert not guides.visible and all(layer.lines is None for layer in guides.lines.values())
+    widget.controls.guides_toggle.value = True
+    assert guides.visible
+    drawn = {s: layer.segments.copy() for s, layer in guides.lines.items()}
+    assert sum(len(v) for v in drawn.values()) > 40
+    assert guides.lines["fails"].material.color == GUIDE_COLOURS["fails"]
+    m = widget.model
+    m.move_landmark("sn", m.landmark_position("sn") + (0, -6, 0))
+    after = {s: layer.segments for s, layer in guides.lines.items()}
+    assert any(not np.array_equal(drawn[s], after[s]) for s in drawn)
+    widget.controls.guides_toggle.value = False
+    assert not guides.visible
+
+
+def test_hover_names_a_landmark_and_names_shows_all_in_view(widget):
+    from msketch_widgets.widgets.labels import landmark_at, rows_of
+
+    assert landmark_at([[0, 0], [10, 0]], [True, True], 8, 1) == 1
+    assert landmark_at([[0, 0], [10, 0]], [True, False], 9, 1) is None     # 9.06 px off
+    rows = rows_of(widget.model.report(), "prn")
+    assert rows and all("(" in r for r in rows)
+    assert widget.labels.shown == []            # nothing drawn at build time (Voila)
+    widget.view = "left"
+    x, y = widget.to_canvas(widget.model.landmark_position("prn"))
+    hover = lambda x, y: widget.pen._handle_frontend_event(      # noqa: E731 - as the page
+        None, {"event": "mouse_move", "x": x, "y": y}, [])
+    hover(x + 2, y - 1)                         # pen up: a hover
+    assert widget.hovered == "prn" and "prn" in widget.hover.value
+    assert "nasal_protrusion" in widget.hover.value and widget.labels.shown == ["prn"]
+    hover(2, 2)                                 # over nothing: the name goes
+    assert widget.hovered is None and widget.hover.value == "" and widget.labels.shown == []
+    widget.controls.names_toggle.value = True
+    shown = set(widget.labels.shown)
+    assert {"prn", "sn", "n", "op"} <= shown and "ex_r" not in shown   # the far eye is hidden
+    widget.view = "front"
+    assert {"ex_r", "ex_l", "en_l"} <= set(widget.labels.shown)
+    widget.controls.orbit.value = True          # the page's camera moves alone: no names
+    assert widget.labels.shown == []
+    widget.controls.orbit.value = False
+    widget.controls.names_toggle.value = False
+    assert widget.labels.shown == []
+
+
 # ---------------------------------------------------------------- throttle
 def test_latest_wins_without_a_loop_runs_at_once():
     ran = []

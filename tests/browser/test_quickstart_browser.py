@@ -20,6 +20,7 @@ import pytest
 from PIL import Image
 from scipy.ndimage import binary_dilation
 
+from msketch_widgets.widgets.sketch_view import HARNESS_COLOUR
 from msketch_widgets.widgets.stage import BACKGROUND
 
 from pen import (PEN_CANVAS, TIMING_JS, densify, ink_latencies, kernel_exec, kernel_json,
@@ -156,6 +157,70 @@ def _colour_fraction(png: bytes, rgb, tol=40) -> float:
     return float((np.abs(a - np.array(rgb)).max(axis=2) < tol).mean())
 
 
+def _diff_fraction(png_a: bytes, png_b: bytes, tol: int = 24) -> float:
+    """Share of pixels whose colour changed by more than ``tol`` in some channel."""
+    a, b = (np.asarray(Image.open(io.BytesIO(p)).convert("RGB"), dtype=np.int16)
+            for p in (png_a, png_b))
+    return float((np.abs(a - b).max(axis=2) > tol).mean())
+
+
+HARNESS_RGB = tuple(int(HARNESS_COLOUR[i:i + 2], 16) for i in (1, 3, 5))
+
+
+def _assert_harness_toggles(page, canvas, artifacts, name: str, where: str) -> None:
+    """Harness on draws its lines over the figure (new pixels in its blue); off takes them
+    away again (the view as before)."""
+    button = page.locator(WIDGET).get_by_role("button", name="Harness")
+    time.sleep(0.5)
+    off = canvas.screenshot()
+    button.click()
+    deadline, changed = time.monotonic() + 15, 0.0
+    while time.monotonic() < deadline:
+        on = canvas.screenshot(path=str(artifacts / f"{name}_harness.png"))
+        changed = _diff_fraction(off, on)
+        if changed > 0.002:
+            break
+        time.sleep(0.3)
+    blue = _colour_fraction(on, HARNESS_RGB, 60) - _colour_fraction(off, HARNESS_RGB, 60)
+    print(f"{where}: the Harness toggle changed {changed:.2%} of the view ({blue:.2%} in its blue)")
+    assert changed > 0.002 and blue > 0.001, (
+        f"{where}: the Harness toggle changed {changed:.3%} of the view's pixels "
+        f"({blue:.3%} more in the harness blue)")
+    button.click()
+    deadline = time.monotonic() + 15
+    while _diff_fraction(off, canvas.screenshot()) > 0.001:
+        assert time.monotonic() < deadline, f"{where}: Harness off left the lines drawn"
+        time.sleep(0.3)
+
+
+ROWS_JS = """() => {
+  const box = document.querySelector('.msk-report-rows');
+  const rows = [...box.querySelectorAll('.msk-row')];
+  const h = rows.map(r => r.getBoundingClientRect().height);
+  return {n: rows.length, min: Math.min(...h), max: Math.max(...h),
+          scroll: box.scrollHeight, client: box.clientHeight};
+}"""
+SELECTED_IN_VIEW_JS = """(end) => {
+  const box = document.querySelector('.msk-report-rows');
+  box.scrollTop = end ? box.scrollHeight : 0;
+  const b = box.getBoundingClientRect(), r = box.querySelector('.msk-row-selected')
+    .getBoundingClientRect();
+  return {top: r.top - b.top, bottom: b.bottom - r.bottom, scrolled: box.scrollTop};
+}"""
+
+
+def _assert_report_scrolls(page, where: str) -> dict:
+    """Every row at least 16 px tall, the list scrolling rather than shrinking its rows."""
+    deadline = time.monotonic() + 15
+    while True:
+        rows = page.evaluate(ROWS_JS)
+        if rows["n"] and rows["min"] >= 16 or time.monotonic() > deadline:
+            break
+        time.sleep(0.3)
+    assert rows["min"] >= 16, f"{where}: report rows {rows['min']:.1f} px tall: {rows}"
+    return rows
+
+
 def _front_end_own(message: str) -> bool:
     """Notebook 7.6 throws "reading 'schema'" from its own core bundle on every notebook,
     widgets or not (checked with a notebook holding only print(1))."""
@@ -181,6 +246,16 @@ def _fail_message(page, server, what: str) -> str:
     return f"{what}\n--- browser console ---\n{console}\n--- {server.kind} log ---\n{server.log_tail()}"
 
 
+# A sketch (made in the kernel) that turns triangles over: the nose drawn 10 mm out.
+FOLDING_SKETCH = """
+w.view = 'left'
+w.stroke(w.to_canvas(model.landmarks.loc[['prn', 'sn', 'ls']].to_numpy()))
+_s = w.selected
+_hard = model.landmarks.loc[_s].to_numpy() + np.linspace(0, 1, len(_s))[:, None] * np.array([0, -5, 10])
+_px = w.to_canvas(_hard)
+w.stroke(np.concatenate([np.linspace(a, b, 8, endpoint=False) for a, b in zip(_px[:-1], _px[1:])] + [_px[-1:]]))
+assert model.folded_faces().size, w.status.value
+"""
 SETUP = """
 import numpy as np
 _L0 = model.landmarks.copy()
@@ -207,9 +282,13 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     assert all(abs(pen_box[k] - view_box[k]) < 1.0 for k in ("x", "y", "width", "height")), (
         pen_box, view_box)
 
-    kernel_exec(page, SETUP + "w.view = 'left'")
+    _assert_harness_toggles(page, canvas, artifacts, "lab_front", "JupyterLab, front")
+    page.locator(WIDGET).get_by_role("button", name="Left", exact=True).click()
+    wait_kernel(page, "w.view == 'left'", what="the Left button")
+    kernel_exec(page, SETUP)
     time.sleep(1.0)
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_left.png"))
+    _assert_harness_toggles(page, canvas, artifacts, "lab_left", "JupyterLab, left")
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)
 
@@ -300,6 +379,22 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
                                  "['parameter', 'set'])['value'] - _R0).abs().max())]")
     assert restored == [0.0, 0.0], f"undo did not restore landmarks / report: {restored}"
 
+    # -- a sketch that folds the mesh warns; Undo (in the page) takes the warning and the
+    # selection away
+    kernel_exec(page, FOLDING_SKETCH)
+    page.wait_for_function("() => document.querySelector('.msk-status').innerText"
+                           ".includes('⚠')", timeout=30_000)
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_fold_warning.png"))
+    page.locator(WIDGET).get_by_role("button", name="Undo", exact=True).click()
+    wait_kernel(page, "not model.can_undo", what="Undo of the folding sketch")
+    page.wait_for_function("() => !document.querySelector('.msk-status').innerText"
+                           ".includes('⚠')", timeout=30_000)
+    time.sleep(0.8)
+    status = page.locator(".msk-status").inner_text()
+    assert "Undone" in status, status
+    assert _colour_fraction(canvas.screenshot(path=str(artifacts / "lab_widget_fold_undone.png")),
+                            (255, 217, 0), 30) < 0.00005, "the selection still shows after Undo"
+
     # -- perspective: the page's camera is the one the kernel maps strokes with, so a
     # highlight drawn over the nose as seen picks it (strokes go to the nearest plane)
     kernel_exec(page, "w.view = 'perspective'")
@@ -350,6 +445,39 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
     wait_kernel(page, "w.phase == 'sketch'", what=f"a highlight drawn orbited ({view} plane)")
     assert set(names) <= set(kernel_json(page, "w.selected")), (view, names)
     page.screenshot(path=str(artifacts / "lab_page.png"))
+    # scroll-zoomed while orbiting: the Front button frames the head as at the start
+    page.locator(WIDGET).get_by_role("button", name="Orbit").click()
+    wait_kernel(page, "w.controls.orbit.value", what="orbit on")
+    page.mouse.move(x, y)
+    for _ in range(3):
+        page.mouse.wheel(0, -120)
+        time.sleep(0.2)
+    time.sleep(0.5)
+    canvas.screenshot(path=str(artifacts / "lab_widget_zoomed.png"))
+    page.locator(WIDGET).get_by_role("button", name="Orbit").click()
+    page.locator(WIDGET).get_by_role("button", name="Front", exact=True).click()
+    wait_kernel(page, "w.view == 'front' and not w.controls.orbit.value", what="Front")
+    time.sleep(1.0)
+    _, again = _wait_for_figure(canvas, artifacts / "lab_widget_front_again.png")
+    assert abs(again["height_span"] - stats["height_span"]) < 0.01 and abs(
+        again["width_span"] - stats["width_span"]) < 0.01, (
+        f"the Front button kept the zoom: {again} vs at the start {stats}")
+    # two sets (the README's pair): rows keep their height, the list scrolls, and the
+    # selected row stays in view at either end of the list
+    kernel_exec(page, "w.controls.sets.value = ('3dfn-european-female', 'ansur2-body-female')")
+    wait_kernel(page, "len(w.panel.rows) == len(model.report()) > 50", what="two sets")
+    rows = _assert_report_scrolls(page, "JupyterLab, two sets")
+    assert rows["scroll"] > rows["client"] + 100, f"the report list does not scroll: {rows}"
+    page.locator(".msk-report").screenshot(path=str(artifacts / "lab_report_two_sets.png"))
+    page.locator(".msk-row").nth(3).click()
+    wait_kernel(page, "w.panel.selected is not None", what="a row selected")
+    time.sleep(0.5)
+    for end in (True, False):
+        seen = page.evaluate(SELECTED_IN_VIEW_JS, end)
+        assert seen["top"] >= -1 and seen["bottom"] >= -1, (
+            f"the selected row left the list's view (scrolled to the {'end' if end else 'top'}):"
+            f" {seen}")
+    page.locator(".msk-report").screenshot(path=str(artifacts / "lab_report_scrolled.png"))
     # with the file browser open (1280 px page) the report still fits beside the view
     page.evaluate("() => window.jupyterapp.commands.execute('application:toggle-left-area')")
     time.sleep(1.0)
@@ -376,6 +504,8 @@ def test_quickstart_in_notebook7_on_a_hidpi_screen(notebook_server, hidpi_page, 
     _, stats = _wait_for_figure(canvas, artifacts / "nb7_widget_front.png")
     _assert_shows_head(stats, "Notebook 7")
     kernel_exec(page, SETUP)
+    _assert_harness_toggles(page, canvas, artifacts, "nb7_front", "Notebook 7, front")
+    _assert_report_scrolls(page, "Notebook 7")
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)
     px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']].to_numpy())"
@@ -418,6 +548,8 @@ def test_quickstart_in_voila(voila_server, page, artifacts):
     assert "stature" in text, "Voila page lacks the prototype summary printed by the notebook"
     _, stats = _wait_for_figure(canvas, artifacts / "voila_widget_front.png")
     _assert_shows_head(stats, "Voila")
+    _assert_harness_toggles(page, canvas, artifacts, "voila_front", "Voila, front")
+    _assert_report_scrolls(page, "Voila")
     # No kernel access from a Voila page: the same widget built here gives the pixels and
     # the selection; the page's own text (report, status) and pixels show the edit.
     import msketch_widgets as msk

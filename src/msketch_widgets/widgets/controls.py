@@ -2,7 +2,7 @@
 behaviour (the widget wires the controls to the Model and the scene).
 
 Rows: ``toolbar`` (view buttons; Orbit, Harness, Head/Body, Cancel stroke), ``edits`` (Undo,
-Redo, Reset, Symmetry; Skin, Iris), ``exports`` (file name, OBJ, GLB, CSV, Session). The set
+Redo, Reset, Symmetry; Skin, Iris, Guides, Names), ``exports`` (file name, OBJ, GLB, CSV, Session). The set
 chooser ``sets`` and the ``k_slider`` go above the report panel.
 """
 from __future__ import annotations
@@ -20,6 +20,8 @@ MODE_TEXT = {
 CSS = """
 .msk-pen { touch-action: none; cursor: crosshair; }
 .msk-pen.msk-pen-off { pointer-events: none !important; }
+.msk-labels { pointer-events: none !important; }
+.msk-hover { font-size: 12px; min-height: 18px; color: #27336b; }
 .msk-row button, button.msk-row { text-align: left !important; justify-content: flex-start;
   white-space: pre !important; overflow: hidden; text-overflow: ellipsis;
   padding: 0 6px !important; }
@@ -94,9 +96,17 @@ class Controls:
         self.iris = W.Dropdown(options=list(IRIS_COLOURS), value="blue-grey",
                                description="Iris", layout=W.Layout(width="150px"),
                                style={"description_width": "30px"})
+        self.guides_toggle = W.ToggleButton(
+            value=False, description="Guides", layout=W.Layout(width="78px"),
+            tooltip="Teaching guides: facial thirds, fifths and head heights from the "
+                    "landmarks (green: the canon holds, red: it does not)")
+        self.names_toggle = W.ToggleButton(value=False, description="Names",
+                                           tooltip="Show the names of the landmarks in view",
+                                           layout=W.Layout(width="74px"))
         self.edits = W.VBox([W.HBox([self.undo_button, self.redo_button, self.reset_button,
                                      self.symmetry]),
-                             W.HBox([self.skin, self.iris])])
+                             W.HBox([self.skin, self.iris, self.guides_toggle,
+                                     self.names_toggle])])
 
         self.export_name = W.Text(value="model-sketch", description="Save as",
                                   layout=W.Layout(width="196px"),

@@ -6,7 +6,8 @@
 * ``markers``: landmark spheres (``MarkerLayer``), sized to ``MARKER_PX`` pixels for the
   current framing;
 * ``harness``: the harness as a line drawing (``LineLayer``, hidden until shown);
-* ``limits``: limit glyphs (``LimitLayer``).
+* ``limits``: limit glyphs (``LimitLayer``);
+* ``guides``: the canon guides (``guides.GuideLayer``, hidden until shown).
 
 Besides the six orthographic views there is an orbiting perspective one; ``snapshot()`` is
 the camera as a ``projection.Camera``. Nothing here reads a Model: the widget pushes arrays.
@@ -17,6 +18,7 @@ import ipywidgets as widgets
 import numpy as np
 
 from ..core.errors import ViewError
+from .guides import GuideLayer
 from .layers import LimitLayer, LineLayer, MarkerLayer, MeshLayer
 from .projection import Camera
 from .stage import ALL_VIEWS, FRAME_MARGIN, Stage, check_view
@@ -42,7 +44,7 @@ def focus_points(focus: str, landmarks, vertices) -> tuple[np.ndarray, float]:
 
 class SketchView(widgets.Box):
     """3D scene for sketching: ``stage`` and the layers ``mesh``, ``markers``, ``harness``,
-    ``limits``. ``prototype`` gives the topology, ``vertices`` (N, 3) mm the shape,
+    ``limits``, ``guides``. ``prototype`` gives the topology, ``vertices`` (N, 3) mm the shape,
     ``n_markers`` the landmark count, ``focus`` the (n, 3) points to frame with ``margin``."""
 
     def __init__(self, prototype, vertices, n_markers: int, focus, margin: float = 1.3,
@@ -54,7 +56,8 @@ class SketchView(widgets.Box):
         self.markers = MarkerLayer(n_markers)
         self.harness = LineLayer(HARNESS_COLOUR, "harness")
         self.limits = LimitLayer()
-        for layer in (self.mesh, self.markers, self.harness, self.limits):
+        self.guides = GuideLayer()
+        for layer in (self.mesh, self.markers, self.harness, self.limits, self.guides):
             self.stage.add(*layer.objects)
         self.stage.frame(focus, margin)
         self.set_view(view)

@@ -32,12 +32,15 @@ import traitlets
 
 from ..core import export as X
 from ..core.errors import MeasurementError, SketchError
+from ..core.guides import guide_segments
 from ..core.model import Model
 from ..core.params import list_parameter_sets
 from ..core.sketch import SketchTool
 from ..core.views import VIEWS
 from . import overlays as O
 from .controls import CSS, EXPORTS, MODE_TEXT, Controls
+from .guides import canon_holds
+from .labels import LabelLayer, landmark_at, rows_of
 from .limits import landmark_boxes, row_glyphs
 from .pen import PenLayer, pen_pixels
 from .report_panel import ReportPanel
@@ -90,8 +93,14 @@ class ModelSketchWidget(W.VBox):
                                 width=self.width, height=self.height)
         self.pen = PenLayer(self.width, self.height, guard=self._guard)
         self.pen.on_stroke(self._guard(self._on_stroke))
+        self.labels = LabelLayer(self.width, self.height)
+        self.hovered: str | None = None    # the landmark named under the pointer
+        self.hover = W.HTML(value="")
+        self.hover.add_class("msk-hover")
+        self.pen.on_mouse_move(self._guard(self._on_hover))
         self.scene.layout.grid_area = self.pen.layout.grid_area = "stack"
-        stack = W.GridBox([self.scene, self.pen], layout=W.Layout(
+        self.labels.layout.grid_area = "stack"
+        stack = W.GridBox([self.scene, self.labels, self.pen], layout=W.Layout(
             grid_template_areas='"stack"', grid_template_rows=f"{self.height}px",
             grid_template_columns=f"{self.width}px", width=f"{self.width}px",
             height=f"{self.height}px"))
@@ -104,7 +113,7 @@ class ModelSketchWidget(W.VBox):
         self.mode.add_class("msk-mode")
         self.status = W.HTML(value="")
         self.status.add_class("msk-status")
-        left = W.VBox([c.toolbar, self.mode, stack, c.edits, c.exports],
+        left = W.VBox([c.toolbar, self.mode, stack, self.hover, c.edits, c.exports],
                       layout=W.Layout(width=f"{self.width + 8}px",
                                       min_width=f"{self.width + 8}px", flex="0 0 auto"))
         body = W.HBox([left, self.panel], layout=W.Layout(align_items="flex-start",
@@ -131,6 +140,7 @@ class ModelSketchWidget(W.VBox):
         self.scene.set_view(change["new"])
         self.controls.view_buttons.value = change["new"]
         self._drop_selection()
+        self._draw_names()
         self._info(f"{change['new'].capitalize()} view: drag the pen through landmarks, lift, "
                    "then draw their new shape.")
 
@@ -227,6 +237,8 @@ class ModelSketchWidget(W.VBox):
         c.view_buttons.observe(g(lambda ch: setattr(self, "view", ch["new"])), "value")
         c.orbit.observe(g(self._on_orbit), "value")
         c.harness_toggle.observe(g(lambda ch: self._draw_harness()), "value")
+        c.guides_toggle.observe(g(lambda ch: self._draw_guides()), "value")
+        c.names_toggle.observe(g(lambda ch: self._draw_names()), "value")
         c.focus_buttons.observe(g(self._on_focus), "value")
         c.cancel_button.on_click(g(lambda _: self._cancel()))
         c.undo_button.on_click(g(lambda _: self._step(m.undo, "Undone")))
@@ -361,11 +373,13 @@ class ModelSketchWidget(W.VBox):
         if not change["new"]:
             self.scene.fit_markers()
             self._drop_selection()
+        self._draw_names()           # none while orbiting: the page's camera moves alone
         self._set_mode()
 
     def _on_focus(self, change) -> None:
         m = self.model
         self.scene.set_focus(*focus_points(change["new"], m.landmarks, m.vertices))
+        self._draw_names()
 
     def _on_symmetry(self, change) -> None:
         if bool(change["new"]) != bool(self.model.state.symmetric):
@@ -434,6 +448,8 @@ class ModelSketchWidget(W.VBox):
         self.panel.update(rep, self.model.k)
         self._draw_selection(rep)
         self._draw_harness()
+        self._draw_guides()
+        self._draw_names()
         self._check_folds()
         if self._timing is not None:
             self._timing["overlays_ms"] = 1e3 * (time.perf_counter() - t0)
@@ -459,6 +475,53 @@ class ModelSketchWidget(W.VBox):
         if harness.visible:
             m = self.model
             harness.set(O.harness_segments(m.harness.polylines(m.control_points)))
+
+    def _draw_guides(self) -> None:
+        """The canon guides from the current landmarks, coloured by the canons' report."""
+        guides = self.scene.guides
+        guides.visible = self.controls.guides_toggle.value
+        if guides.visible:
+            m = self.model
+            guides.set(guide_segments(m.landmark_names, m.state.landmarks, canon_holds(m)))
+
+    def _landmarks_in_view(self) -> tuple[np.ndarray, np.ndarray]:
+        """((n, 2) pen-layer pixels of every landmark, (n,) bool: seen in this view)."""
+        m = self.model
+        px = self.scene.snapshot().to_canvas(m.state.landmarks)
+        seen = (px[:, 0] >= 0) & (px[:, 0] <= self.width) & (px[:, 1] >= 0) & (
+            px[:, 1] <= self.height)
+        if self.tool.view == self.sketch_view:
+            seen &= self.tool.visible()
+        return px, seen
+
+    def _draw_names(self) -> None:
+        """All names of the landmarks in view (Names on, not orbiting), else the hovered one."""
+        if self.controls.orbit.value or not (self.controls.names_toggle.value or self.hovered):
+            self.labels.show([], [])
+            return
+        px, seen = self._landmarks_in_view()
+        names = np.asarray(self.model.landmark_names)
+        if not self.controls.names_toggle.value:
+            seen = names == self.hovered
+        self.labels.show(names[seen], px[seen], bold=self.hovered)
+
+    def _on_hover(self, x, y) -> None:
+        """The pointer over the view: name the landmark under it, and its report rows."""
+        if self.controls.orbit.value:
+            return
+        px, seen = self._landmarks_in_view()
+        i = landmark_at(px, seen, float(x), float(y))
+        name = None if i is None else self.model.landmark_names[i]
+        if name == self.hovered:
+            return
+        self.hovered = name
+        if name is None:
+            self.hover.value = ""
+        else:
+            rows = rows_of(self.panel.report, name)
+            self.hover.value = (f"<b>{html.escape(name)}</b>: " + html.escape(
+                ", ".join(rows) if rows else "in no report row"))
+        self._draw_names()
 
     def _draw_limits(self) -> None:
         """Boxes of the selected landmarks, and the exact region of the selected row."""
