@@ -97,6 +97,10 @@ def test_prototype_view_builds_every_part(proto):
     assert np.allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-5)
     # Colours: the eyes are not skin, the eyelashes are dark.
     assert w.meshes["eyelashes_l"].material.color != w.meshes["body"].material.color
+    # ...and drawn thin: front faces only, see-through, never hiding the eyeball behind
+    lashes = w.meshes["eyelashes_r"].material
+    assert lashes.side == "FrontSide" and lashes.transparent and lashes.opacity < 0.5
+    assert lashes.depthWrite is False
     assert w.meshes["eye_l"].material.vertexColors == "VertexColors"
 
 

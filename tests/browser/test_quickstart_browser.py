@@ -193,6 +193,37 @@ def _assert_harness_toggles(page, canvas, artifacts, name: str, where: str) -> N
         time.sleep(0.3)
 
 
+def _toggle_mask(page, canvas, name: str, before=None) -> tuple[np.ndarray, bytes, bytes]:
+    """(pixels the button ``name`` draws, shot with it on, shot with it off): one press on,
+    one off; ``before`` is a shot taken with it off already."""
+    button = page.locator(WIDGET).get_by_role("button", name=name, exact=True)
+    off = before if before is not None else canvas.screenshot()
+    button.click()
+    deadline = time.monotonic() + 15
+    while True:
+        on = canvas.screenshot()
+        if _diff_fraction(off, on) > 0.002 or time.monotonic() > deadline:
+            break
+        time.sleep(0.3)
+    button.click()
+    time.sleep(0.8)
+    a, b = (np.asarray(Image.open(io.BytesIO(p)).convert("RGB"), dtype=np.int16)
+            for p in (off, on))
+    return np.abs(a - b).max(axis=2) > 24, on, off
+
+
+def _assert_hover_names(page, box, px, name: str, where: str) -> None:
+    """The pointer (no button pressed) over a landmark names it under the view."""
+    page.mouse.move(box["x"] + px[0] + 1, box["y"] + px[1])
+    page.mouse.move(box["x"] + px[0] + 2, box["y"] + px[1] + 1)
+    try:
+        page.wait_for_function("(n) => document.querySelector('.msk-hover').innerText"
+                               ".startsWith(n + ':')", arg=name, timeout=20_000)
+    except Exception:
+        pytest.fail(f"{where}: hovering {name} shows "
+                    f"{page.locator('.msk-hover').inner_text()!r}")
+
+
 ROWS_JS = """() => {
   const box = document.querySelector('.msk-report-rows');
   const rows = [...box.querySelectorAll('.msk-row')];
@@ -289,6 +320,30 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     time.sleep(1.0)
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_left.png"))
     _assert_harness_toggles(page, canvas, artifacts, "lab_left", "JupyterLab, left")
+    box = page.locator(PEN_CANVAS).bounding_box()
+    # -- hover names a landmark (its report rows too)
+    _assert_hover_names(page, box, kernel_json(
+        page, "w.to_canvas(model.landmark_position('prn')).tolist()"), "prn", "JupyterLab")
+    wait_kernel(page, "w.hovered == 'prn' and w.labels.shown == ['prn']", what="hover")
+    assert "nasal_protrusion" in page.locator(".msk-hover").inner_text()
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_hover.png"))
+    page.mouse.move(box["x"] + 3, box["y"] + 3)
+    wait_kernel(page, "w.hovered is None", what="the pointer off the landmark")
+    # -- the canon guides appear, and follow an edit (the nose base 6 mm lower)
+    guides0, on0, off0 = _toggle_mask(page, canvas, "Guides")
+    canvas.screenshot(path=str(artifacts / "lab_guides_before.png"))
+    assert guides0.mean() > 0.002, f"the Guides toggle changed {guides0.mean():.3%} of the view"
+    kernel_exec(page, "model.move_landmark('sn', model.landmark_position('sn') + (0, -6, 0))")
+    time.sleep(1.0)
+    guides1, on1, _ = _toggle_mask(page, canvas, "Guides")
+    Image.open(io.BytesIO(on0)).save(artifacts / "lab_guides_on.png")
+    Image.open(io.BytesIO(on1)).save(artifacts / "lab_guides_after_edit.png")
+    moved = float((guides0 ^ guides1).mean())
+    print(f"JupyterLab: guides cover {guides0.mean():.2%} of the view; an edit moved {moved:.2%}")
+    assert moved > 0.0005, f"the guides did not follow the edit ({moved:.4%} changed)"
+    kernel_exec(page, "model.undo()")
+    wait_kernel(page, "not model.can_undo", what="undo of the guide edit")
+    time.sleep(0.5)
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)
 
@@ -505,6 +560,9 @@ def test_quickstart_in_notebook7_on_a_hidpi_screen(notebook_server, hidpi_page, 
     _assert_shows_head(stats, "Notebook 7")
     kernel_exec(page, SETUP)
     _assert_harness_toggles(page, canvas, artifacts, "nb7_front", "Notebook 7, front")
+    guides, on, _ = _toggle_mask(page, canvas, "Guides")
+    Image.open(io.BytesIO(on)).save(artifacts / "nb7_guides.png")
+    assert guides.mean() > 0.002, f"Notebook 7: Guides changed {guides.mean():.3%} of the view"
     _assert_report_scrolls(page, "Notebook 7")
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)
@@ -550,10 +608,16 @@ def test_quickstart_in_voila(voila_server, page, artifacts):
     _assert_shows_head(stats, "Voila")
     _assert_harness_toggles(page, canvas, artifacts, "voila_front", "Voila, front")
     _assert_report_scrolls(page, "Voila")
+    guides, on, _ = _toggle_mask(page, canvas, "Guides")
+    Image.open(io.BytesIO(on)).save(artifacts / "voila_guides.png")
+    assert guides.mean() > 0.002, f"Voila: Guides changed {guides.mean():.3%} of the view"
     # No kernel access from a Voila page: the same widget built here gives the pixels and
     # the selection; the page's own text (report, status) and pixels show the edit.
     import msketch_widgets as msk
     local = msk.ModelSketchWidget()
+    _assert_hover_names(page, page.locator(PEN_CANVAS).bounding_box(),
+                        local.to_canvas(local.model.landmark_position("prn")), "prn", "Voila")
+    page.mouse.move(1, 1)
     hi = densify(local.to_canvas(local.model.landmarks.loc[["n", "prn", "sn"]].to_numpy()), 4.0)
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)

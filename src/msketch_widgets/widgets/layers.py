@@ -21,6 +21,11 @@ from ..core.geometry import vertex_incidence, vertex_normals
 from . import overlays as O
 from .projection import look_quaternion
 
+# The lashes are MakeHuman's cards, textured with alpha there: drawn solid and two-sided they
+# made a heavy dark outline from the front and a black arrowhead in profile. Drawn as the
+# prototype's render draws them (front faces only) and see-through, they read as a thin line.
+LASHES = dict(roughness=0.9, metalness=0.0, side="FrontSide", transparent=True, opacity=0.35,
+              depthWrite=False)
 # Part name -> material settings (colours from core.appearance). Parts not listed use "body".
 PART_STYLE = {
     "body": dict(roughness=0.72, metalness=0.0),
@@ -29,8 +34,8 @@ PART_STYLE = {
     "teeth_upper": dict(roughness=0.4, metalness=0.0),
     "teeth_lower": dict(roughness=0.4, metalness=0.0),
     "tongue": dict(roughness=0.6, metalness=0.0),
-    "eyelashes_l": dict(roughness=0.9, metalness=0.0, side="DoubleSide"),
-    "eyelashes_r": dict(roughness=0.9, metalness=0.0, side="DoubleSide"),
+    "eyelashes_l": dict(LASHES),
+    "eyelashes_r": dict(LASHES),
 }
 LIMIT_COLOURS = {"box": "#1f5fd6", "arrow": "#1f5fd6", "sphere": "#9d27b0",
                  "panel": "#1aa0a0", "ray": "#e07000"}
