@@ -252,6 +252,28 @@ def _assert_report_scrolls(page, where: str) -> dict:
     return rows
 
 
+def _widget_in_use(artifacts) -> None:
+    """test-artifacts/widget-in-use.png (docs/widget-in-use.png is a copy): the highlight
+    and the sketch stroke as drawn, beside the widget after the sketch (view and report)."""
+    from PIL import ImageDraw
+
+    small = [Image.open(artifacts / n).convert("RGB").crop((0, 150, SIZE[0] // 2,
+                                                            150 + SIZE[1] // 2))
+             for n in ("lab_widget_selected_view.png", "lab_widget_ink.png")]  # the profile
+    widget = Image.open(artifacts / "lab_widget_after_sketch.png").convert("RGB")
+    out = Image.new("RGB", (SIZE[0] // 2 + 12 + widget.width, max(widget.height + 20, SIZE[1] + 48)),
+                    "white")
+    draw = ImageDraw.Draw(out)
+    for i, (im, text) in enumerate(zip(small, ("1. highlight: the selected landmarks",
+                                               "2. sketch: their new shape"))):
+        y = i * (SIZE[1] // 2 + 24)
+        draw.text((4, y + 4), text, fill="#222222")
+        out.paste(im, (0, y + 20))
+    draw.text((SIZE[0] // 2 + 16, 4), "3. the mesh and the report follow", fill="#222222")
+    out.paste(widget, (SIZE[0] // 2 + 12, 20))
+    out.save(artifacts / "widget-in-use.png", optimize=True)
+
+
 def _front_end_own(message: str) -> bool:
     """Notebook 7.6 throws "reading 'schema'" from its own core bundle on every notebook,
     widgets or not (checked with a notebook holding only print(1))."""
@@ -362,7 +384,7 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     assert kernel_json(page, "model.can_undo") is False, "a highlight must not edit the model"
     time.sleep(0.8)
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_selected.png"))
-    sel_png = canvas.screenshot()
+    sel_png = canvas.screenshot(path=str(artifacts / "lab_widget_selected_view.png"))
     assert _colour_fraction(sel_png, (255, 217, 0), 30) > 0.0003, "no yellow (selected) spheres"
     highlight_ink = ink_latencies(timing(page))
     mode = page.locator(".msk-mode [data-mode]").inner_text()
@@ -425,6 +447,7 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
         time.sleep(0.3)
     assert changed > 0.0005, f"the 3D view did not change after the sketch ({changed:.4%})"
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_after_sketch.png"))
+    _widget_in_use(artifacts)
 
     # -- Undo (the button in the page) restores landmarks and report exactly
     page.locator(WIDGET).get_by_role("button", name="Undo", exact=True).click()

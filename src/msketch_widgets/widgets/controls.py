@@ -21,7 +21,8 @@ CSS = """
 .msk-pen { touch-action: none; cursor: crosshair; }
 .msk-pen.msk-pen-off { pointer-events: none !important; }
 .msk-labels { pointer-events: none !important; }
-.msk-hover { font-size: 12px; min-height: 18px; color: #27336b; }
+.msk-hover { font-size: 12px; height: 20px; line-height: 20px; color: #27336b;
+  white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }
 .msk-row button, button.msk-row { text-align: left !important; justify-content: flex-start;
   white-space: pre !important; overflow: hidden; text-overflow: ellipsis;
   padding: 0 6px !important; }

@@ -30,7 +30,7 @@ from ..core.errors import MeasurementError
 ROW_FMT = "{mark} {z:>6} {value:>7} {mean:>7}  {name}"
 REPORT_WIDTH = (340, 416)     # px: the report shrinks to the first before it wraps below the view
 ROW_PX = 22                   # px, every row and group header: the list scrolls, rows never shrink
-ABOVE_PX = 200                # px of the panel above the list (sets, k, filter, summary, head)
+ABOVE_PX = 130                # px: the list ends about where the view's column ends
 MAX_ROWS = 400
 OK_COLOUR, BAD_COLOUR = "#ffffff", "#fbdada"
 ROW_COLUMNS = ("parameter", "set", "type", "unit", "ok", "value", "mean", "sd", "min", "max",

@@ -97,7 +97,10 @@ class ModelSketchWidget(W.VBox):
         self.hovered: str | None = None    # the landmark named under the pointer
         self.hover = W.HTML(value="")
         self.hover.add_class("msk-hover")
+        self._pressed = False              # a pen or mouse button down: no hover names
         self.pen.on_mouse_move(self._guard(self._on_hover))
+        self.pen.on_mouse_down(self._guard(lambda x, y: self._press(True)))
+        self.pen.on_mouse_up(self._guard(lambda x, y: self._press(False)))
         self.scene.layout.grid_area = self.pen.layout.grid_area = "stack"
         self.labels.layout.grid_area = "stack"
         stack = W.GridBox([self.scene, self.labels, self.pen], layout=W.Layout(
@@ -505,13 +508,21 @@ class ModelSketchWidget(W.VBox):
             seen = names == self.hovered
         self.labels.show(names[seen], px[seen], bold=self.hovered)
 
+    def _press(self, down: bool) -> None:
+        """Pen down: the hovered name goes (the stroke is drawn unlabelled); up: hover on."""
+        self._pressed = down
+        if down:
+            self._on_hover(None, None)
+
     def _on_hover(self, x, y) -> None:
         """The pointer over the view: name the landmark under it, and its report rows."""
         if self.controls.orbit.value:
             return
-        px, seen = self._landmarks_in_view()
-        i = landmark_at(px, seen, float(x), float(y))
-        name = None if i is None else self.model.landmark_names[i]
+        name = None
+        if x is not None and not self._pressed:
+            px, seen = self._landmarks_in_view()
+            i = landmark_at(px, seen, float(x), float(y))
+            name = None if i is None else self.model.landmark_names[i]
         if name == self.hovered:
             return
         self.hovered = name
