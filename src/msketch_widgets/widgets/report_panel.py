@@ -18,6 +18,7 @@ decimal, ratios three significant digits). CSS classes: ``msk-report`` (the pane
 from __future__ import annotations
 
 import html
+from functools import lru_cache
 
 import ipywidgets as W
 import numpy as np
@@ -65,6 +66,7 @@ def fmt_value(x, unit: str, extra: int = 0) -> str:
     return fmt(x, f".{1 + extra}f")
 
 
+@lru_cache(maxsize=4096)
 def feature_of(parameter: str) -> str:
     """The feature group ("eyes", "nose", "lips", "face" or "body") of a parameter name."""
     name = str(parameter).lower()
@@ -84,9 +86,9 @@ def grouped_order(report, sets=None) -> list[tuple[str, str, np.ndarray]]:
     order (default: as they come in the report), a set's features by their largest |z|,
     rows by |z| (largest first, ties in report order)."""
     z = _abs_z(report)
-    sets = list(dict.fromkeys(report["set"].tolist() if sets is None else sets))
-    features = np.array([feature_of(p) for p in report["parameter"]])
     set_of = report["set"].to_numpy()
+    sets = list(dict.fromkeys(set_of.tolist() if sets is None else sets))
+    features = np.array([feature_of(str(p)) for p in report["parameter"].tolist()])
     out = []
     for s in sets:
         groups = []
