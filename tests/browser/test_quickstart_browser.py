@@ -351,6 +351,17 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_hover.png"))
     page.mouse.move(box["x"] + 3, box["y"] + 3)
     wait_kernel(page, "w.hovered is None", what="the pointer off the landmark")
+    # -- Names writes every landmark's name in this view on the label layer
+    labels = page.locator(".msk-labels")
+    bare = labels.screenshot()
+    page.locator(WIDGET).get_by_role("button", name="Names", exact=True).click()
+    wait_kernel(page, "len(w.labels.shown) > 20", what="all names")
+    time.sleep(0.8)
+    named = labels.screenshot()
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_names.png"))
+    assert _diff_fraction(bare, named) > 0.003, "Names drew no names"
+    page.locator(WIDGET).get_by_role("button", name="Names", exact=True).click()
+    wait_kernel(page, "w.labels.shown == []", what="names off")
     # -- the canon guides appear, and follow an edit (the nose base 6 mm lower)
     guides0, on0, off0 = _toggle_mask(page, canvas, "Guides")
     canvas.screenshot(path=str(artifacts / "lab_guides_before.png"))
@@ -446,6 +457,9 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
             break
         time.sleep(0.3)
     assert changed > 0.0005, f"the 3D view did not change after the sketch ({changed:.4%})"
+    time.sleep(0.5)         # the banner says Highlight: no selection drawn any more
+    assert _colour_fraction(canvas.screenshot(), (255, 217, 0), 30) < 0.00005, (
+        "the selection is still drawn after the sketch")
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_after_sketch.png"))
     _widget_in_use(artifacts)
 
@@ -477,6 +491,7 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
     # highlight drawn over the nose as seen picks it (strokes go to the nearest plane)
     kernel_exec(page, "w.view = 'perspective'")
     time.sleep(1.0)
+    _assert_harness_toggles(page, canvas, artifacts, "lab_persp", "JupyterLab, perspective")
     px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']]"
                            ".to_numpy()).tolist()")
     pen_stroke(page, cdp, densify(px, 4.0), page.locator(PEN_CANVAS).bounding_box())

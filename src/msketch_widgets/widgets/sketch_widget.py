@@ -60,7 +60,9 @@ class Checked(traitlets.Any):
 
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
-    ``pen``, ``panel``, ``controls``, ``status``. ``timings``: per pen-up, kernel-side ms:
+    ``pen``, ``panel``, ``controls``, ``status``, ``labels`` (landmark names over the view:
+    the one under the pointer, ``hovered``, or all with Names on) and ``hover`` (that
+    landmark's report rows). ``timings``: per pen-up, kernel-side ms:
     ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up to the mesh sent,
     ``tool_ms`` in ``tool.stroke`` (the Model's edit and notice included), ``mesh_ms`` in
     sending the mesh, ``overlays_ms`` the redraw that follows; ``epoch_up`` and
