@@ -192,6 +192,17 @@ def test_view_changes_reset_the_page_camera_zoom(widget, monkeypatch):
     monkeypatch.setattr(cam, "send_state", lambda key=None: sent.append(key))
     widget.view = "left"
     assert cam.zoom == 1.0 and any("zoom" in (k or ()) for k in sent), sent
+    framed = (tuple(cam.position), tuple(cam.quaternion))
+    buttons = widget.controls.view_buttons
+    widget.controls.orbit.value = True          # the camera leaves the view: no button is on
+    assert buttons.value is None and widget.view == "left"
+    cam.zoom, cam.position = 1.3, (500.0, 200.0, 900.0)     # as the page's orbit and scroll
+    widget.controls.orbit.value = False
+    buttons.value = "left"                      # the same view's button: framed afresh
+    assert cam.zoom == 1.0 and (tuple(cam.position), tuple(cam.quaternion)) == framed
+    assert widget.view == "left" and buttons.value == "left"
+    widget.view = "front"                       # from Python: the button follows, once
+    assert buttons.value == "front" and widget.scene.view == "front"
 
 
 @pytest.mark.parametrize("call, message", [

@@ -538,23 +538,36 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
     wait_kernel(page, "w.phase == 'sketch'", what=f"a highlight drawn orbited ({view} plane)")
     assert set(names) <= set(kernel_json(page, "w.selected")), (view, names)
     page.screenshot(path=str(artifacts / "lab_page.png"))
-    # scroll-zoomed while orbiting: the Front button frames the head as at the start
+    # the Left button frames the view afresh, though Left is the view set: orbit and
+    # scroll-zoom undone (the orbit above left no view button on)
+    left_button = page.locator(WIDGET).get_by_role("button", name="Left", exact=True)
+    left_button.click()
+    wait_kernel(page, "w.controls.view_buttons.value == 'left'", what="the Left button")
+    time.sleep(1.0)
+    ref = _figure_stats(canvas.screenshot(path=str(artifacts / "lab_widget_left_framed.png")))
     page.locator(WIDGET).get_by_role("button", name="Orbit").click()
     wait_kernel(page, "w.controls.orbit.value", what="orbit on")
     page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 60, y + 20, steps=6)
+    page.mouse.up()
     for _ in range(3):
         page.mouse.wheel(0, -120)
         time.sleep(0.2)
     time.sleep(0.5)
-    canvas.screenshot(path=str(artifacts / "lab_widget_zoomed.png"))
+    zoomed = _figure_stats(canvas.screenshot(path=str(artifacts / "lab_widget_zoomed.png")))
     page.locator(WIDGET).get_by_role("button", name="Orbit").click()
-    page.locator(WIDGET).get_by_role("button", name="Front", exact=True).click()
-    wait_kernel(page, "w.view == 'front' and not w.controls.orbit.value", what="Front")
+    wait_kernel(page, "not w.controls.orbit.value", what="orbit off")
+    left_button.click()
+    wait_kernel(page, "w.controls.view_buttons.value == 'left'", what="Left pressed again")
     time.sleep(1.0)
-    _, again = _wait_for_figure(canvas, artifacts / "lab_widget_front_again.png")
-    assert abs(again["height_span"] - stats["height_span"]) < 0.01 and abs(
-        again["width_span"] - stats["width_span"]) < 0.01, (
-        f"the Front button kept the zoom: {again} vs at the start {stats}")
+    again = _figure_stats(canvas.screenshot(path=str(artifacts / "lab_widget_left_again.png")))
+    assert abs(zoomed["height_span"] - ref["height_span"]) > 0.02 or abs(
+        zoomed["center_x"] - ref["center_x"]) > 0.02, f"the orbit and zoom did nothing: {zoomed}"
+    for key in ("height_span", "width_span", "center_x", "center_y"):
+        assert abs(again[key] - ref[key]) < 0.01, (
+            f"Left pressed again kept the orbit or zoom: {key} {again[key]:.3f} vs "
+            f"{ref[key]:.3f} framed ({again} vs {ref})")
     # two sets (the README's pair): rows keep their height, the list scrolls, and the
     # selected row stays in view at either end of the list
     kernel_exec(page, "w.controls.sets.value = ('3dfn-european-female', 'ansur2-body-female')")

@@ -89,6 +89,7 @@ class ModelSketchWidget(W.VBox):
         self._timing: dict | None = None   # the pen-up being timed
         self._sketched: str | None = None  # status of a sketch whose mesh is not yet checked
         self._seen_state = m.state         # the State the selection and status were made on
+        self._showing_view = False         # the view's button set by the widget, not pressed
 
         self.scene = SketchView(m.prototype, m.vertices, len(m.landmark_names),
                                 *focus_points(focus, m.landmarks, m.vertices),
@@ -143,7 +144,7 @@ class ModelSketchWidget(W.VBox):
     @traitlets.observe("view")
     def _on_view(self, change):
         self.scene.set_view(change["new"])
-        self.controls.view_buttons.value = change["new"]
+        self._show_view_button(change["new"])
         self._drop_selection()
         self._draw_names()
         self._info(f"{change['new'].capitalize()} view: drag the pen through landmarks, lift, "
@@ -239,7 +240,7 @@ class ModelSketchWidget(W.VBox):
     # ================================================================== wiring
     def _wire_controls(self) -> None:
         c, m, g = self.controls, self.model, self._guard
-        c.view_buttons.observe(g(lambda ch: setattr(self, "view", ch["new"])), "value")
+        c.view_buttons.observe(g(self._on_view_button), "value")
         c.orbit.observe(g(self._on_orbit), "value")
         c.harness_toggle.observe(g(lambda ch: self._draw_harness()), "value")
         c.guides_toggle.observe(g(lambda ch: self._draw_guides()), "value")
@@ -373,7 +374,27 @@ class ModelSketchWidget(W.VBox):
         return self.model.landmark_names[int(np.argmin(np.linalg.norm(lm - centre, axis=1)))]
 
     # ================================================================== control handlers
+    def _show_view_button(self, view) -> None:
+        """Mark the view's button (None: none, the camera is off every canonical view)."""
+        self._showing_view = True
+        try:
+            self.controls.view_buttons.value = view
+        finally:
+            self._showing_view = False
+
+    def _on_view_button(self, change) -> None:
+        """A view button pressed: that view, framed afresh (orbit and zoom undone) even
+        when it is the view already set."""
+        if change["new"] is None or self._showing_view:
+            return
+        if change["new"] == self.view:
+            self._on_view({"new": self.view})
+        else:
+            self.view = change["new"]
+
     def _on_orbit(self, change) -> None:
+        if change["new"]:            # the camera leaves the view: a button press returns to it
+            self._show_view_button(None)
         self.pen.enabled = not change["new"]
         if not change["new"]:
             self.scene.fit_markers()
