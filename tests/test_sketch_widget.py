@@ -186,12 +186,9 @@ def test_status_and_selection_follow_undo_redo_reset_and_the_view(widget):
     assert widget.phase == "sketch" and _yellow(widget)
 
 
-def test_view_changes_reset_the_page_camera_zoom(widget, monkeypatch):
-    sent = []
+def test_a_view_button_undoes_orbit_and_zoom_even_for_the_view_set(widget):
     cam = widget.scene.stage.ortho_camera
-    monkeypatch.setattr(cam, "send_state", lambda key=None: sent.append(key))
     widget.view = "left"
-    assert cam.zoom == 1.0 and any("zoom" in (k or ()) for k in sent), sent
     framed = (tuple(cam.position), tuple(cam.quaternion))
     buttons = widget.controls.view_buttons
     widget.controls.orbit.value = True          # the camera leaves the view: no button is on

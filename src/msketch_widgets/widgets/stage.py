@@ -21,7 +21,6 @@ BACKGROUND = "#eef0f3"
 FRAME_MARGIN = 1.06          # visible extent / figure extent
 PERSPECTIVE_FOV = 30.0       # degrees, vertical
 PERSPECTIVE_DIRECTION = (0.75, 0.3, 1.0)   # camera direction for the perspective view
-CAMERA_PLACEMENT = ("position", "quaternion", "up", "zoom")   # what a view sets on a camera
 
 
 def check_view(view, choices=ALL_VIEWS) -> str:
@@ -139,10 +138,6 @@ class Stage:
                 cam.up = tuple(float(c) for c in up)
                 cam.position = tuple(float(c) for c in back * distance)
                 cam.quaternion = view_quaternion(view)
-        # Sent whether or not the kernel's copy changed: the page's orbit controls zoom and
-        # turn its camera without the kernel hearing of every step, so a canonical view
-        # must put the page's camera back, zoom included (issue 14: Left came back 4 % small).
-        cam.send_state(list(CAMERA_PLACEMENT))
         changed_camera = self.renderer.camera is not cam
         if changed_camera or (self.view is not None and view != self.view):
             if changed_camera:
