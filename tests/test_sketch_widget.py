@@ -323,17 +323,17 @@ def test_hover_names_a_landmark_and_names_shows_all_in_view(widget):
     hover = lambda x, y: widget.pen._handle_frontend_event(      # noqa: E731 - as the page
         None, {"event": "mouse_move", "x": x, "y": y}, [])
     hover(x + 2, y - 1)                         # pen up: a hover
-    assert widget.hovered == "prn" and "prn" in widget.hover.value
+    assert widget.names.hovered == "prn" and "prn" in widget.hover.value
     assert "nasal_protrusion" in widget.hover.value and widget.labels.shown == ["prn"]
     widget.pen._handle_frontend_event(None, {"event": "mouse_down", "x": x, "y": y}, [])
-    assert widget.hovered is None and widget.labels.shown == []    # drawing: no names
+    assert widget.names.hovered is None and widget.labels.shown == []    # drawing: no names
     hover(x + 2, y - 1)
-    assert widget.hovered is None
+    assert widget.names.hovered is None
     widget.pen._handle_frontend_event(None, {"event": "mouse_up", "x": x, "y": y}, [])
     hover(x + 1, y)
-    assert widget.hovered == "prn"
+    assert widget.names.hovered == "prn"
     hover(2, 2)                                 # over nothing: the name goes
-    assert widget.hovered is None and widget.hover.value == "" and widget.labels.shown == []
+    assert widget.names.hovered is None and widget.hover.value == "" and widget.labels.shown == []
     widget.controls.names_toggle.value = True
     shown = set(widget.labels.shown)
     assert {"prn", "sn", "n", "op"} <= shown and "ex_r" not in shown   # the far eye is hidden

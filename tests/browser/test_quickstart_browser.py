@@ -346,11 +346,11 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     # -- hover names a landmark (its report rows too)
     _assert_hover_names(page, box, kernel_json(
         page, "w.to_canvas(model.landmark_position('prn')).tolist()"), "prn", "JupyterLab")
-    wait_kernel(page, "w.hovered == 'prn' and w.labels.shown == ['prn']", what="hover")
+    wait_kernel(page, "w.names.hovered == 'prn' and w.labels.shown == ['prn']", what="hover")
     assert "nasal_protrusion" in page.locator(".msk-hover").inner_text()
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_hover.png"))
     page.mouse.move(box["x"] + 3, box["y"] + 3)
-    wait_kernel(page, "w.hovered is None", what="the pointer off the landmark")
+    wait_kernel(page, "w.names.hovered is None", what="the pointer off the landmark")
     # -- Names writes every landmark's name in this view on the label layer
     labels = page.locator(".msk-labels")
     bare = labels.screenshot()

@@ -3,13 +3,19 @@ no pointer events) under the pen, and the plain-numpy lookups it needs.
 
 * ``landmark_at``: the landmark under a pen-layer pixel (nearest on screen, within a radius);
 * ``rows_of``: the report rows that measure a landmark, as short text;
-* ``LabelLayer.show``: names written beside their pixels (one hovered, or all of a view).
+* ``LabelLayer.show``: names written beside their pixels (one hovered, or all of a view);
+* ``LandmarkNames``: the pen layer's pointer moves -> the hovered landmark's name on the
+  layer and its report rows in ``hover`` (CSS class ``msk-hover``); ``show_all`` names every
+  landmark in view; nothing while a button is down (a stroke) or while ``enabled`` is off.
 
 As the pen layer, it draws from callbacks only, never at build time (Voila).
 """
 from __future__ import annotations
 
 import numpy as np
+import html
+
+import ipywidgets as W
 from ipycanvas import Canvas, hold_canvas
 from ipywidgets import Layout
 
@@ -70,3 +76,59 @@ class LabelLayer(Canvas):
                 self.fill_style = "#101010" if stressed else "#27336b"
                 self.fill_text(name, x + 6, y - 6)
         self.shown = names
+
+
+class LandmarkNames:
+    """Names for the landmarks of a view: ``layer`` (a LabelLayer), ``hover`` (HTML: the
+    hovered landmark's rows), ``hovered`` (its name or None). ``in_view()`` returns
+    (names (n,), (n, 2) pen-layer pixels, (n,) bool seen); ``report()`` the report shown."""
+
+    def __init__(self, width: int, height: int, in_view, report):
+        self.layer = LabelLayer(width, height)
+        self.hover = W.HTML(value="")
+        self.hover.add_class("msk-hover")
+        self.hovered: str | None = None
+        self.show_all = False
+        self.enabled = True
+        self._in_view, self._report = in_view, report
+        self._pressed = False
+
+    def listen(self, pen, guard=None) -> None:
+        """Follow the pointer over ``pen`` (an ipycanvas Canvas): moves name, presses hide."""
+        wrap = guard or (lambda fn: fn)
+        pen.on_mouse_move(wrap(self.pointer_at))
+        pen.on_mouse_down(wrap(lambda x, y: self._press(True)))
+        pen.on_mouse_up(wrap(lambda x, y: self._press(False)))
+
+    def _press(self, down: bool) -> None:
+        self._pressed = down
+        if down:
+            self.pointer_at(None, None)
+
+    def pointer_at(self, x, y) -> None:
+        """The pointer at pen-layer pixel (x, y) (None: gone): name what is under it."""
+        if not self.enabled:
+            return
+        name = None
+        if x is not None and not self._pressed:
+            names, px, seen = self._in_view()
+            i = landmark_at(px, seen, float(x), float(y))
+            name = None if i is None else str(names[i])
+        if name == self.hovered:
+            return
+        self.hovered = name
+        rows = rows_of(self._report(), name) if name else []
+        self.hover.value = "" if name is None else (
+            f"<b>{html.escape(name)}</b>: " + html.escape(", ".join(rows) or "in no report row"))
+        self.redraw()
+
+    def redraw(self) -> None:
+        """All names in view (``show_all``), else the hovered one; none when not enabled."""
+        if not self.enabled or not (self.show_all or self.hovered):
+            self.layer.show([], [])
+            return
+        names, px, seen = self._in_view()
+        names = np.asarray(names)
+        if not self.show_all:
+            seen = names == self.hovered
+        self.layer.show(names[seen], px[seen], bold=self.hovered)

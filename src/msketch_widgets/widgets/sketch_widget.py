@@ -40,7 +40,7 @@ from ..core.views import VIEWS
 from . import overlays as O
 from .controls import CSS, EXPORTS, MODE_TEXT, Controls
 from .guides import canon_holds
-from .labels import LabelLayer, landmark_at, rows_of
+from .labels import LandmarkNames
 from .limits import landmark_boxes, row_glyphs
 from .pen import PenLayer, pen_pixels
 from .report_panel import ReportPanel
@@ -60,9 +60,9 @@ class Checked(traitlets.Any):
 
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
-    ``pen``, ``panel``, ``controls``, ``status``, ``labels`` (landmark names over the view:
-    the one under the pointer, ``hovered``, or all with Names on) and ``hover`` (that
-    landmark's report rows). ``timings``: per pen-up, kernel-side ms:
+    ``pen``, ``panel``, ``controls``, ``status``, ``names`` (``labels.LandmarkNames``: the
+    name under the pointer, or all with Names on, on ``labels``; the hovered landmark's
+    report rows in ``hover``). ``timings``: per pen-up, kernel-side ms:
     ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up to the mesh sent,
     ``tool_ms`` in ``tool.stroke`` (the Model's edit and notice included), ``mesh_ms`` in
     sending the mesh, ``overlays_ms`` the redraw that follows; ``epoch_up`` and
@@ -96,14 +96,10 @@ class ModelSketchWidget(W.VBox):
                                 width=self.width, height=self.height)
         self.pen = PenLayer(self.width, self.height, guard=self._guard)
         self.pen.on_stroke(self._guard(self._on_stroke))
-        self.labels = LabelLayer(self.width, self.height)
-        self.hovered: str | None = None    # the landmark named under the pointer
-        self.hover = W.HTML(value="")
-        self.hover.add_class("msk-hover")
-        self._pressed = False              # a pen or mouse button down: no hover names
-        self.pen.on_mouse_move(self._guard(self._on_hover))
-        self.pen.on_mouse_down(self._guard(lambda x, y: self._press(True)))
-        self.pen.on_mouse_up(self._guard(lambda x, y: self._press(False)))
+        self.names = LandmarkNames(self.width, self.height, self._landmarks_in_view,
+                                   lambda: self.panel.report)
+        self.names.listen(self.pen, self._guard)
+        self.labels, self.hover = self.names.layer, self.names.hover
         self.scene.layout.grid_area = self.pen.layout.grid_area = "stack"
         self.labels.layout.grid_area = "stack"
         stack = W.GridBox([self.scene, self.labels, self.pen], layout=W.Layout(
@@ -146,7 +142,7 @@ class ModelSketchWidget(W.VBox):
         self.scene.set_view(change["new"])
         self._show_view_button(change["new"])
         self._drop_selection()
-        self._draw_names()
+        self.names.redraw()
         self._info(f"{change['new'].capitalize()} view: drag the pen through landmarks, lift, "
                    "then draw their new shape.")
 
@@ -244,7 +240,7 @@ class ModelSketchWidget(W.VBox):
         c.orbit.observe(g(self._on_orbit), "value")
         c.harness_toggle.observe(g(lambda ch: self._draw_harness()), "value")
         c.guides_toggle.observe(g(lambda ch: self._draw_guides()), "value")
-        c.names_toggle.observe(g(lambda ch: self._draw_names()), "value")
+        c.names_toggle.observe(g(self._on_names), "value")
         c.focus_buttons.observe(g(self._on_focus), "value")
         c.cancel_button.on_click(g(lambda _: self._cancel()))
         c.undo_button.on_click(g(lambda _: self._step(m.undo, "Undone")))
@@ -399,13 +395,14 @@ class ModelSketchWidget(W.VBox):
         if not change["new"]:
             self.scene.fit_markers()
             self._drop_selection()
-        self._draw_names()           # none while orbiting: the page's camera moves alone
+        self.names.enabled = not change["new"]   # the page's camera moves alone: no names
+        self.names.redraw()
         self._set_mode()
 
     def _on_focus(self, change) -> None:
         m = self.model
         self.scene.set_focus(*focus_points(change["new"], m.landmarks, m.vertices))
-        self._draw_names()
+        self.names.redraw()
 
     def _on_symmetry(self, change) -> None:
         if bool(change["new"]) != bool(self.model.state.symmetric):
@@ -475,7 +472,7 @@ class ModelSketchWidget(W.VBox):
         self._draw_selection(rep)
         self._draw_harness()
         self._draw_guides()
-        self._draw_names()
+        self.names.redraw()
         self._check_folds()
         if self._timing is not None:
             self._timing["overlays_ms"] = 1e3 * (time.perf_counter() - t0)
@@ -510,52 +507,19 @@ class ModelSketchWidget(W.VBox):
             m = self.model
             guides.set(guide_segments(m.landmark_names, m.state.landmarks, canon_holds(m)))
 
-    def _landmarks_in_view(self) -> tuple[np.ndarray, np.ndarray]:
-        """((n, 2) pen-layer pixels of every landmark, (n,) bool: seen in this view)."""
+    def _landmarks_in_view(self) -> tuple:
+        """(names, (n, 2) pen-layer pixels, (n,) bool: seen in this view) of the landmarks."""
         m = self.model
         px = self.scene.snapshot().to_canvas(m.state.landmarks)
         seen = (px[:, 0] >= 0) & (px[:, 0] <= self.width) & (px[:, 1] >= 0) & (
             px[:, 1] <= self.height)
         if self.tool.view == self.sketch_view:
             seen &= self.tool.visible()
-        return px, seen
+        return m.landmark_names, px, seen
 
-    def _draw_names(self) -> None:
-        """All names of the landmarks in view (Names on, not orbiting), else the hovered one."""
-        if self.controls.orbit.value or not (self.controls.names_toggle.value or self.hovered):
-            self.labels.show([], [])
-            return
-        px, seen = self._landmarks_in_view()
-        names = np.asarray(self.model.landmark_names)
-        if not self.controls.names_toggle.value:
-            seen = names == self.hovered
-        self.labels.show(names[seen], px[seen], bold=self.hovered)
-
-    def _press(self, down: bool) -> None:
-        """Pen down: the hovered name goes (the stroke is drawn unlabelled); up: hover on."""
-        self._pressed = down
-        if down:
-            self._on_hover(None, None)
-
-    def _on_hover(self, x, y) -> None:
-        """The pointer over the view: name the landmark under it, and its report rows."""
-        if self.controls.orbit.value:
-            return
-        name = None
-        if x is not None and not self._pressed:
-            px, seen = self._landmarks_in_view()
-            i = landmark_at(px, seen, float(x), float(y))
-            name = None if i is None else self.model.landmark_names[i]
-        if name == self.hovered:
-            return
-        self.hovered = name
-        if name is None:
-            self.hover.value = ""
-        else:
-            rows = rows_of(self.panel.report, name)
-            self.hover.value = (f"<b>{html.escape(name)}</b>: " + html.escape(
-                ", ".join(rows) if rows else "in no report row"))
-        self._draw_names()
+    def _on_names(self, change) -> None:
+        self.names.show_all = bool(change["new"])
+        self.names.redraw()
 
     def _draw_limits(self) -> None:
         """Boxes of the selected landmarks, and the exact region of the selected row."""
