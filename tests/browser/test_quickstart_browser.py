@@ -20,6 +20,7 @@ import pytest
 from PIL import Image
 from scipy.ndimage import binary_dilation
 
+from msketch_widgets.widgets.sketch_view import HARNESS_COLOUR
 from msketch_widgets.widgets.stage import BACKGROUND
 
 from pen import (PEN_CANVAS, TIMING_JS, densify, ink_latencies, kernel_exec, kernel_json,
@@ -156,6 +157,123 @@ def _colour_fraction(png: bytes, rgb, tol=40) -> float:
     return float((np.abs(a - np.array(rgb)).max(axis=2) < tol).mean())
 
 
+def _diff_fraction(png_a: bytes, png_b: bytes, tol: int = 24) -> float:
+    """Share of pixels whose colour changed by more than ``tol`` in some channel."""
+    a, b = (np.asarray(Image.open(io.BytesIO(p)).convert("RGB"), dtype=np.int16)
+            for p in (png_a, png_b))
+    return float((np.abs(a - b).max(axis=2) > tol).mean())
+
+
+HARNESS_RGB = tuple(int(HARNESS_COLOUR[i:i + 2], 16) for i in (1, 3, 5))
+
+
+def _assert_harness_toggles(page, canvas, artifacts, name: str, where: str) -> None:
+    """Harness on draws its lines over the figure (new pixels in its blue); off takes them
+    away again (the view as before)."""
+    button = page.locator(WIDGET).get_by_role("button", name="Harness")
+    time.sleep(0.5)
+    off = canvas.screenshot()
+    button.click()
+    deadline, changed = time.monotonic() + 15, 0.0
+    while time.monotonic() < deadline:
+        on = canvas.screenshot(path=str(artifacts / f"{name}_harness.png"))
+        changed = _diff_fraction(off, on)
+        if changed > 0.002:
+            break
+        time.sleep(0.3)
+    blue = _colour_fraction(on, HARNESS_RGB, 60) - _colour_fraction(off, HARNESS_RGB, 60)
+    print(f"{where}: the Harness toggle changed {changed:.2%} of the view ({blue:.2%} in its blue)")
+    assert changed > 0.002 and blue > 0.001, (
+        f"{where}: the Harness toggle changed {changed:.3%} of the view's pixels "
+        f"({blue:.3%} more in the harness blue)")
+    button.click()
+    deadline = time.monotonic() + 15
+    while _diff_fraction(off, canvas.screenshot()) > 0.001:
+        assert time.monotonic() < deadline, f"{where}: Harness off left the lines drawn"
+        time.sleep(0.3)
+
+
+def _toggle_mask(page, canvas, name: str, before=None) -> tuple[np.ndarray, bytes, bytes]:
+    """(pixels the button ``name`` draws, shot with it on, shot with it off): one press on,
+    one off; ``before`` is a shot taken with it off already."""
+    button = page.locator(WIDGET).get_by_role("button", name=name, exact=True)
+    off = before if before is not None else canvas.screenshot()
+    button.click()
+    deadline = time.monotonic() + 15
+    while True:
+        on = canvas.screenshot()
+        if _diff_fraction(off, on) > 0.002 or time.monotonic() > deadline:
+            break
+        time.sleep(0.3)
+    button.click()
+    time.sleep(0.8)
+    a, b = (np.asarray(Image.open(io.BytesIO(p)).convert("RGB"), dtype=np.int16)
+            for p in (off, on))
+    return np.abs(a - b).max(axis=2) > 24, on, off
+
+
+def _assert_hover_names(page, box, px, name: str, where: str) -> None:
+    """The pointer (no button pressed) over a landmark names it under the view."""
+    page.mouse.move(box["x"] + px[0] + 1, box["y"] + px[1])
+    page.mouse.move(box["x"] + px[0] + 2, box["y"] + px[1] + 1)
+    try:
+        page.wait_for_function("(n) => document.querySelector('.msk-hover').innerText"
+                               ".startsWith(n + ':')", arg=name, timeout=20_000)
+    except Exception:
+        pytest.fail(f"{where}: hovering {name} shows "
+                    f"{page.locator('.msk-hover').inner_text()!r}")
+
+
+ROWS_JS = """() => {
+  const box = document.querySelector('.msk-report-rows');
+  const rows = [...box.querySelectorAll('.msk-row')];
+  const h = rows.map(r => r.getBoundingClientRect().height);
+  return {n: rows.length, min: Math.min(...h), max: Math.max(...h),
+          scroll: box.scrollHeight, client: box.clientHeight};
+}"""
+SELECTED_IN_VIEW_JS = """(end) => {
+  const box = document.querySelector('.msk-report-rows');
+  box.scrollTop = end ? box.scrollHeight : 0;
+  const b = box.getBoundingClientRect(), r = box.querySelector('.msk-row-selected')
+    .getBoundingClientRect();
+  return {top: r.top - b.top, bottom: b.bottom - r.bottom, scrolled: box.scrollTop};
+}"""
+
+
+def _assert_report_scrolls(page, where: str) -> dict:
+    """Every row at least 16 px tall, the list scrolling rather than shrinking its rows."""
+    deadline = time.monotonic() + 15
+    while True:
+        rows = page.evaluate(ROWS_JS)
+        if rows["n"] and rows["min"] >= 16 or time.monotonic() > deadline:
+            break
+        time.sleep(0.3)
+    assert rows["min"] >= 16, f"{where}: report rows {rows['min']:.1f} px tall: {rows}"
+    return rows
+
+
+def _widget_in_use(artifacts) -> None:
+    """test-artifacts/widget-in-use.png (docs/widget-in-use.png is a copy): the highlight
+    and the sketch stroke as drawn, beside the widget after the sketch (view and report)."""
+    from PIL import ImageDraw
+
+    small = [Image.open(artifacts / n).convert("RGB").crop((0, 150, SIZE[0] // 2,
+                                                            150 + SIZE[1] // 2))
+             for n in ("lab_widget_selected_view.png", "lab_widget_ink.png")]  # the profile
+    widget = Image.open(artifacts / "lab_widget_after_sketch.png").convert("RGB")
+    out = Image.new("RGB", (SIZE[0] // 2 + 12 + widget.width, max(widget.height + 20, SIZE[1] + 48)),
+                    "white")
+    draw = ImageDraw.Draw(out)
+    for i, (im, text) in enumerate(zip(small, ("1. highlight: the selected landmarks",
+                                               "2. sketch: their new shape"))):
+        y = i * (SIZE[1] // 2 + 24)
+        draw.text((4, y + 4), text, fill="#222222")
+        out.paste(im, (0, y + 20))
+    draw.text((SIZE[0] // 2 + 16, 4), "3. the mesh and the report follow", fill="#222222")
+    out.paste(widget, (SIZE[0] // 2 + 12, 20))
+    out.save(artifacts / "widget-in-use.png", optimize=True)
+
+
 def _front_end_own(message: str) -> bool:
     """Notebook 7.6 throws "reading 'schema'" from its own core bundle on every notebook,
     widgets or not (checked with a notebook holding only print(1))."""
@@ -181,6 +299,17 @@ def _fail_message(page, server, what: str) -> str:
     return f"{what}\n--- browser console ---\n{console}\n--- {server.kind} log ---\n{server.log_tail()}"
 
 
+# A sketch (made in the kernel) that would turn triangles over: the nose drawn 10 mm out; the
+# core applies its fold-free part and says so (FoldWarning), which the status line shows.
+FOLDING_SKETCH = """
+w.view = 'left'
+w.stroke(w.to_canvas(model.landmarks.loc[['prn', 'sn', 'ls']].to_numpy()))
+_s = w.selected
+_hard = model.landmarks.loc[_s].to_numpy() + np.linspace(0, 1, len(_s))[:, None] * np.array([0, -5, 10])
+_px = w.to_canvas(_hard)
+w.stroke(np.concatenate([np.linspace(a, b, 8, endpoint=False) for a, b in zip(_px[:-1], _px[1:])] + [_px[-1:]]))
+assert '&#9888;' in w.status.value and not model.folded_faces().size, w.status.value
+"""
 SETUP = """
 import numpy as np
 _L0 = model.landmarks.copy()
@@ -207,9 +336,48 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     assert all(abs(pen_box[k] - view_box[k]) < 1.0 for k in ("x", "y", "width", "height")), (
         pen_box, view_box)
 
-    kernel_exec(page, SETUP + "w.view = 'left'")
+    _assert_harness_toggles(page, canvas, artifacts, "lab_front", "JupyterLab, front")
+    page.locator(WIDGET).get_by_role("button", name="Left", exact=True).click()
+    wait_kernel(page, "w.view == 'left'", what="the Left button")
+    kernel_exec(page, SETUP)
     time.sleep(1.0)
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_left.png"))
+    _assert_harness_toggles(page, canvas, artifacts, "lab_left", "JupyterLab, left")
+    box = page.locator(PEN_CANVAS).bounding_box()
+    # -- hover names a landmark (its report rows too)
+    _assert_hover_names(page, box, kernel_json(
+        page, "w.to_canvas(model.landmark_position('prn')).tolist()"), "prn", "JupyterLab")
+    wait_kernel(page, "w.names.hovered == 'prn' and w.labels.shown == ['prn']", what="hover")
+    assert "nasal_protrusion" in page.locator(".msk-hover").inner_text()
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_hover.png"))
+    page.mouse.move(box["x"] + 3, box["y"] + 3)
+    wait_kernel(page, "w.names.hovered is None", what="the pointer off the landmark")
+    # -- Names writes every landmark's name in this view on the label layer
+    labels = page.locator(".msk-labels")
+    bare = labels.screenshot()
+    page.locator(WIDGET).get_by_role("button", name="Names", exact=True).click()
+    wait_kernel(page, "len(w.labels.shown) > 20", what="all names")
+    time.sleep(0.8)
+    named = labels.screenshot()
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_names.png"))
+    assert _diff_fraction(bare, named) > 0.003, "Names drew no names"
+    page.locator(WIDGET).get_by_role("button", name="Names", exact=True).click()
+    wait_kernel(page, "w.labels.shown == []", what="names off")
+    # -- the canon guides appear, and follow an edit (the nose base 6 mm lower)
+    guides0, on0, off0 = _toggle_mask(page, canvas, "Guides")
+    canvas.screenshot(path=str(artifacts / "lab_guides_before.png"))
+    assert guides0.mean() > 0.002, f"the Guides toggle changed {guides0.mean():.3%} of the view"
+    kernel_exec(page, "model.move_landmark('sn', model.landmark_position('sn') + (0, -6, 0))")
+    time.sleep(1.0)
+    guides1, on1, _ = _toggle_mask(page, canvas, "Guides")
+    Image.open(io.BytesIO(on0)).save(artifacts / "lab_guides_on.png")
+    Image.open(io.BytesIO(on1)).save(artifacts / "lab_guides_after_edit.png")
+    moved = float((guides0 ^ guides1).mean())
+    print(f"JupyterLab: guides cover {guides0.mean():.2%} of the view; an edit moved {moved:.2%}")
+    assert moved > 0.0005, f"the guides did not follow the edit ({moved:.4%} changed)"
+    kernel_exec(page, "model.undo()")
+    wait_kernel(page, "not model.can_undo", what="undo of the guide edit")
+    time.sleep(0.5)
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)
 
@@ -228,7 +396,7 @@ def test_quickstart_in_jupyterlab(lab_server, page, artifacts):
     assert kernel_json(page, "model.can_undo") is False, "a highlight must not edit the model"
     time.sleep(0.8)
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_selected.png"))
-    sel_png = canvas.screenshot()
+    sel_png = canvas.screenshot(path=str(artifacts / "lab_widget_selected_view.png"))
     assert _colour_fraction(sel_png, (255, 217, 0), 30) > 0.0003, "no yellow (selected) spheres"
     highlight_ink = ink_latencies(timing(page))
     mode = page.locator(".msk-mode [data-mode]").inner_text()
@@ -290,7 +458,11 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
             break
         time.sleep(0.3)
     assert changed > 0.0005, f"the 3D view did not change after the sketch ({changed:.4%})"
+    time.sleep(0.5)         # the banner says Highlight: no selection drawn any more
+    assert _colour_fraction(canvas.screenshot(), (255, 217, 0), 30) < 0.00005, (
+        "the selection is still drawn after the sketch")
     page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_after_sketch.png"))
+    _widget_in_use(artifacts)
 
     # -- Undo (the button in the page) restores landmarks and report exactly
     page.locator(WIDGET).get_by_role("button", name="Undo", exact=True).click()
@@ -300,10 +472,27 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
                                  "['parameter', 'set'])['value'] - _R0).abs().max())]")
     assert restored == [0.0, 0.0], f"undo did not restore landmarks / report: {restored}"
 
+    # -- a sketch that folds the mesh warns; Undo (in the page) takes the warning and the
+    # selection away
+    kernel_exec(page, FOLDING_SKETCH)
+    page.wait_for_function("() => document.querySelector('.msk-status').innerText"
+                           ".includes('⚠')", timeout=30_000)
+    page.locator(WIDGET).screenshot(path=str(artifacts / "lab_widget_fold_warning.png"))
+    page.locator(WIDGET).get_by_role("button", name="Undo", exact=True).click()
+    wait_kernel(page, "not model.can_undo", what="Undo of the folding sketch")
+    page.wait_for_function("() => !document.querySelector('.msk-status').innerText"
+                           ".includes('⚠')", timeout=30_000)
+    time.sleep(0.8)
+    status = page.locator(".msk-status").inner_text()
+    assert "Undone" in status, status
+    assert _colour_fraction(canvas.screenshot(path=str(artifacts / "lab_widget_fold_undone.png")),
+                            (255, 217, 0), 30) < 0.00005, "the selection still shows after Undo"
+
     # -- perspective: the page's camera is the one the kernel maps strokes with, so a
     # highlight drawn over the nose as seen picks it (strokes go to the nearest plane)
     kernel_exec(page, "w.view = 'perspective'")
     time.sleep(1.0)
+    _assert_harness_toggles(page, canvas, artifacts, "lab_persp", "JupyterLab, perspective")
     px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']]"
                            ".to_numpy()).tolist()")
     pen_stroke(page, cdp, densify(px, 4.0), page.locator(PEN_CANVAS).bounding_box())
@@ -350,6 +539,52 @@ _res = {"err": _err.tolist(), "moved": np.linalg.norm(_new - _L0.loc[_names].to_
     wait_kernel(page, "w.phase == 'sketch'", what=f"a highlight drawn orbited ({view} plane)")
     assert set(names) <= set(kernel_json(page, "w.selected")), (view, names)
     page.screenshot(path=str(artifacts / "lab_page.png"))
+    # the Left button frames the view afresh, though Left is the view set: orbit and
+    # scroll-zoom undone (the orbit above left no view button on)
+    left_button = page.locator(WIDGET).get_by_role("button", name="Left", exact=True)
+    left_button.click()
+    wait_kernel(page, "w.controls.view_buttons.value == 'left'", what="the Left button")
+    time.sleep(1.0)
+    ref = _figure_stats(canvas.screenshot(path=str(artifacts / "lab_widget_left_framed.png")))
+    page.locator(WIDGET).get_by_role("button", name="Orbit").click()
+    wait_kernel(page, "w.controls.orbit.value", what="orbit on")
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 60, y + 20, steps=6)
+    page.mouse.up()
+    for _ in range(3):
+        page.mouse.wheel(0, -120)
+        time.sleep(0.2)
+    time.sleep(0.5)
+    zoomed = _figure_stats(canvas.screenshot(path=str(artifacts / "lab_widget_zoomed.png")))
+    page.locator(WIDGET).get_by_role("button", name="Orbit").click()
+    wait_kernel(page, "not w.controls.orbit.value", what="orbit off")
+    left_button.click()
+    wait_kernel(page, "w.controls.view_buttons.value == 'left'", what="Left pressed again")
+    time.sleep(1.0)
+    again = _figure_stats(canvas.screenshot(path=str(artifacts / "lab_widget_left_again.png")))
+    assert abs(zoomed["height_span"] - ref["height_span"]) > 0.02 or abs(
+        zoomed["center_x"] - ref["center_x"]) > 0.02, f"the orbit and zoom did nothing: {zoomed}"
+    for key in ("height_span", "width_span", "center_x", "center_y"):
+        assert abs(again[key] - ref[key]) < 0.01, (
+            f"Left pressed again kept the orbit or zoom: {key} {again[key]:.3f} vs "
+            f"{ref[key]:.3f} framed ({again} vs {ref})")
+    # two sets (the README's pair): rows keep their height, the list scrolls, and the
+    # selected row stays in view at either end of the list
+    kernel_exec(page, "w.controls.sets.value = ('3dfn-european-female', 'ansur2-body-female')")
+    wait_kernel(page, "len(w.panel.rows) == len(model.report()) > 50", what="two sets")
+    rows = _assert_report_scrolls(page, "JupyterLab, two sets")
+    assert rows["scroll"] > rows["client"] + 100, f"the report list does not scroll: {rows}"
+    page.locator(".msk-report").screenshot(path=str(artifacts / "lab_report_two_sets.png"))
+    page.locator(".msk-row").nth(3).click()
+    wait_kernel(page, "w.panel.selected is not None", what="a row selected")
+    time.sleep(0.5)
+    for end in (True, False):
+        seen = page.evaluate(SELECTED_IN_VIEW_JS, end)
+        assert seen["top"] >= -1 and seen["bottom"] >= -1, (
+            f"the selected row left the list's view (scrolled to the {'end' if end else 'top'}):"
+            f" {seen}")
+    page.locator(".msk-report").screenshot(path=str(artifacts / "lab_report_scrolled.png"))
     # with the file browser open (1280 px page) the report still fits beside the view
     page.evaluate("() => window.jupyterapp.commands.execute('application:toggle-left-area')")
     time.sleep(1.0)
@@ -376,6 +611,11 @@ def test_quickstart_in_notebook7_on_a_hidpi_screen(notebook_server, hidpi_page, 
     _, stats = _wait_for_figure(canvas, artifacts / "nb7_widget_front.png")
     _assert_shows_head(stats, "Notebook 7")
     kernel_exec(page, SETUP)
+    _assert_harness_toggles(page, canvas, artifacts, "nb7_front", "Notebook 7, front")
+    guides, on, _ = _toggle_mask(page, canvas, "Guides")
+    Image.open(io.BytesIO(on)).save(artifacts / "nb7_guides.png")
+    assert guides.mean() > 0.002, f"Notebook 7: Guides changed {guides.mean():.3%} of the view"
+    _assert_report_scrolls(page, "Notebook 7")
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)
     px = kernel_json(page, "w.to_canvas(model.landmarks.loc[['n', 'prn', 'sn']].to_numpy())"
@@ -418,10 +658,18 @@ def test_quickstart_in_voila(voila_server, page, artifacts):
     assert "stature" in text, "Voila page lacks the prototype summary printed by the notebook"
     _, stats = _wait_for_figure(canvas, artifacts / "voila_widget_front.png")
     _assert_shows_head(stats, "Voila")
+    _assert_harness_toggles(page, canvas, artifacts, "voila_front", "Voila, front")
+    _assert_report_scrolls(page, "Voila")
+    guides, on, _ = _toggle_mask(page, canvas, "Guides")
+    Image.open(io.BytesIO(on)).save(artifacts / "voila_guides.png")
+    assert guides.mean() > 0.002, f"Voila: Guides changed {guides.mean():.3%} of the view"
     # No kernel access from a Voila page: the same widget built here gives the pixels and
     # the selection; the page's own text (report, status) and pixels show the edit.
     import msketch_widgets as msk
     local = msk.ModelSketchWidget()
+    _assert_hover_names(page, page.locator(PEN_CANVAS).bounding_box(),
+                        local.to_canvas(local.model.landmark_position("prn")), "prn", "Voila")
+    page.mouse.move(1, 1)
     hi = densify(local.to_canvas(local.model.landmarks.loc[["n", "prn", "sn"]].to_numpy()), 4.0)
     box = page.locator(PEN_CANVAS).bounding_box()
     cdp = page.context.new_cdp_session(page)

@@ -2,7 +2,7 @@
 behaviour (the widget wires the controls to the Model and the scene).
 
 Rows: ``toolbar`` (view buttons; Orbit, Harness, Head/Body, Cancel stroke), ``edits`` (Undo,
-Redo, Reset, Symmetry; Skin, Iris), ``exports`` (file name, OBJ, GLB, CSV, Session). The set
+Redo, Reset, Symmetry; Skin, Iris, Guides, Names), ``exports`` (file name, OBJ, GLB, CSV, Session). The set
 chooser ``sets`` and the ``k_slider`` go above the report panel.
 """
 from __future__ import annotations
@@ -20,11 +20,21 @@ MODE_TEXT = {
 CSS = """
 .msk-pen { touch-action: none; cursor: crosshair; }
 .msk-pen.msk-pen-off { pointer-events: none !important; }
+.msk-labels { pointer-events: none !important; }
+.msk-hover { font-size: 12px; height: 20px; line-height: 20px; color: #27336b;
+  white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }
 .msk-row button, button.msk-row { text-align: left !important; justify-content: flex-start;
   white-space: pre !important; overflow: hidden; text-overflow: ellipsis;
   padding: 0 6px !important; }
 .msk-row-selected { outline: 2px solid #f0b400 !important; outline-offset: -2px;
-  font-weight: bold !important; }
+  font-weight: bold !important; position: sticky !important; top: 0; bottom: 0; z-index: 2; }
+.msk-report-rows { flex-wrap: nowrap !important; border-top: 1px solid #d8d8d8;
+  border-bottom: 1px solid #d8d8d8; }
+.msk-group button, button.msk-group { text-align: left !important;
+  justify-content: flex-start; white-space: pre !important; overflow: hidden;
+  text-overflow: ellipsis; padding: 0 6px !important; font-size: 12px !important; }
+button.msk-group-set { background: #e3e7ee !important; font-weight: bold !important; }
+button.msk-group-feature { background: #f3f4f7 !important; margin-left: 4% !important; }
 .msk-views button { padding: 0 4px !important; }
 .msk-mode { font-size: 13px; padding: 2px 6px; border-radius: 4px; }
 .msk-mode-highlight { background: #fff3c4; }
@@ -87,9 +97,17 @@ class Controls:
         self.iris = W.Dropdown(options=list(IRIS_COLOURS), value="blue-grey",
                                description="Iris", layout=W.Layout(width="150px"),
                                style={"description_width": "30px"})
+        self.guides_toggle = W.ToggleButton(
+            value=False, description="Guides", layout=W.Layout(width="78px"),
+            tooltip="Teaching guides: facial thirds, fifths and head heights from the "
+                    "landmarks (green: the canon holds, red: it does not)")
+        self.names_toggle = W.ToggleButton(value=False, description="Names",
+                                           tooltip="Show the names of the landmarks in view",
+                                           layout=W.Layout(width="74px"))
         self.edits = W.VBox([W.HBox([self.undo_button, self.redo_button, self.reset_button,
                                      self.symmetry]),
-                             W.HBox([self.skin, self.iris])])
+                             W.HBox([self.skin, self.iris, self.guides_toggle,
+                                     self.names_toggle])])
 
         self.export_name = W.Text(value="model-sketch", description="Save as",
                                   layout=W.Layout(width="196px"),

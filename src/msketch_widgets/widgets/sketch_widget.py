@@ -40,12 +40,15 @@ import traitlets
 from ..core import export as X
 from ..core import journal as J
 from ..core.errors import FoldWarning, MeasurementError, MSketchError, SketchError
+from ..core.guides import guide_segments
 from ..core.model import Model
 from ..core.params import list_parameter_sets
 from ..core.sketch import SketchTool
 from ..core.views import VIEWS
 from . import overlays as O
 from .controls import CSS, EXPORTS, MODE_TEXT, Controls
+from .guides import canon_holds
+from .labels import LandmarkNames
 from .limits import landmark_boxes, row_glyphs
 from .pen import PenLayer, pen_pixels
 from .report_panel import ReportPanel
@@ -65,13 +68,14 @@ class Checked(traitlets.Any):
 
 class ModelSketchWidget(W.VBox):
     """The sketching widget. Parts: ``model``, ``tool`` (the core SketchTool), ``scene``,
-    ``pen``, ``panel``, ``controls``, ``status``, ``restore_bar`` (shown while an unsaved
-    journal is offered: ``unsaved_journals``, ``restore_journal``, ``discard_journal``).
-    ``timings``: per pen-up, kernel-side ms: ``handler_ms`` the whole pen-up handler,
-    ``sketch_ms`` of it up to the mesh sent, ``tool_ms`` in ``tool.stroke`` (the Model's edit
-    and notice included), ``mesh_ms`` in sending the mesh, ``overlays_ms`` the redraw that
-    follows; ``epoch_up`` and ``epoch_mesh_sent`` (``time.time()``) for the browser
-    benchmark."""
+    ``pen``, ``panel``, ``controls``, ``status``, ``names`` (``labels.LandmarkNames``: the
+    name under the pointer, or all with Names on, on ``labels``; the hovered landmark's
+    report rows in ``hover``), ``restore_bar`` (shown while an unsaved journal is offered:
+    ``unsaved_journals``, ``restore_journal``, ``discard_journal``). ``timings``: per
+    pen-up, kernel-side ms: ``handler_ms`` the whole pen-up handler, ``sketch_ms`` of it up
+    to the mesh sent, ``tool_ms`` in ``tool.stroke`` (the Model's edit and notice included),
+    ``mesh_ms`` in sending the mesh, ``overlays_ms`` the redraw that follows; ``epoch_up``
+    and ``epoch_mesh_sent`` (``time.time()``) for the browser benchmark."""
 
     view = Checked("front", help="the view: front, back, left, right, top, bottom or "
                                  "perspective")
@@ -96,14 +100,21 @@ class ModelSketchWidget(W.VBox):
         self._drawn_state = m.state        # the State whose mesh the scene shows
         self._timing: dict | None = None   # the pen-up being timed
         self._sketched: str | None = None  # status of a sketch whose mesh is not yet checked
+        self._seen_state = m.state         # the State the selection and status were made on
+        self._showing_view = False         # the view's button set by the widget, not pressed
 
         self.scene = SketchView(m.prototype, m.vertices, len(m.landmark_names),
                                 *focus_points(focus, m.landmarks, m.vertices),
                                 width=self.width, height=self.height)
         self.pen = PenLayer(self.width, self.height, guard=self._guard)
         self.pen.on_stroke(self._guard(self._on_stroke))
+        self.names = LandmarkNames(self.width, self.height, self._landmarks_in_view,
+                                   lambda: self.panel.report)
+        self.names.listen(self.pen, self._guard)
+        self.labels, self.hover = self.names.layer, self.names.hover
         self.scene.layout.grid_area = self.pen.layout.grid_area = "stack"
-        stack = W.GridBox([self.scene, self.pen], layout=W.Layout(
+        self.labels.layout.grid_area = "stack"
+        stack = W.GridBox([self.scene, self.labels, self.pen], layout=W.Layout(
             grid_template_areas='"stack"', grid_template_rows=f"{self.height}px",
             grid_template_columns=f"{self.width}px", width=f"{self.width}px",
             height=f"{self.height}px"))
@@ -115,7 +126,7 @@ class ModelSketchWidget(W.VBox):
         self.mode.add_class("msk-mode")
         self.status = W.HTML(value="")
         self.status.add_class("msk-status")
-        left = W.VBox([c.toolbar, self.mode, stack, c.edits, c.exports],
+        left = W.VBox([c.toolbar, self.mode, stack, self.hover, c.edits, c.exports],
                       layout=W.Layout(width=f"{self.width + 8}px",
                                       min_width=f"{self.width + 8}px", flex="0 0 auto"))
         body = W.HBox([left, self.panel], layout=W.Layout(align_items="flex-start",
@@ -149,8 +160,11 @@ class ModelSketchWidget(W.VBox):
     @traitlets.observe("view")
     def _on_view(self, change):
         self.scene.set_view(change["new"])
-        self.controls.view_buttons.value = change["new"]
+        self._show_view_button(change["new"])
         self._drop_selection()
+        self.names.redraw()
+        self._info(f"{change['new'].capitalize()} view: drag the pen through landmarks, lift, "
+                   "then draw their new shape.")
 
     @traitlets.validate("phase")
     def _check_phase(self, proposal):
@@ -171,6 +185,8 @@ class ModelSketchWidget(W.VBox):
                 self.tool.phase = "sketch"     # sketch the kept selection once more
             self.pen.clear()
             self._draw_selection()
+        elif change["new"] == "highlight" and self.selected:   # kept, no longer drawn
+            self._draw_selection(self.panel.report)
         self.pen.ink = change["new"]
         self._set_mode()
 
@@ -240,14 +256,16 @@ class ModelSketchWidget(W.VBox):
     # ================================================================== wiring
     def _wire_controls(self) -> None:
         c, m, g = self.controls, self.model, self._guard
-        c.view_buttons.observe(g(lambda ch: setattr(self, "view", ch["new"])), "value")
+        c.view_buttons.observe(g(self._on_view_button), "value")
         c.orbit.observe(g(self._on_orbit), "value")
         c.harness_toggle.observe(g(lambda ch: self._draw_harness()), "value")
+        c.guides_toggle.observe(g(lambda ch: self._draw_guides()), "value")
+        c.names_toggle.observe(g(self._on_names), "value")
         c.focus_buttons.observe(g(self._on_focus), "value")
         c.cancel_button.on_click(g(lambda _: self._cancel()))
-        c.undo_button.on_click(g(lambda _: m.undo()))
-        c.redo_button.on_click(g(lambda _: m.redo()))
-        c.reset_button.on_click(g(lambda _: m.reset()))
+        c.undo_button.on_click(g(lambda _: self._step(m.undo, "Undone")))
+        c.redo_button.on_click(g(lambda _: self._step(m.redo, "Redone")))
+        c.reset_button.on_click(g(lambda _: self._step(m.reset, "Reset to the prototype")))
         c.symmetry.observe(g(self._on_symmetry), "value")
         c.skin.observe(g(lambda ch: self.scene.mesh.set_skin(ch["new"])), "value")
         c.iris.observe(g(lambda ch: self.scene.mesh.set_iris(ch["new"])), "value")
@@ -366,6 +384,13 @@ class ModelSketchWidget(W.VBox):
         self._set_mode()
         self._draw_selection()
 
+    def _step(self, step, done: str) -> None:
+        """Undo, Redo or Reset: the Model steps (its notice drops the selection), and the
+        status says what was done."""
+        step()
+        self._info(f"{done}: the mesh and the report show the model as it is now; "
+                   "highlight to edit again.")
+
     def _cancel(self) -> None:
         self._drop_selection()
         self._info("Selection dropped: start with a highlight stroke.")
@@ -437,16 +462,39 @@ class ModelSketchWidget(W.VBox):
             self._warn(f"{done}, but {folds}.")
 
     # ================================================================== control handlers
+    def _show_view_button(self, view) -> None:
+        """Mark the view's button (None: none, the camera is off every canonical view)."""
+        self._showing_view = True
+        try:
+            self.controls.view_buttons.value = view
+        finally:
+            self._showing_view = False
+
+    def _on_view_button(self, change) -> None:
+        """A view button pressed: that view, framed afresh (orbit and zoom undone) even
+        when it is the view already set."""
+        if change["new"] is None or self._showing_view:
+            return
+        if change["new"] == self.view:
+            self._on_view({"new": self.view})
+        else:
+            self.view = change["new"]
+
     def _on_orbit(self, change) -> None:
+        if change["new"]:            # the camera leaves the view: a button press returns to it
+            self._show_view_button(None)
         self.pen.enabled = not change["new"]
         if not change["new"]:
             self.scene.fit_markers()
             self._drop_selection()
+        self.names.enabled = not change["new"]   # the page's camera moves alone: no names
+        self.names.redraw()
         self._set_mode()
 
     def _on_focus(self, change) -> None:
         m = self.model
         self.scene.set_focus(*focus_points(change["new"], m.landmarks, m.vertices))
+        self.names.redraw()
 
     def _on_symmetry(self, change) -> None:
         if bool(change["new"]) != bool(self.model.state.symmetric):
@@ -480,11 +528,22 @@ class ModelSketchWidget(W.VBox):
 
     # ================================================================== redraw
     def _on_model_change(self, model) -> None:
+        if model.state is not self._seen_state:
+            self._seen_state = model.state
+            if self._timing is None or "tool_ms" in self._timing:   # not by a sketch now
+                self._model_stepped()
         self.k = model.k
         c = self.controls
         c.undo_button.disabled, c.redo_button.disabled = not model.can_undo, not model.can_redo
         c.symmetry.value = bool(model.state.symmetric)
         self._mesh_throttle.submit(self._draw_mesh)
+
+    def _model_stepped(self) -> None:
+        """The Model changed under the widget (Undo, Redo, Reset, symmetry, a script): the
+        selection and any warning about the shape before go."""
+        self._sketched = None
+        self._drop_selection()
+        self._info("The model changed: highlight the landmarks to edit.")
 
     def _draw_mesh(self) -> None:
         """The new shape, if the State changed; the rest of the redraw one interval later."""
@@ -504,6 +563,8 @@ class ModelSketchWidget(W.VBox):
         self.panel.update(rep, self.model.k)
         self._draw_selection(rep)
         self._draw_harness()
+        self._draw_guides()
+        self.names.redraw()
         self._check_folds()
         if self._timing is not None:
             self._timing["overlays_ms"] = 1e3 * (time.perf_counter() - t0)
@@ -512,11 +573,16 @@ class ModelSketchWidget(W.VBox):
     def _draw_selection(self, report=None) -> None:
         """Landmark spheres (green in limits, red out, yellow selected) and the limits;
         ``report``: the Model's report, when the caller has it already."""
-        m, names = self.model, set(self.selected)
+        m, names = self.model, set(self._shown_selection())
         ok = O.landmark_status(m.report() if report is None else report, m.landmark_names)
         selected = np.array([n in names for n in m.landmark_names])
         self.scene.markers.set(centres=m.state.landmarks, colors=O.marker_colors(ok, selected))
         self._draw_limits()
+
+    def _shown_selection(self) -> list:
+        """The landmarks drawn as selected: the tool's selection while the next stroke
+        sketches it (after a sketch the tool keeps it, but the next stroke highlights)."""
+        return self.selected if self.phase == "sketch" else []
 
     def _draw_harness(self) -> None:
         harness = self.scene.harness
@@ -525,11 +591,33 @@ class ModelSketchWidget(W.VBox):
             m = self.model
             harness.set(O.harness_segments(m.harness.polylines(m.control_points)))
 
+    def _draw_guides(self) -> None:
+        """The canon guides from the current landmarks, coloured by the canons' report."""
+        guides = self.scene.guides
+        guides.visible = self.controls.guides_toggle.value
+        if guides.visible:
+            m = self.model
+            guides.set(guide_segments(m.landmark_names, m.state.landmarks, canon_holds(m)))
+
+    def _landmarks_in_view(self) -> tuple:
+        """(names, (n, 2) pen-layer pixels, (n,) bool: seen in this view) of the landmarks."""
+        m = self.model
+        px = self.scene.snapshot().to_canvas(m.state.landmarks)
+        seen = (px[:, 0] >= 0) & (px[:, 0] <= self.width) & (px[:, 1] >= 0) & (
+            px[:, 1] <= self.height)
+        if self.tool.view == self.sketch_view:
+            seen &= self.tool.visible()
+        return m.landmark_names, px, seen
+
+    def _on_names(self, change) -> None:
+        self.names.show_all = bool(change["new"])
+        self.names.redraw()
+
     def _draw_limits(self) -> None:
         """Boxes of the selected landmarks, and the exact region of the selected row."""
         boxes, shapes = [], []
-        if self.selected:
-            boxes = landmark_boxes(self.model.landmark_limits(), self.selected)
+        if self._shown_selection():
+            boxes = landmark_boxes(self.model.landmark_limits(), self._shown_selection())
         if self.panel.selected is not None:
             row_boxes, shapes = row_glyphs(self.model.parameter_limits(), *self.panel.selected)
             boxes += row_boxes
