@@ -24,7 +24,7 @@ def deformer_arrays(d) -> dict:
     """name -> array of everything a Deformer holds (matrices, spheres, harness curves)."""
     out = {"A": d.A, "L0": d.L0, "C0": d.C0, "V0": d.V0, "names": np.array(d.names),
            "index": np.array([d.index[n] for n in d.names])}
-    for m in ("W", "helpers"):
+    for m in ("W", "field", "field_x", "helpers"):
         csr = getattr(d, m)
         out.update({f"{m}.data": csr.data, f"{m}.indices": csr.indices,
                     f"{m}.indptr": csr.indptr, f"{m}.shape": np.array(csr.shape)})
@@ -99,7 +99,8 @@ from msketch_widgets.core import cache
 from msketch_widgets.core.deform import Deformer
 def refuse(*a, **k):
     raise AssertionError("the second process rebuilt instead of reading the cache")
-Deformer._cluster_matrix = Deformer._wire_matrix = cache.build_harness = refuse
+Deformer._cluster_matrix = Deformer._wire_matrix = Deformer._landmark_field = refuse
+cache.build_harness = refuse
 from test_cache import deformer_arrays
 np.savez({str(dump)!r}, **deformer_arrays(msk.Model().deformer))
 """

@@ -5,7 +5,6 @@ from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 import msketch_widgets as msk
-from msketch_widgets.core.deform import cluster_weights
 from msketch_widgets.core.harness import build_harness, read_table
 
 REQUIRED_CURVES = ["profile", "jawline_l", "cheek_temple_l", "eye_upper_l", "eye_lower_l",
@@ -78,18 +77,6 @@ def test_new_curve_from_table_only(tmp_path):
                                                      "cheek_{s} ch_{s}"))
     assert [c.name for c in h.curves] == ["profile", "cheekline_l", "cheekline_r"]
     assert h["cheekline_l"].landmarks == ("cheek_l", "ch_l")
-
-
-def test_cluster_weights_partition():
-    u = np.linspace(0, 1, 101)
-    marks = np.array([0.0, 0.3, 0.7])
-    phi = cluster_weights(np.r_[marks, u], marks, closed=False)
-    np.testing.assert_allclose(phi[:3], np.eye(3), atol=1e-12)
-    inside = u <= 0.7
-    np.testing.assert_allclose(phi[3:][inside].sum(axis=1), 1.0, atol=1e-12)
-    assert phi[3:][u == 1.0, 2] == 0.0, "beyond the last landmark the weight falls to the end"
-    loop = cluster_weights(np.array([0.25, 0.75, 0.5 + 0.25]), np.array([0.25]), closed=True)
-    assert loop[0, 0] == 1.0 and loop[1, 0] == 0.0
 
 
 def test_other_landmarks_stay_on_their_curves(model):

@@ -1,10 +1,11 @@
 """The deformer's disk cache: a prototype's harness fit and deformer matrices, built once and
-read by every later process (about 10 ms instead of about 0.3 s of tracing and fitting).
+read by every later process (about 10 ms instead of about 1.2 s of tracing, fitting and
+solving).
 
 A cache file is an ``.npz`` of plain arrays, read with ``allow_pickle=False``: the harness's
-control points and curve layout, the cluster matrix ``A``, the wire matrix ``W`` as its CSR
-arrays, and ``meta``, one JSON text with the key, the curves' names and flags and a sha256 of
-every array. The key names everything the build depends on: the cache format, the package
+control points and curve layout, the cluster matrix ``A``, the wire matrix ``W`` and the
+landmark fields ``F`` and ``Fx`` as their CSR arrays, and ``meta``, one JSON text with the key, the
+curves' names and flags and a sha256 of every array. The key names everything the build depends on: the cache format, the package
 version and the source of ``core/``, the prototype's asset checksums, the bytes of the harness
 table and the numpy and scipy versions. A file whose key differs, or that fails its checksums
 or shapes, is rebuilt and rewritten, never trusted.
@@ -30,7 +31,7 @@ from .fileio import atomic_write
 from .harness import Curve, Harness, build_harness, harness_table_path
 from .prototype import Prototype, array_checksums, sha256_bytes
 
-FORMAT = 1
+FORMAT = 2
 _CORE = Path(__file__).resolve().parent
 
 
@@ -92,7 +93,10 @@ def _pack(d: Deformer, key: dict) -> dict:
     arrays = {"control": h.control, "cp_twin": h.cp_twin,
               "cp": np.concatenate([c.cp for c in h.curves]),
               "landmark_u": np.concatenate([c.landmark_u for c in h.curves]),
-              "A": d.A, "W_data": d.W.data, "W_indices": d.W.indices, "W_indptr": d.W.indptr}
+              "A": d.A}
+    for name, m in (("W", d.W), ("F", d.field), ("Fx", d.field_x)):
+        arrays.update({f"{name}_data": m.data, f"{name}_indices": m.indices,
+                       f"{name}_indptr": m.indptr})
     curves = [{"name": c.name, "feature": c.feature, "view": c.view, "closed": c.closed,
                "dropoff": c.dropoff, "n_control": len(c.cp), "landmarks": list(c.landmarks),
                "side": c.side, "twin": c.twin} for c in h.curves]
@@ -113,11 +117,13 @@ def _read(path: Path, key: dict, proto: Prototype) -> Deformer:
         raise ValueError(f"{path}: damaged")
     curves = meta["curves"]
     n_cp = sum(c["n_control"] for c in curves)
-    nnz = len(arrays["W_data"])
     expected = {"control": ("f", (n_cp, 3)), "cp_twin": ("i", (n_cp,)), "cp": ("i", (n_cp,)),
                 "landmark_u": ("f", (sum(len(c["landmarks"]) for c in curves),)),
-                "A": ("f", (n_cp, len(proto.landmarks))), "W_data": ("f", (nnz,)),
-                "W_indices": ("i", (nnz,)), "W_indptr": ("i", (proto.n_vertices + 1,))}
+                "A": ("f", (n_cp, len(proto.landmarks)))}
+    for name in ("W", "F", "Fx"):
+        nnz = len(arrays[f"{name}_data"])
+        expected.update({f"{name}_data": ("f", (nnz,)), f"{name}_indices": ("i", (nnz,)),
+                         f"{name}_indptr": ("i", (proto.n_vertices + 1,))})
     for name, (kind, shape) in expected.items():
         if arrays[name].dtype.kind != kind or arrays[name].shape != shape:
             raise ValueError(f"{path}: {name} has the wrong shape or type")
@@ -135,7 +141,15 @@ def _read(path: Path, key: dict, proto: Prototype) -> Deformer:
         own.setflags(write=False)
         out.append(Curve(c["name"], c["feature"], c["view"], c["closed"], c["dropoff"], own,
                          cp, tuple(c["landmarks"]), u, c["side"], c["twin"]))
-    W = sp.csr_matrix((arrays["W_data"], arrays["W_indices"], arrays["W_indptr"]),
-                      shape=(proto.n_vertices, n_cp))
-    W.check_format(full_check=True)
-    return Deformer(proto, Harness(tuple(out), control, arrays["cp_twin"]), A=arrays["A"], W=W)
+    W, F, Fx = (_csr(arrays, name, (proto.n_vertices, cols)) for name, cols in
+                (("W", n_cp), ("F", len(proto.landmarks)), ("Fx", len(proto.landmarks))))
+    return Deformer(proto, Harness(tuple(out), control, arrays["cp_twin"]), A=arrays["A"], W=W,
+                    field=F, field_x=Fx)
+
+
+def _csr(arrays: dict, name: str, shape: tuple) -> sp.csr_matrix:
+    """The CSR matrix stored as ``name``_data/_indices/_indptr, checked in full."""
+    m = sp.csr_matrix((arrays[f"{name}_data"], arrays[f"{name}_indices"],
+                       arrays[f"{name}_indptr"]), shape=shape)
+    m.check_format(full_check=True)
+    return m

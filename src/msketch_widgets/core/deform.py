@@ -1,11 +1,18 @@
 """The deformation chain: landmarks -> harness control points -> mesh (DESIGN.md, data flow).
 
-    CP  = C0 + A·(L − L0) + D        landmark clusters with falloff along each curve
+    CP  = C0 + A·(L − L0) + D        curves follow the landmark field along them
     CP' = sculpt(CP)                 volume spheres push control points out
-    V   = V0 + W·(CP' − C0)          wire deformers (Singh & Fiume 1998), one sparse matrix
+    V   = V0 + (F + H)·(L − L0) + W·(D + CP' − CP)      H: the rigid helper parts
 
-Everything linear is precomputed once per prototype: A (n_cp × n_landmarks, dense, small) and
-W (N × n_cp, sparse); ``core/cache.py`` keeps them, with the harness, on disk between
+F (N × n_landmarks, sparse) is the landmarks' biharmonic field over the body (Botsch & Sorkine
+2008; ``core/variational.py``): 1 on its landmark's vertex, 0 on the other landmarks', 0 with
+zero slope beyond every curve's reach. Landmarks move the mesh smoothly through F (many
+landmarks moved by a smooth field leave it fold-free), and the curves with it: A is F fitted
+along each curve. What moves a curve beyond that (the stroke offsets D, the sculpt spheres'
+pushes) moves the mesh through the wires W (Singh & Fiume 1998), one sparse matrix.
+
+Everything linear is precomputed once per prototype: F, A (n_cp × n_landmarks, dense, small)
+and W (N × n_cp, sparse); ``core/cache.py`` keeps them, with the harness, on disk between
 processes. Eyeballs move rigidly with their inner canthus (``en``) and scale about their
 centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes ride on the
 upper-lid curve.
@@ -19,9 +26,13 @@ import scipy.sparse as sp
 
 from .geometry import fit_sphere
 from .harness import Harness
+from .symmetry import side_of, twin_name
+from .variational import bilaplacian, interpolation
 
 EPS_MM = 0.05            # keeps the inverse-distance blend finite on a curve
 IDW_POWER = 1.0          # inverse-distance exponent of the blend between wires
+CLUSTER_CUTOFF = 1e-6    # smaller control-point weights are dropped (the curve stays)
+FIELD_CUTOFF = 1e-3      # smaller landmark-field weights are dropped (F stays sparse)
 SAMPLES_PER_MM = 1.0     # curve sampling for closest-point binding
 EYE_PARTS = {"l": "eye_l", "r": "eye_r"}
 # rigid helper parts: part -> landmarks whose mean displacement they follow
@@ -45,39 +56,6 @@ def wire_falloff(d: np.ndarray, dropoff: float) -> np.ndarray:
     return (1 - s * s) ** 2
 
 
-def cluster_weights(u: np.ndarray, marks: np.ndarray, closed: bool) -> np.ndarray:
-    """(len(u), len(marks)) falloff of each landmark along its curve.
-
-    Each weight is 1 at its landmark's parameter and falls smoothly to 0 at the neighbouring
-    landmarks (or the curve's ends, or halfway round a loop with one landmark), so the other
-    landmarks stay put and neighbouring weights sum to 1 between them.
-    """
-    m = len(marks)
-    if not closed:
-        u, marks = np.clip(u, 0.0, 1.0), np.clip(marks, 0.0, 1.0)
-    out = np.zeros((len(u), m))
-    for j, uj in enumerate(marks):
-        if closed:
-            prev = marks[j - 1] - (1.0 if j == 0 else 0.0) if m > 1 else uj - 0.5
-            nxt = marks[(j + 1) % m] + (1.0 if j == m - 1 else 0.0) if m > 1 else uj + 0.5
-            for shift in (-1.0, 0.0, 1.0):
-                x = u + shift
-                out[:, j] = np.maximum(out[:, j], _hat(x, prev, uj, nxt))
-        else:
-            prev = marks[j - 1] if j > 0 else 0.0
-            nxt = marks[j + 1] if j < m - 1 else 1.0
-            out[:, j] = _hat(u, prev, uj, nxt)
-    return out
-
-
-def _hat(x, lo, mid, hi):
-    up = np.where(x <= mid, smootherstep((x - lo) / (mid - lo)) if mid > lo else 1.0, 0.0)
-    down = np.where(x > mid, 1 - smootherstep((x - mid) / (hi - mid)) if hi > mid else 0.0,
-                    0.0)
-    inside = (x >= lo) & (x <= hi)
-    return np.where(inside, up + down, 0.0)
-
-
 @dataclass(frozen=True)
 class Sphere:
     """A sculpt sphere: control points ``cp`` (and the landmarks of their curves) stay at least
@@ -96,13 +74,16 @@ class Sphere:
 class Deformer:
     """Precomputed operators of one prototype's deformation chain.
 
-    ``A`` (n_cp, n_landmarks) float64 and ``W`` (N, n_cp) CSR float64, when given, are the
-    matrices a previous build of the same prototype and harness made (``core/cache.py``);
-    otherwise they are built here (about 0.2 s). Everything else is cheap and always derived.
+    ``A`` (n_cp, n_landmarks) float64, ``W`` (N, n_cp) CSR float64 and the landmark fields
+    ``field``, ``field_x`` (N, n_landmarks) CSR float64, when all given, are the matrices a
+    previous build of the same prototype and harness made (``core/cache.py``); otherwise
+    they are built here (about 1 s, mostly the bilaplacian's factorisation). Everything else
+    is cheap and always derived.
     """
 
     def __init__(self, proto, harness: Harness, A: np.ndarray | None = None,
-                 W: sp.csr_matrix | None = None):
+                 W: sp.csr_matrix | None = None, field: sp.csr_matrix | None = None,
+                 field_x: sp.csr_matrix | None = None):
         self.proto = proto
         self.harness = harness
         self.names = list(proto.landmarks.index)
@@ -110,9 +91,19 @@ class Deformer:
         self.L0 = proto.vertices[proto.landmarks["vertex"].to_numpy()].copy()
         self.C0 = harness.control
         self.V0 = proto.vertices
-        self.A = self._cluster_matrix() if A is None else A
-        self.W = self._wire_matrix() if W is None else W
+        if A is None or W is None or field is None or field_x is None:
+            reach = [self._binding(c) for c in harness.curves]   # (verts, d, u) per curve
+            # the field over every reach tells which curves each landmark moves (A); solved
+            # again within their reach, it moves nothing beyond them (locality)
+            A = self._cluster_matrix(self._landmark_field(reach))
+            field, field_x = (self._field_matrix(self._landmark_field(reach, dom), dom)
+                              for dom in (self._domains(A, reach, across)
+                                          for across in (False, True)))
+            W = self._wire_matrix(reach)
+        self.A, self.W, self.field, self.field_x = A, W, field, field_x
         self.helpers = self._helper_matrix()
+        # per axis: x (across the mirror plane), then y and z
+        self._by_landmarks = [(f + self.helpers).tocsr() for f in (field_x, field)]
         self.eye_centre0, self.eye_radius0 = {}, {}
         for side, part in EYE_PARTS.items():
             c, r = fit_sphere(proto.vertices[proto.groups[part]])
@@ -122,51 +113,110 @@ class Deformer:
             a.setflags(write=False)
 
     # ---- precomputation ---------------------------------------------------------------
-    def _cluster_matrix(self) -> np.ndarray:
-        """(n_cp, n_landmarks): control-point displacement per unit landmark displacement."""
+    def _landmark_field(self, reach: list, domains: np.ndarray | None = None) -> np.ndarray:
+        """(n_body, n_landmarks) the landmarks' biharmonic field over the body: column j is
+        1 on landmark j's vertex (coincident landmarks share it), 0 on every other
+        landmark's and 0 with zero slope beyond its domain, column j of ``domains`` (n_body,
+        n_landmarks) bool; default: the reach of every curve, beyond which nothing ever
+        moves. The columns sum to about 1 away from the domains' edges, so landmarks moved
+        together move the surface rigidly. The right side's columns mirror the left's and
+        midline ones are symmetrised (exactly mirror-symmetric). Columns with the same domain
+        share one factorisation."""
+        body = self.proto.groups["body"]
+        n = len(body)
+        vertex = self.proto.landmarks["vertex"].to_numpy()
+        handles, first = np.unique(vertex, return_inverse=True)
+        values = np.zeros((len(handles), len(self.names)))
+        values[first, np.arange(len(self.names))] = 1.0
+        values /= values.sum(axis=1, keepdims=True)
+        if domains is None:
+            reached = np.zeros(n, bool)
+            for verts, _, _ in reach:
+                reached[verts] = True
+            domains = np.repeat(reached[:, None], len(self.names), axis=1)
+        domains = domains.copy()
+        domains[handles] = False
+        Q = bilaplacian(self.V0[body], self.proto.body_faces)
+        F = np.zeros((n, len(self.names)))
+        F[handles] = values
+        groups: dict[bytes, list[int]] = {}
+        for j, name in enumerate(self.names):
+            if side_of(name) != "r":
+                groups.setdefault(domains[:, j].tobytes(), []).append(j)
+        for cols in groups.values():
+            free = np.flatnonzero(domains[:, cols[0]])
+            F[free[:, None], cols] = interpolation(Q, free, handles, values[:, cols])
+        mirror = self.proto.mirror[body]
+        for j, name in enumerate(self.names):
+            t = self.index[twin_name(name)]
+            if t == j:
+                F[:, j] = 0.5 * (F[:, j] + F[mirror, j])
+            elif side_of(name) == "r":
+                F[:, j] = F[mirror, t]
+        return F
+
+    def _domains(self, A: np.ndarray, reach: list, across: bool) -> np.ndarray:
+        """(n_body, n_landmarks) bool: the reach of the curves each landmark moves (A's
+        non-zeros), where its field may be non-zero. ``across``: for moves across the mirror
+        plane (x), where a bilateral landmark counts only the control points off the plane
+        (a mirrored move of the twins cancels on it)."""
+        counts = A != 0
+        if across:
+            on_plane = self.harness.cp_twin == np.arange(len(self.C0))
+            bilateral = np.array([side_of(n) is not None for n in self.names])
+            counts &= ~(on_plane[:, None] & bilateral[None, :])
+        moves = np.array([counts[c.cp].any(axis=0) for c in self.harness.curves])
+        within = np.zeros((len(self.proto.groups["body"]), len(reach)), bool)
+        for i, (verts, _, _) in enumerate(reach):
+            within[verts, i] = True
+        return (within.astype(np.float32) @ moves.astype(np.float32)) > 0
+
+    def _field_matrix(self, F: np.ndarray, domains: np.ndarray) -> sp.csr_matrix:
+        """(N, n_landmarks) sparse F (n_body, n_landmarks) where at least ``FIELD_CUTOFF``
+        and within ``domains`` (n_body, n_landmarks) bool."""
+        out = sp.coo_matrix(np.where(domains & (np.abs(F) >= FIELD_CUTOFF), F, 0.0))
+        body = self.proto.groups["body"]
+        return sp.csr_matrix((out.data, (body[out.row], out.col)),
+                             shape=(len(self.V0), len(self.names)))
+
+    def _cluster_matrix(self, F: np.ndarray) -> np.ndarray:
+        """(n_cp, n_landmarks): control-point displacement per unit landmark displacement.
+
+        Each curve is the least-squares fit of its spline to the landmark field F (n_body,
+        n_landmarks) along it (at the body vertex nearest each of 400 samples), with the
+        landmark rows weighted 10⁴ (exact at the landmarks), so the curves move with the
+        surface they lie on; mirror twins' entries are averaged (exactly symmetric) and
+        entries below ``CLUSTER_CUTOFF`` dropped."""
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(self.V0[self.proto.groups["body"]])
         A = np.zeros((len(self.C0), len(self.names)))
         for c in self.harness.curves:
-            if not c.landmarks:
-                continue
             n_s = 400
             u = np.r_[np.linspace(0, 1, n_s, endpoint=not c.closed), c.landmark_u]
             weight = np.r_[np.ones(n_s), np.full(len(c.landmark_u), 1e4)]
             B = c.basis(u).toarray()
-            phi = cluster_weights(u, c.landmark_u, c.closed)
+            _, k = tree.query(c.evaluate(u))
             lhs = B.T @ (weight[:, None] * B) + 1e-6 * np.eye(B.shape[1])
-            sol = np.linalg.solve(lhs, B.T @ (weight[:, None] * phi))
-            cols = [self.index[m] for m in c.landmarks]
-            A[np.ix_(c.cp, cols)] += sol
+            A[c.cp] = np.linalg.solve(lhs, B.T @ (weight[:, None] * F[k]))
+        twin = np.array([self.index[twin_name(n)] for n in self.names])
+        A = 0.5 * (A + A[self.harness.cp_twin][:, twin])
+        A[np.abs(A) < CLUSTER_CUTOFF] = 0.0
         return A
 
-    def _wire_matrix(self) -> sp.csr_matrix:
-        """(N, n_cp) sparse wire-deformer weights, inverse-distance blended across curves."""
-        from scipy.spatial import cKDTree
-
+    def _wire_matrix(self, reach: list) -> sp.csr_matrix:
+        """(N, n_cp) sparse wire-deformer weights, inverse-distance blended across curves
+        (body vertices only; the eyes, teeth, tongue and lashes have their own rules)."""
         n = len(self.V0)
-        bound = self.proto.groups["body"]  # helpers: eyes, teeth, tongue, lashes, below
-        bound_v = self.V0[bound]
         rows, cols, vals = [], [], []
         sum_w = np.zeros(n)
         keep_prob = np.ones(n)  # Π(1 − f): the envelope is 1 − this
-        for c in self.harness.curves:
-            length = np.linalg.norm(np.diff(c.evaluate(np.linspace(0, 1, 200)), axis=0),
-                                    axis=1).sum()
-            n_s = max(200, int(length * SAMPLES_PER_MM))
-            u = np.linspace(0, 1, n_s, endpoint=not c.closed)
-            pts = c.evaluate(u)
-            # closest curve sample of each body vertex in the curve's box grown by the
-            # dropoff, searched only within the dropoff
-            box = ((bound_v > pts.min(0) - c.dropoff) & (bound_v < pts.max(0) + c.dropoff))
-            near = np.flatnonzero(box.all(axis=1))
-            d, k = cKDTree(pts).query(bound_v[near], distance_upper_bound=c.dropoff)
-            inside = d < c.dropoff
-            if not inside.any():
+        for c, (verts, d, uk) in zip(self.harness.curves, reach):
+            if not len(verts):
                 continue
-            verts, d, k = bound[near[inside]], d[inside], k[inside]
             f = wire_falloff(d, c.dropoff)
             w = f / (d + EPS_MM) ** IDW_POWER
-            basis = c.basis(u[k]).tocoo()
+            basis = c.basis(uk).tocoo()
             rows.append(verts[basis.row])
             cols.append(c.cp[basis.col])
             vals.append(w[basis.row] * basis.data)
@@ -178,6 +228,26 @@ class Deformer:
         W = sp.csr_matrix((vals * scale[rows], (rows, cols)), shape=(n, len(self.C0)))
         W.sum_duplicates()
         return W + self._lash_matrix()
+
+    def _binding(self, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(verts, d, u): the body vertices within curve ``c``'s dropoff (its reach), their
+        distance to it (mm) and the parameter of their closest curve point."""
+        from scipy.spatial import cKDTree
+
+        bound = self.proto.groups["body"]
+        bound_v = self.V0[bound]
+        length = np.linalg.norm(np.diff(c.evaluate(np.linspace(0, 1, 200)), axis=0),
+                                axis=1).sum()
+        n_s = max(200, int(length * SAMPLES_PER_MM))
+        u = np.linspace(0, 1, n_s, endpoint=not c.closed)
+        pts = c.evaluate(u)
+        # closest curve sample of each body vertex in the curve's box grown by the dropoff,
+        # searched only within the dropoff
+        box = ((bound_v > pts.min(0) - c.dropoff) & (bound_v < pts.max(0) + c.dropoff))
+        near = np.flatnonzero(box.all(axis=1))
+        d, k = cKDTree(pts).query(bound_v[near], distance_upper_bound=c.dropoff)
+        inside = d < c.dropoff
+        return bound[near[inside]], d[inside], u[k[inside]]
 
     def _lash_matrix(self) -> sp.csr_matrix:
         """Eyelash vertices follow the nearest point of their upper-lid curve exactly."""
@@ -262,17 +332,25 @@ class Deformer:
     # ---- evaluation -----------------------------------------------------------------------
     def control_points(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
         """(n_cp, 3) deformed control points from landmarks L, offsets D and eye scales."""
-        cp = self.C0 + self.A @ (L - self.L0) + D
+        return self._sculpted(self.C0 + self.A @ (L - self.L0) + D, L, eye_scale)
+
+    def _sculpted(self, cp: np.ndarray, L: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
+        """(n_cp, 3) control points ``cp`` pushed out of the sculpt spheres (in place)."""
         for s in self.spheres:
             centre, radius = self._sphere_now(s, L, eye_scale)
             _push_out(cp, s.cp, centre, radius)
         return cp
 
     def vertices(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
-        """(N, 3) deformed mesh vertices, mm."""
-        cp = self.control_points(L, D, eye_scale)
+        """(N, 3) deformed mesh vertices, mm: V0 + (F + H)·ΔL + W·(D + CP' − CP) (module doc); the
+        wire product is skipped when no offset or sculpt sphere moves a curve."""
         dL = L - self.L0
-        v = self.V0 + self.W @ (cp - self.C0) + self.helpers @ dL
+        linear = self.C0 + self.A @ dL + D
+        own = D + (self._sculpted(linear.copy(), L, eye_scale) - linear)
+        across, along = self._by_landmarks
+        v = self.V0 + np.column_stack([across @ dL[:, 0], along @ dL[:, 1:]])
+        if own.any():
+            v += self.W @ own
         for side, part in EYE_PARTS.items():
             idx = self.proto.groups[part]
             c0 = self.eye_centre0[side]

@@ -1,0 +1,106 @@
+"""Deformation across human variation: how often a many-landmark move leaves the mesh fold-free.
+
+    python benchmarks/bench_variation.py [--prototype female] [--draws 100] [--seed 0]
+
+The experiments of issue 11, on a Model with symmetry off (every landmark its own target):
+- smooth field: all head landmarks (every landmark but the body ones) moved by a sum of
+  Gaussian bumps with random vector weights (25 mm length scale), scaled to 3, 5, 8 mm rms;
+- independent moves: 14 random head landmarks, each moved by N(0, σ) per axis, σ = 1, 2, 3 mm.
+Per level it prints the fraction of draws with ``Model.folded_faces()`` empty, the median
+count of folded faces where there are any, the largest distance from a moved landmark's vertex
+to the landmark (the State's position after the edit rules) and the median time of
+``move_landmarks`` and of the deformation alone. Goals (issue 11): fold-free ≥ 98 % at 5 mm
+rms, ≥ 95 % at 8 mm rms, ≥ 90 % at σ = 2 mm; landmark vertex within 0.5 mm; ≤ 1 ms a move.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+BODY = ("cervicale", "suprasternale", "omphalion", "crotch")
+BILATERAL_BODY = ("acromion", "radiale", "stylion", "dactylion", "iliocristale",
+                  "trochanterion", "tibiale", "sphyrion", "thelion", "floor")
+LENGTH_SCALE_MM = 25.0
+N_BUMPS = 12
+N_INDEPENDENT = 14
+
+
+def head_landmarks(names: list[str]) -> list[str]:
+    """The face and head landmarks: all but the body ones."""
+    body = set(BODY) | {f"{b}_{s}" for b in BILATERAL_BODY for s in "lr"}
+    return [n for n in names if n not in body]
+
+
+def smooth_field(points: np.ndarray, rms: float, rng) -> np.ndarray:
+    """(n, 3) displacements of ``points`` (n, 3) mm: a sum of Gaussian bumps (centres drawn in
+    the points' bounding box, weights N(0, I)), scaled to ``rms`` mm (root mean square norm)."""
+    lo, hi = points.min(0), points.max(0)
+    centres = rng.uniform(lo, hi, (N_BUMPS, 3))
+    weights = rng.normal(size=(N_BUMPS, 3))
+    d2 = ((points[:, None] - centres[None]) ** 2).sum(-1)
+    field = np.exp(-d2 / (2 * LENGTH_SCALE_MM ** 2)) @ weights
+    return field * (rms / np.sqrt((field ** 2).sum(1).mean()))
+
+
+def run_level(model, moves, label: str) -> dict:
+    """Apply each {name: xyz} of ``moves`` (then undo); the level's figures."""
+    d = model.deformer
+    lm_vertex = model.prototype.landmarks["vertex"].to_numpy()
+    folds, worst, t_move, t_deform = [], 0.0, [], []
+    for targets in moves:
+        t0 = time.perf_counter()
+        model.move_landmarks(targets)
+        v = model.vertices
+        t_move.append(time.perf_counter() - t0)
+        s = model.state
+        t0 = time.perf_counter()
+        d.vertices(s.landmarks, s.offsets, s.eye_scale)
+        t_deform.append(time.perf_counter() - t0)
+        folds.append(model.folded_faces().size)
+        idx = [d.index[n] for n in targets]
+        worst = max(worst, np.linalg.norm(v[lm_vertex[idx]] - s.landmarks[idx], axis=1).max())
+        model.undo()
+    folds = np.array(folds)
+    out = {"level": label, "fold_free": float((folds == 0).mean()),
+           "median_folded": float(np.median(folds[folds > 0])) if (folds > 0).any() else 0.0,
+           "landmark_mm": worst, "move_ms": statistics.median(t_move) * 1e3,
+           "deform_ms": statistics.median(t_deform) * 1e3}
+    print(f"{label:>18}: fold-free {100 * out['fold_free']:5.1f} % of {len(moves)} draws, "
+          f"median folded faces when folded {out['median_folded']:5.1f}, "
+          f"worst landmark vertex {worst:.3f} mm, move {out['move_ms']:.2f} ms, "
+          f"deformation {out['deform_ms']:.3f} ms (medians)", flush=True)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--prototype", default="female")
+    ap.add_argument("--draws", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    import msketch_widgets as msk
+
+    t0 = time.perf_counter()
+    model = msk.Model(args.prototype)
+    print(f"Model({args.prototype!r}): {time.perf_counter() - t0:.2f} s")
+    model.set_symmetry(False)
+    names = head_landmarks(model.landmark_names)
+    L0 = np.array([model.landmark_position(n) for n in names])
+    rng = np.random.default_rng(args.seed)
+    for rms in (3.0, 5.0, 8.0):
+        moves = [dict(zip(names, L0 + smooth_field(L0, rms, rng))) for _ in range(args.draws)]
+        run_level(model, moves, f"smooth {rms:g} mm rms")
+    for sigma in (1.0, 2.0, 3.0):
+        moves = []
+        for _ in range(args.draws):
+            pick = rng.choice(len(names), N_INDEPENDENT, replace=False)
+            moves.append({names[i]: L0[i] + rng.normal(0, sigma, 3) for i in pick})
+        run_level(model, moves, f"14 lm σ={sigma:g} mm")
+
+
+if __name__ == "__main__":
+    main()
