@@ -3,7 +3,7 @@
     python benchmarks/bench_deform.py [--prototype female] [--repeat 300]
 
 Prints medians (ms) and the ratio to the baseline measured in the same run. Targets
-(issue 4): deformation ≤ 1 ms median and ≤ 3× the bare product.
+(issues 4, 11): deformation ≤ 1 ms median and ≤ 3× the bare product.
 """
 from __future__ import annotations
 
@@ -46,15 +46,20 @@ def main() -> None:
         moves.append(L)
     k = iter(range(10 ** 9))
     deform = median_ms(lambda: d.vertices(moves[next(k) % len(moves)], D, eyes), args.repeat)
+    dL = moves[0] - d.L0
+    across, along = d._by_landmarks
+    bare = median_ms(lambda: along @ dL, args.repeat)
     x = d.control_points(moves[0], D, eyes) - d.C0
-    bare = median_ms(lambda: d.W @ x, args.repeat)
+    bare_w = median_ms(lambda: d.W @ x, args.repeat)
 
     print(f"prototype {args.prototype}: {proto.n_vertices} vertices, {len(harness.curves)} "
-          f"curves, {len(d.C0)} control points, W {d.W.shape} with {d.W.nnz} non-zeros")
+          f"curves, {len(d.C0)} control points, W {d.W.shape} with {d.W.nnz} non-zeros, "
+          f"landmark fields F, Fx {d.field.shape} with {d.field.nnz}, {d.field_x.nnz}")
     print(f"load: import {t_import * 1e3:.0f} ms, prototype {t_proto * 1e3:.0f} ms, "
           f"harness build {t_harness * 1e3:.0f} ms, deformer {t_deformer * 1e3:.0f} ms")
     print(f"deformation after a landmark move: {deform:.3f} ms median (target ≤ 1 ms)")
-    print(f"baseline bare sparse product W @ x (same shape): {bare:.3f} ms median")
+    print(f"baseline bare sparse product (F + H) @ ΔL (same shape): {bare:.3f} ms median "
+          f"(W @ x, the wires, used only for offsets and sculpting: {bare_w:.3f} ms)")
     print(f"ratio deformation / baseline: {deform / bare:.2f} (target ≤ 3)")
 
 

@@ -136,7 +136,7 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     widget.undo_button.click()
     widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
     sel = widget.selected
-    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 10]
+    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -25, 50]
     widget.stroke(_dense(widget.to_canvas(hard)))
     n = m.folded_faces().size
     assert m.can_undo and n > 0

@@ -2,17 +2,21 @@
 
     CP  = C0 + A·(L − L0) + D        curves follow the landmark field along them
     CP' = sculpt(CP)                 volume spheres push control points out
-    V   = V0 + (F + H)·(L − L0) + W·(D + CP' − CP)      H: the rigid helper parts
+    V   = V0 + (F + H)·(L − L0) + W·(D + CP' − CP)     per axis (F_x for x); H: helper parts
 
 F (N × n_landmarks, sparse) is the landmarks' biharmonic field over the body (Botsch & Sorkine
-2008; ``core/variational.py``): 1 on its landmark's vertex, 0 on the other landmarks', 0 with
-zero slope beyond every curve's reach. Landmarks move the mesh smoothly through F (many
-landmarks moved by a smooth field leave it fold-free), and the curves with it: A is F fitted
-along each curve. What moves a curve beyond that (the stroke offsets D, the sculpt spheres'
-pushes) moves the mesh through the wires W (Singh & Fiume 1998), one sparse matrix.
+2008; ``core/variational.py``): column j is 1 on landmark j's vertex, 0 on the other
+landmarks' and falls to 0 with zero slope at the edge of the reach of the curves landmark j
+moves, so nothing beyond them moves (locality). Landmarks move the mesh smoothly through F
+(many landmarks moved by a smooth field leave it fold-free), and the curves with it: A is the
+field fitted along each curve. F applies to y and z; x, across the mirror plane, has its own
+field F_x (``field_x``), whose domains leave out curves a bilateral landmark holds only on
+the plane, where the mirrored move of its twin cancels its own. What moves a curve beyond
+the field (the stroke offsets D, the sculpt spheres' pushes) moves the mesh through the
+wires W (Singh & Fiume 1998), one sparse matrix.
 
-Everything linear is precomputed once per prototype: F, A (n_cp × n_landmarks, dense, small)
-and W (N × n_cp, sparse); ``core/cache.py`` keeps them, with the harness, on disk between
+Everything linear is precomputed once per prototype: F, F_x, A (n_cp × n_landmarks, dense,
+small) and W (N × n_cp, sparse); ``core/cache.py`` keeps them, with the harness, on disk between
 processes. Eyeballs move rigidly with their inner canthus (``en``) and scale about their
 centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes ride on the
 upper-lid curve.
@@ -157,7 +161,7 @@ class Deformer:
 
     def _domains(self, A: np.ndarray, reach: list, across: bool) -> np.ndarray:
         """(n_body, n_landmarks) bool: the reach of the curves each landmark moves (A's
-        non-zeros), where its field may be non-zero. ``across``: for moves across the mirror
+        non-zeros), and its mirror image's, where its field may be non-zero. ``across``: for moves across the mirror
         plane (x), where a bilateral landmark counts only the control points off the plane
         (a mirrored move of the twins cancels on it)."""
         counts = A != 0
@@ -166,10 +170,13 @@ class Deformer:
             bilateral = np.array([side_of(n) is not None for n in self.names])
             counts &= ~(on_plane[:, None] & bilateral[None, :])
         moves = np.array([counts[c.cp].any(axis=0) for c in self.harness.curves])
-        within = np.zeros((len(self.proto.groups["body"]), len(reach)), bool)
+        body = self.proto.groups["body"]
+        within = np.zeros((len(body), len(reach)), bool)
         for i, (verts, _, _) in enumerate(reach):
             within[verts, i] = True
-        return (within.astype(np.float32) @ moves.astype(np.float32)) > 0
+        domains = (within.astype(np.float32) @ moves.astype(np.float32)) > 0
+        twin = np.array([self.index[twin_name(n)] for n in self.names])
+        return domains & domains[self.proto.mirror[body]][:, twin]   # exactly symmetric
 
     def _field_matrix(self, F: np.ndarray, domains: np.ndarray) -> sp.csr_matrix:
         """(N, n_landmarks) sparse F (n_body, n_landmarks) where at least ``FIELD_CUTOFF``

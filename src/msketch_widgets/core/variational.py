@@ -47,8 +47,10 @@ def interpolation(Q: sp.csr_matrix, free: np.ndarray, handles: np.ndarray,
     """(len(free), k) values on the ``free`` vertices of the field minimising xᵀ Q x (Q: the
     Laplacian L for a harmonic field, the bilaplacian for a biharmonic one) that equals
     ``values`` (len(handles), k) on ``handles`` and 0 on every other vertex: the solution of
-    Q_ff x_f = −Q_fh values (one sparse LU factorisation, k right-hand sides)."""
+    Q_ff x_f = −Q_fh values (one sparse LU factorisation, k right-hand sides; Q_ff is
+    symmetric positive definite, so it is ordered and pivoted as such: about 3× faster)."""
     Qf = Q[free]
-    lu = splu(Qf[:, free].tocsc())
+    lu = splu(Qf[:, free].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
     rhs = -(Qf[:, handles] @ values)
     return lu.solve(np.asarray(rhs, dtype=float))
