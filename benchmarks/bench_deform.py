@@ -47,8 +47,8 @@ def main() -> None:
     k = iter(range(10 ** 9))
     deform = median_ms(lambda: d.vertices(moves[next(k) % len(moves)], D, eyes), args.repeat)
     dL = moves[0] - d.L0
-    across, along = d._by_landmarks
-    bare = median_ms(lambda: along @ dL, args.repeat)
+    field = (d.field + d.helpers).tocsr()
+    bare = median_ms(lambda: field @ dL, args.repeat)
     x = d.control_points(moves[0], D, eyes) - d.C0
     bare_w = median_ms(lambda: d.W @ x, args.repeat)
 
@@ -58,7 +58,7 @@ def main() -> None:
     print(f"load: import {t_import * 1e3:.0f} ms, prototype {t_proto * 1e3:.0f} ms, "
           f"harness build {t_harness * 1e3:.0f} ms, deformer {t_deformer * 1e3:.0f} ms")
     print(f"deformation after a landmark move: {deform:.3f} ms median (target ≤ 1 ms)")
-    print(f"baseline bare sparse product (F + H) @ ΔL (same shape): {bare:.3f} ms median "
+    print(f"baseline bare sparse product (F + H) @ ΔL, all columns: {bare:.3f} ms median "
           f"(W @ x, the wires, used only for offsets and sculpting: {bare_w:.3f} ms)")
     print(f"ratio deformation / baseline: {deform / bare:.2f} (target ≤ 3)")
 

@@ -143,3 +143,25 @@ def test_biharmonic_interpolation_reproduces_what_it_should():
     # several right-hand sides at once, each its own field
     both = interpolation(Q, free, handles, np.c_[linear[handles], 2 * linear[handles]])
     np.testing.assert_allclose(both[:, 1], 2 * both[:, 0], atol=1e-10)
+
+
+def test_a_local_move_costs_what_it_moves_and_equals_the_full_product(model):
+    """vertices() evaluates only the moved landmarks' and pushed control points' columns; the
+    result is the full product's (the skipped columns add exact zeros)."""
+    d = model.deformer
+    rng = np.random.default_rng(5)
+    for names in (["prn"], ["ps_l", "ch_r", "go_l"], d.names):   # ps_l: its eye sphere pushes
+        L = d.L0.copy()
+        for n in names:
+            L[d.index[n]] += rng.normal(0, 2.0, 3)
+        L = d.constrain_landmarks(L, np.ones(2))
+        D = np.zeros_like(d.C0)
+        D[model.harness["brow_l"].cp] = rng.normal(0, 0.5, (len(model.harness["brow_l"].cp), 3))
+        v = d.vertices(L, D, np.ones(2))
+        dL = L - d.L0
+        linear = d.C0 + d.A @ dL + D
+        own = D + d.control_points(L, D, np.ones(2)) - linear
+        full = d.V0 + np.column_stack([(d.field_x + d.helpers) @ dL[:, 0],
+                                       (d.field + d.helpers) @ dL[:, 1:]]) + d.W @ own
+        body = model.prototype.groups["body"]
+        np.testing.assert_allclose(v[body], full[body], rtol=0, atol=1e-9)

@@ -106,8 +106,11 @@ class Deformer:
             W = self._wire_matrix(reach)
         self.A, self.W, self.field, self.field_x = A, W, field, field_x
         self.helpers = self._helper_matrix()
-        # per axis: x (across the mirror plane), then y and z
-        self._by_landmarks = [(f + self.helpers).tocsr() for f in (field_x, field)]
+        # x (across the mirror plane) has its own field; y and z share one. Each is kept by
+        # rows (CSR, for moves of many columns) and by columns (CSC, for a few: a local move
+        # costs what it moves)
+        self._by_landmarks = [_Columns((f + self.helpers).tocsr()) for f in (field_x, field)]
+        self._wires = _Columns(W)
         self.eye_centre0, self.eye_radius0 = {}, {}
         for side, part in EYE_PARTS.items():
             c, r = fit_sphere(proto.vertices[proto.groups[part]])
@@ -349,21 +352,42 @@ class Deformer:
         return cp
 
     def vertices(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
-        """(N, 3) deformed mesh vertices, mm: V0 + (F + H)·ΔL + W·(D + CP' − CP) (module doc); the
-        wire product is skipped when no offset or sculpt sphere moves a curve."""
+        """(N, 3) deformed mesh vertices, mm: V0 + (F + H)·ΔL + W·(D + CP' − CP) (module doc),
+        evaluated on the columns of the landmarks and control points that moved only (the
+        others add exact zeros), so a local edit costs in proportion to what it moves."""
         dL = L - self.L0
         linear = self.C0 + self.A @ dL + D
         own = D + (self._sculpted(linear.copy(), L, eye_scale) - linear)
         across, along = self._by_landmarks
-        v = self.V0 + np.column_stack([across @ dL[:, 0], along @ dL[:, 1:]])
-        if own.any():
-            v += self.W @ own
+        v = self.V0.copy()
+        v[:, 0] += across @ dL[:, 0]
+        v[:, 1:] += along @ dL[:, 1:]
+        v += self._wires @ own
         for side, part in EYE_PARTS.items():
             idx = self.proto.groups[part]
             c0 = self.eye_centre0[side]
             shift = dL[self.index[f"en_{side}"]]
             v[idx] = c0 + shift + eye_scale["lr".index(side)] * (self.V0[idx] - c0)
         return v
+
+
+class _Columns:
+    """A sparse (n, m) matrix M whose product ``M @ x`` skips the columns where x (m,) or (m, k)
+    is zero: by columns (CSC) when few are non-zero, else by rows (CSR). Either way each row's
+    terms are added in column order, so the result is the full product's."""
+
+    FEW = 0.25   # at most this fraction of non-zero columns: by columns
+
+    def __init__(self, M: sp.csr_matrix):
+        self.rows, self.cols = M.tocsr(), M.tocsc()
+
+    def __matmul__(self, x: np.ndarray) -> np.ndarray:
+        nz = np.flatnonzero(x.any(axis=1) if x.ndim == 2 else x)
+        if nz.size > self.FEW * self.rows.shape[1]:
+            return self.rows @ x
+        if not nz.size:
+            return np.zeros((self.rows.shape[0],) + x.shape[1:])
+        return self.cols[:, nz] @ x[nz]
 
 
 def _push_out(points: np.ndarray, idx: np.ndarray, centre: np.ndarray, radius: float) -> None:
