@@ -1,5 +1,5 @@
 """The deformer's disk cache: a prototype's harness fit and deformer matrices, built once and
-read by every later process (about 10 ms instead of about 1.2 s of tracing, fitting and
+read by every later process (about 10 ms instead of about 5 s of tracing, fitting and
 solving).
 
 A cache file is an ``.npz`` of plain arrays, read with ``allow_pickle=False``: the harness's

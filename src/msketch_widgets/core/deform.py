@@ -81,7 +81,7 @@ class Deformer:
     ``A`` (n_cp, n_landmarks) float64, ``W`` (N, n_cp) CSR float64 and the landmark fields
     ``field``, ``field_x`` (N, n_landmarks) CSR float64, when all given, are the matrices a
     previous build of the same prototype and harness made (``core/cache.py``); otherwise
-    they are built here (about 1 s, mostly the bilaplacian's factorisation). Everything else
+    they are built here (about 4 s, mostly the bilaplacian's factorisations). Everything else
     is cheap and always derived.
     """
 
