@@ -11,6 +11,10 @@ count of folded faces where there are any, the largest distance from a moved lan
 to the landmark (the State's position after the edit rules) and the median time of
 ``move_landmarks`` and of the deformation alone. Goals (issue 11): fold-free ≥ 98 % at 5 mm
 rms, ≥ 95 % at 8 mm rms, ≥ 90 % at σ = 2 mm; landmark vertex within 0.5 mm; ≤ 1 ms a move.
+
+``--reference`` also counts, for the same landmark positions, the fold-free rate of the
+issue's reference: a plain biharmonic solve over the whole body with the landmark vertices as
+handles (no curves, no locality; body faces only).
 """
 from __future__ import annotations
 
@@ -45,9 +49,38 @@ def smooth_field(points: np.ndarray, rms: float, rng) -> np.ndarray:
     return field * (rms / np.sqrt((field ** 2).sum(1).mean()))
 
 
-def run_level(model, moves, label: str) -> dict:
+def reference_solver(model):
+    """(L -> body vertices): the plain biharmonic deformation of the body with the landmark
+    vertices as handles, prefactored, and a fold counter on the body faces."""
+    from scipy.sparse.linalg import splu
+
+    from msketch_widgets.core.variational import bilaplacian
+
+    proto, d = model.prototype, model.deformer
+    body, faces = proto.groups["body"], proto.body_faces
+    V0 = proto.vertices[body]
+    Q = bilaplacian(V0, faces)
+    handles, first = np.unique(proto.landmarks["vertex"].to_numpy(), return_index=True)
+    free = np.setdiff1d(np.arange(len(body)), handles)
+    lu = splu(Q[free][:, free].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
+    Qfh = Q[free][:, handles]
+    n0 = np.cross(V0[faces[:, 1]] - V0[faces[:, 0]], V0[faces[:, 2]] - V0[faces[:, 0]])
+
+    def folds(L):
+        x = np.zeros_like(V0)
+        x[handles] = L[first] - d.L0[first]
+        x[free] = lu.solve(-(Qfh @ x[handles]))
+        V = V0 + x
+        n = np.cross(V[faces[:, 1]] - V[faces[:, 0]], V[faces[:, 2]] - V[faces[:, 0]])
+        return int(((n * n0).sum(1) < 0).sum())
+    return folds
+
+
+def run_level(model, moves, label: str, reference=None) -> dict:
     """Apply each {name: xyz} of ``moves`` (then undo); the level's figures."""
     d = model.deformer
+    ref = []
     lm_vertex = model.prototype.landmarks["vertex"].to_numpy()
     folds, worst, t_move, t_deform = [], 0.0, [], []
     for targets in moves:
@@ -60,6 +93,8 @@ def run_level(model, moves, label: str) -> dict:
         d.vertices(s.landmarks, s.offsets, s.eye_scale)
         t_deform.append(time.perf_counter() - t0)
         folds.append(model.folded_faces().size)
+        if reference is not None:
+            ref.append(reference(s.landmarks))
         idx = [d.index[n] for n in targets]
         worst = max(worst, np.linalg.norm(v[lm_vertex[idx]] - s.landmarks[idx], axis=1).max())
         model.undo()
@@ -72,6 +107,10 @@ def run_level(model, moves, label: str) -> dict:
           f"median folded faces when folded {out['median_folded']:5.1f}, "
           f"worst landmark vertex {worst:.3f} mm, move {out['move_ms']:.2f} ms, "
           f"deformation {out['deform_ms']:.3f} ms (medians)", flush=True)
+    if reference is not None:
+        out["reference_fold_free"] = float((np.array(ref) == 0).mean())
+        print(f"{'':>18}  plain biharmonic reference: fold-free "
+              f"{100 * out['reference_fold_free']:5.1f} %", flush=True)
     return out
 
 
@@ -80,6 +119,8 @@ def main() -> None:
     ap.add_argument("--prototype", default="female")
     ap.add_argument("--draws", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--reference", action="store_true",
+                    help="also the plain biharmonic solve's fold-free rate")
     args = ap.parse_args()
 
     import msketch_widgets as msk
@@ -88,18 +129,19 @@ def main() -> None:
     model = msk.Model(args.prototype)
     print(f"Model({args.prototype!r}): {time.perf_counter() - t0:.2f} s")
     model.set_symmetry(False)
+    reference = reference_solver(model) if args.reference else None
     names = head_landmarks(model.landmark_names)
     L0 = np.array([model.landmark_position(n) for n in names])
     rng = np.random.default_rng(args.seed)
     for rms in (3.0, 5.0, 8.0):
         moves = [dict(zip(names, L0 + smooth_field(L0, rms, rng))) for _ in range(args.draws)]
-        run_level(model, moves, f"smooth {rms:g} mm rms")
+        run_level(model, moves, f"smooth {rms:g} mm rms", reference)
     for sigma in (1.0, 2.0, 3.0):
         moves = []
         for _ in range(args.draws):
             pick = rng.choice(len(names), N_INDEPENDENT, replace=False)
             moves.append({names[i]: L0[i] + rng.normal(0, sigma, 3) for i in pick})
-        run_level(model, moves, f"14 lm σ={sigma:g} mm")
+        run_level(model, moves, f"14 lm σ={sigma:g} mm", reference)
 
 
 if __name__ == "__main__":
