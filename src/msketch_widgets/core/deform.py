@@ -35,7 +35,7 @@ from .variational import bilaplacian, interpolation
 
 EPS_MM = 0.05            # keeps the inverse-distance blend finite on a curve
 IDW_POWER = 1.0          # inverse-distance exponent of the blend between wires
-CLUSTER_CUTOFF = 1e-6    # smaller control-point weights are dropped (the curve stays)
+CLUSTER_CUTOFF = 1e-3    # smaller control-point weights are dropped (the curve stays)
 FIELD_CUTOFF = 1e-3      # smaller landmark-field weights are dropped (F stays sparse)
 SAMPLES_PER_MM = 1.0     # curve sampling for closest-point binding
 EYE_PARTS = {"l": "eye_l", "r": "eye_r"}
