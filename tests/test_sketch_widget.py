@@ -138,7 +138,7 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     widget.controls.undo_button.click()
     widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
     sel = widget.selected
-    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 10]
+    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -25, 50]
     widget.stroke(_dense(widget.to_canvas(hard)))
     # the fold-free part of the sketch is applied (issue 11), and the status says so and where
     assert m.can_undo and m.folded_faces().size == 0
