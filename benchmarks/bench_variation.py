@@ -21,8 +21,12 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+import warnings
 
 import numpy as np
+
+import msketch_widgets as msk
+from msketch_widgets.core.symmetry import side_of
 
 BODY = ("cervicale", "suprasternale", "omphalion", "crotch")
 BILATERAL_BODY = ("acromion", "radiale", "stylion", "dactylion", "iliocristale",
@@ -77,6 +81,23 @@ def reference_solver(model):
     return folds
 
 
+def free_model(model) -> None:
+    """Every landmark its own target: symmetry off, and the midline head landmarks released
+    from the mirror plane (the plane constraint would project their x back to 0)."""
+    model.set_symmetry(False)
+    for name in head_landmarks(model.landmark_names):
+        if side_of(name) is None:
+            model.set_plane_constraint(name, False)
+
+
+def move_counting_folds(model, targets: dict) -> None:
+    """Move landmarks to ``targets`` as one edit even where it turns triangles over (the
+    Model refuses such a move by default; here the folds are what is counted)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", msk.FoldWarning)
+        model.apply(model.edit_for({"op": "move_landmarks", "targets": targets}), folds="warn")
+
+
 def run_level(model, moves, label: str, reference=None) -> dict:
     """Apply each {name: xyz} of ``moves`` (then undo); the level's figures."""
     d = model.deformer
@@ -85,7 +106,7 @@ def run_level(model, moves, label: str, reference=None) -> dict:
     folds, worst, t_move, t_deform = [], 0.0, [], []
     for targets in moves:
         t0 = time.perf_counter()
-        model.move_landmarks(targets)
+        move_counting_folds(model, targets)
         v = model.vertices
         t_move.append(time.perf_counter() - t0)
         s = model.state
@@ -128,7 +149,7 @@ def main() -> None:
     t0 = time.perf_counter()
     model = msk.Model(args.prototype)
     print(f"Model({args.prototype!r}): {time.perf_counter() - t0:.2f} s")
-    model.set_symmetry(False)
+    free_model(model)
     reference = reference_solver(model) if args.reference else None
     names = head_landmarks(model.landmark_names)
     L0 = np.array([model.landmark_position(n) for n in names])

@@ -160,7 +160,7 @@ def test_status_and_selection_follow_undo_redo_reset_and_the_view(widget):
     widget.stroke(widget.to_canvas(m.landmarks.loc[["prn", "sn", "ls"]].to_numpy()))
     sel = widget.selected
     assert _yellow(widget) == len(sel) and widget.scene.limits.count > 0
-    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -5, 10]
+    hard = m.landmarks.loc[sel].to_numpy() + np.linspace(0, 1, len(sel))[:, None] * [0, -25, 50]
     widget.stroke(_dense(widget.to_canvas(hard)))
     # the fold warning: the sketch was shortened to its fold-free part
     assert "&#9888;" in widget.status.value and not m.folded_faces().size

@@ -23,7 +23,7 @@ DRAWS = 20
 @pytest.fixture(scope="module")
 def model():
     m = msk.Model("female")
-    m.set_symmetry(False)   # every landmark its own target
+    bench.free_model(m)   # every landmark its own target (symmetry and midline plane off)
     return m
 
 
@@ -34,7 +34,7 @@ def _fold_free(model, moves) -> int:
     vertex = model.prototype.landmarks["vertex"].to_numpy()
     clean = 0
     for targets in moves:
-        model.move_landmarks(targets)
+        bench.move_counting_folds(model, targets)
         idx = [d.index[n] for n in targets]
         err = np.linalg.norm(model.vertices[vertex[idx]] - model.state.landmarks[idx], axis=1)
         assert err.max() <= 0.5, (targets.keys(), err.max())
@@ -96,8 +96,8 @@ def test_a_curve_follows_the_surface_it_lies_on(model):
 
     names = bench.head_landmarks(model.landmark_names)
     L0 = np.array([model.landmark_position(n) for n in names])
-    model.move_landmarks(dict(zip(names, L0 + bench.smooth_field(L0, 5.0,
-                                                                 np.random.default_rng(3)))))
+    bench.move_counting_folds(model, dict(zip(names, L0 + bench.smooth_field(
+        L0, 5.0, np.random.default_rng(3)))))
     tree = cKDTree(model.vertices[model.prototype.groups["body"]])
     cp = model.control_points
     for c in model.harness.curves:

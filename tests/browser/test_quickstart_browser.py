@@ -299,13 +299,13 @@ def _fail_message(page, server, what: str) -> str:
     return f"{what}\n--- browser console ---\n{console}\n--- {server.kind} log ---\n{server.log_tail()}"
 
 
-# A sketch (made in the kernel) that would turn triangles over: the nose drawn 10 mm out; the
+# A sketch (made in the kernel) that would turn triangles over: the nose drawn 50 mm out; the
 # core applies its fold-free part and says so (FoldWarning), which the status line shows.
 FOLDING_SKETCH = """
 w.view = 'left'
 w.stroke(w.to_canvas(model.landmarks.loc[['prn', 'sn', 'ls']].to_numpy()))
 _s = w.selected
-_hard = model.landmarks.loc[_s].to_numpy() + np.linspace(0, 1, len(_s))[:, None] * np.array([0, -5, 10])
+_hard = model.landmarks.loc[_s].to_numpy() + np.linspace(0, 1, len(_s))[:, None] * np.array([0, -25, 50])
 _px = w.to_canvas(_hard)
 w.stroke(np.concatenate([np.linspace(a, b, 8, endpoint=False) for a, b in zip(_px[:-1], _px[1:])] + [_px[-1:]]))
 assert '&#9888;' in w.status.value and not model.folded_faces().size, w.status.value
