@@ -308,6 +308,7 @@ _s = w.selected
 _hard = model.landmarks.loc[_s].to_numpy() + np.linspace(0, 1, len(_s))[:, None] * np.array([0, -25, 50])
 _px = w.to_canvas(_hard)
 w.stroke(np.concatenate([np.linspace(a, b, 8, endpoint=False) for a, b in zip(_px[:-1], _px[1:])] + [_px[-1:]]))
+w.flush()   # the status line's fold warning comes with the deferred redraw
 assert '&#9888;' in w.status.value and not model.folded_faces().size, w.status.value
 """
 SETUP = """
