@@ -544,3 +544,13 @@ def test_male_prototype_nose():
                                   width=0.03))
     assert fit_errors(model, result)["curve_max"] <= 1.0
     assert value(model, "nasal_protrusion") > before + 2.0
+
+
+def test_a_sketch_result_prints_as_one_line(model):
+    tool = SketchTool(model, view="left")
+    profile = model.landmarks.loc[["prn", "sn", "ls"]].to_numpy()
+    tool.highlight(profile)
+    result = tool.sketch(profile + np.linspace(0, 1, 3)[:, None] * (0, -2, 4))
+    text = repr(result)
+    assert "\n" not in text and "curve='profile'" in text and "anchor='prn'" in text
+    model.undo()

@@ -52,6 +52,13 @@ class SketchResult:
     fraction: float = 1.0
     breach: object = None
 
+    def __repr__(self) -> str:
+        """One line: what was fitted where (the arrays are in the fields)."""
+        part = "" if self.fraction == 1.0 else f", {self.fraction:.0%} applied (fold-free part)"
+        return (f"SketchResult(view={self.view!r}, curve={self.curve!r}, "
+                f"selected={list(self.selected)}, anchor={self.anchor!r}, "
+                f"{len(self.stroke)} stroke points, {len(self.targets)} landmark(s) moved{part})")
+
 
 def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
           reach: float):

@@ -36,17 +36,33 @@ MIN_FRACTION = 0.05   # a sketch shortened below this is refused
 
 
 class SketchTool:
-    """Select-and-sketch on a Model in one canonical view.
+    """Select-and-sketch on a Model in one canonical view (thesis §6.3).
 
-    >>> tool = SketchTool(model, view="left")
-    >>> tool.highlight(stroke_through_landmarks)    # (n, 3) world mm -> selected names
-    >>> tool.sketch(new_shape_stroke)                # one undoable edit of the model
+    Two strokes make one edit. The *highlight* stroke is drawn through landmarks (as seen in
+    ``view``): the landmarks it passes within ``tolerance`` mm, and those between them on the
+    curve that holds most of them, are selected. The *sketch* stroke is the new shape of that
+    selection: it starts at the anchor (the selected landmark nearest its start), the
+    selected landmarks are mapped onto it (§6.3.1) and the curve is fitted to it (§6.3.2),
+    all in the view's plane (the depth of every point is kept). The model gets one undoable
+    edit; if all of it would turn triangles over, the largest fold-free part is applied and a
+    FoldWarning says so.
+
+    >>> import numpy as np, msketch_widgets as msk
+    >>> model = msk.Model()
+    >>> tool = msk.SketchTool(model, view="left")
+    >>> profile = model.landmarks.loc[["prn", "sn", "ls"]].to_numpy()   # (3, 3) world mm
+    >>> tool.highlight(profile)                      # -> ['prn', "c'", 'sn', 'ls']
+    >>> new = profile + np.linspace(0, 1, 3)[:, None] * (0, -2, 4)       # ls 4 mm forward
+    >>> result = tool.sketch(new)                    # one edit; model.undo() reverts it
     >>> tool.stroke(points)                          # one pen: alternates the two phases
 
     Strokes are (n, 3) world points in mm (the view's depth coordinate is ignored) or (n, 2)
-    plane coordinates (u, v) of the view (``core.views``). Options: ``tolerance`` (mm, the
-    highlight radius), ``reach`` (mm: how far from the anchor landmark a sketch may start),
-    ``margin`` (mm: how far outside the model's outline a stroke may go).
+    plane coordinates (u, v) of the view (``core.views``), densely sampled as a pen draws
+    (a few points per mm). Options: ``tolerance`` (mm, the highlight radius; it shrinks
+    where landmarks crowd on screen), ``reach`` (mm: how far from the anchor landmark a
+    sketch may start), ``margin`` (mm: how far outside the model's outline a stroke may go).
+    ``propose(stroke)`` gives the Edit and the SketchResult without applying them;
+    ``preview(stroke)`` the result alone. Refused strokes raise SketchError, model unchanged.
     """
 
     def __init__(self, model, view: str = "left", tolerance: float = 4.0,
