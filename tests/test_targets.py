@@ -18,8 +18,9 @@ from msketch_widgets.core.errors import MSketchError
 FIXTURE = Path(__file__).parent / "data" / "targets.npz"
 ALLOWED = ("eyebrows", "ears", "cheek", "forehead", "neck", "torso", "arms", "legs", "hip")
 # mean fraction recovered by moving the landmarks to the fixture's targets: today's deformer
-# gets 0.175 (benchmarks/bench_targets.py); a regression below this floor fails
-LANDMARK_FLOOR = 0.16
+# gets 0.206 (benchmarks/bench_targets.py; 0.175 before the landmark fields); a regression below
+# this floor fails
+LANDMARK_FLOOR = 0.19
 
 
 @pytest.fixture(scope="module")
