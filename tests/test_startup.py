@@ -9,8 +9,9 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 HEAVY = ("trimesh", "networkx", "scipy.spatial", "scipy.interpolate", "scipy.sparse.csgraph",
-         "scipy.signal", "scipy.stats", "scipy.ndimage", "potpourri3d", "ipywidgets",
-         "pythreejs", "ipycanvas", "msketch_widgets.core.sketch", "msketch_widgets.widgets")
+         "scipy.sparse.linalg", "scipy.linalg", "scipy.signal", "scipy.stats", "scipy.ndimage",
+         "potpourri3d", "ipywidgets", "pythreejs", "ipycanvas", "dask", "tqdm",
+         "matplotlib", "msketch_widgets.core.sketch", "msketch_widgets.widgets")
 
 
 def _loaded_after(code: str, cache_dir: Path) -> list:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 
 
 def cotan_laplacian(vertices: np.ndarray, faces: np.ndarray) -> tuple[sp.csr_matrix,
@@ -50,6 +49,8 @@ def interpolation(Q: sp.csr_matrix, free: np.ndarray, handles: np.ndarray,
     Q_ff x_f = −Q_fh values (one sparse LU factorisation, k right-hand sides; Q_ff is
     symmetric positive definite, so it is ordered and pivoted as such: about 3× faster)."""
     Qf = Q[free]
+    from scipy.sparse.linalg import splu   # only when the fields are built (cold cache)
+
     lu = splu(Qf[:, free].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
               options={"SymmetricMode": True})
     rhs = -(Qf[:, handles] @ values)
