@@ -1,5 +1,7 @@
-"""Shared pytest options: opt-in slow tests (``--run-slow``)."""
+"""Shared pytest options (opt-in slow tests: ``--run-slow``) and the shared model fixtures."""
 import pytest
+
+import msketch_widgets as msk
 
 
 def pytest_addoption(parser):
@@ -14,3 +16,18 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip_slow)
+
+
+@pytest.fixture(scope="module")
+def shared_model():
+    """One female Model per test module (tests get it back at rest through ``model``)."""
+    return msk.Model("female")
+
+
+@pytest.fixture
+def model(shared_model):
+    """The shared model back at its prototype state (undo is exact), default k."""
+    while shared_model.undo():
+        pass
+    shared_model.k = 1.0
+    return shared_model

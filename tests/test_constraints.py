@@ -8,18 +8,6 @@ import msketch_widgets as msk
 from msketch_widgets.core.constraints import Constraints, nearest_on_polyline, read_table
 
 
-@pytest.fixture(scope="module")
-def shared_model():
-    return msk.Model("female")
-
-
-@pytest.fixture
-def model(shared_model):
-    while shared_model.undo():
-        pass
-    return shared_model
-
-
 def test_the_table_declares_a_plane_per_group():
     rows = read_table()
     kinds = {r["name"]: r["kind"] for r in rows}

@@ -18,18 +18,6 @@ sys.path.insert(0, str(Path(__file__).parent))
 from sketch_strokes import displaced_section, through  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def shared_model():
-    return msk.Model("female")
-
-
-@pytest.fixture
-def model(shared_model):
-    while shared_model.undo():
-        pass
-    return shared_model
-
-
 def body_folds(model, V=None) -> np.ndarray:
     """Body triangles turned over against the prototype, computed on every face."""
     p = model.prototype

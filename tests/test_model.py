@@ -11,20 +11,6 @@ from msketch_widgets.core.model import Edit, State
 from msketch_widgets.core.regularise import periodic_second_differences, second_differences
 
 
-@pytest.fixture(scope="module")
-def shared_model():
-    return msk.Model("female")
-
-
-@pytest.fixture
-def model(shared_model):
-    """The shared model back at its prototype state, symmetric, default k."""
-    while shared_model.undo():
-        pass
-    shared_model.k = 1.0
-    return shared_model
-
-
 def replayed(model) -> msk.Model:
     """A new Model with the same params and k, recomputing everything from the operations."""
     fresh = msk.Model(model.prototype, params=model.params, k=model.k)

@@ -413,7 +413,7 @@ def test_parameter_sets_of_the_wrong_python_type_are_a_clear_type_error(bad):
 
 
 @pytest.mark.parametrize("bad,words", [
-    ("/tmp/a\0b.csv", "NUL"), (Path("/tmp/a\0b.csv"), "cannot read file"),
+    ("a\0b.csv", "NUL"), (Path("a\0b.csv"), "cannot read file"),
     ("x" * 5000, "cannot read file"), ("/", "cannot read file"),
     ("/dev/zero", "larger than"),
 ])

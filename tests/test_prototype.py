@@ -299,7 +299,7 @@ def test_a_bad_landmark_table_is_refused(tmp_path, edit, words):
         msk.load_prototype("female", folder=folder)
 
 
-@pytest.mark.parametrize("folder", ["/tmp/a\0b", "/etc/passwd", "/nonexistent-folder"])
+@pytest.mark.parametrize("folder", ["a\0b", "/etc/passwd", "/nonexistent-folder"])
 def test_an_unusable_asset_folder_is_an_asset_error(folder):
     with pytest.raises(msk.PrototypeAssetError, match="manifest"):
         msk.load_prototype("female", folder=folder)

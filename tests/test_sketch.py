@@ -22,19 +22,6 @@ from sketch_strokes import (KINDS, SECTIONS, curve_points, displaced_section,  #
                             sample, section_u, through)
 
 
-@pytest.fixture(scope="module")
-def shared_model():
-    return msk.Model("female")
-
-
-@pytest.fixture
-def model(shared_model):
-    """The shared model back at its prototype state (undo is exact)."""
-    while shared_model.undo():
-        pass
-    return shared_model
-
-
 def value(model, parameter: str) -> float:
     r = model.report()
     return float(r.loc[r["parameter"] == parameter, "value"].iloc[0])
