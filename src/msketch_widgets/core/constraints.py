@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import EditError, PrototypeAssetError
+from .geometry import face_normals
 from .paths import prototype_dir
 from .symmetry import side_of
 
@@ -229,18 +230,12 @@ class Guards:
         self.names = names
         self.faces = proto.body_faces                        # (F, 3), the first F faces
         self.n_body = len(proto.groups["body"])              # the first n_body vertices
-        self.rest = self._normals(proto.vertices, self.faces)  # (F, 3) unnormalised
+        self.rest = face_normals(proto.vertices, self.faces)  # (F, 3) unnormalised
         self.floor = floor
         # the faces of each body vertex, CSR-like: faces _vf[_vf_start[v]:_vf_start[v + 1]]
         corners = self.faces.ravel()
         self._vf = np.argsort(corners, kind="stable") // 3
         self._vf_start = np.r_[0, np.cumsum(np.bincount(corners, minlength=self.n_body))]
-
-    @staticmethod
-    def _normals(V: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        """(k, 3) unnormalised normals (e1 × e2) of the (k, 3) triangles ``faces``."""
-        a = V[faces[:, 0]]
-        return np.cross(V[faces[:, 1]] - a, V[faces[:, 2]] - a)
 
     def _faces_of(self, vertices: np.ndarray) -> np.ndarray:
         """Sorted indices of the body faces with a corner among ``vertices`` (k,)."""

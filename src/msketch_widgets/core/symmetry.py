@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 
 MIRROR = np.array([-1.0, 1.0, 1.0])   # multiply (…, 3) points to reflect them in x = 0
-MIDLINE = np.array([0.0, 1.0, 1.0])   # multiply to project them onto x = 0
 SIDES = ("l", "r")
 
 
