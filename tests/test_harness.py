@@ -14,6 +14,8 @@ def test_by_name_is_built_once():
 
 
 def test_a_missing_table_is_a_prototype_asset_error(tmp_path, monkeypatch):
-    monkeypatch.setattr(H, "prototype_dir", lambda: tmp_path / "assets")
+    from msketch_widgets.core import paths
+
+    monkeypatch.setattr(paths, "prototype_dir", lambda: tmp_path / "assets")
     with pytest.raises(msk.PrototypeAssetError, match="harness.csv not found"):
         H.harness_table_path()

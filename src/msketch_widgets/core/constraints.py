@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import EditError, PrototypeAssetError
 from .geometry import face_normals
-from .paths import prototype_dir
+from .paths import prototype_table
 from .symmetry import side_of
 
 MAX_MOVE_MM = 200.0        # a target farther than this from the landmark's rest position
@@ -39,11 +39,7 @@ COLUMNS = ["name", "kind", "axis", "at", "landmarks", "path"]
 
 def constraints_table_path() -> Path:
     """The shipped constraints table (beside the prototype assets' folder)."""
-    assets = prototype_dir()
-    for candidate in (assets / "constraints.csv", assets.parent / "constraints.csv"):
-        if candidate.is_file():
-            return candidate
-    raise PrototypeAssetError(f"constraints.csv not found near {assets}")
+    return prototype_table("constraints.csv")
 
 
 def read_table(path: Path | None = None) -> list[dict]:

@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .checks import real_number
 from .constraints import MAX_MOVE_MM, Constraints, Guards, check_reach
 from .errors import EditError
 from .symmetry import MIRROR, base_name, twin_name
@@ -276,12 +277,7 @@ class EditRules:
         side, scale = op["side"], op["scale"]
         if side not in ("l", "r"):
             raise EditError(f"scale_eye: side must be 'l' or 'r', not {side!r}")
-        if isinstance(scale, (bool, np.bool_, str, bytes)):
-            raise EditError(f"scale_eye: scale must be a number, not {scale!r:.40}")
-        try:
-            s = float(scale)
-        except (TypeError, ValueError, OverflowError):
-            raise EditError(f"scale_eye: scale must be a number, not {scale!r:.40}") from None
+        s = real_number(scale, "scale_eye: scale", EditError)
         if not np.isfinite(s) or not 0.5 <= s <= 2.0:
             raise EditError(f"scale_eye: scale {s} is outside 0.5–2.0")
         es = state.eye_scale.copy()

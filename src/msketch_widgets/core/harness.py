@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import HarnessTableError, PrototypeAssetError
-from .paths import prototype_dir
+from .errors import HarnessTableError
+from .paths import prototype_table
 from .regularise import periodic_second_differences as _periodic_d2
 from .symmetry import MIRROR, twin_name
 from .views import VIEWS
@@ -334,8 +334,4 @@ def _vertex(token: str, lm, where: str) -> int:
 
 def harness_table_path() -> Path:
     """The shipped harness table (beside the prototype assets' folder)."""
-    assets = prototype_dir()
-    for candidate in (assets / "harness.csv", assets.parent / "harness.csv"):
-        if candidate.is_file():
-            return candidate
-    raise PrototypeAssetError(f"harness.csv not found near {assets}")
+    return prototype_table("harness.csv")

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .cache import load_deformer
+from .checks import real_number
 from .deform import Deformer
 from .edits import Edit, EditRules, State
 from .constraints import Breach, safe_fraction
@@ -210,12 +211,7 @@ class Model:
 
     @staticmethod
     def _check_k(value) -> float:
-        if isinstance(value, (bool, np.bool_, str, bytes)):
-            raise MeasurementError(f"k must be a number of SDs, not {value!r:.40}")
-        try:
-            k = float(value)
-        except (TypeError, ValueError, OverflowError):
-            raise MeasurementError(f"k must be a number of SDs, not {value!r:.40}") from None
+        k = real_number(value, "k", MeasurementError)
         if not (math.isfinite(k) and 0 < k <= MAX_K):
             raise MeasurementError(f"k must be a number of SDs above 0 and at most {MAX_K:g}, "
                                    f"not {value!r:.40}")

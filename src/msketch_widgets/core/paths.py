@@ -19,6 +19,18 @@ def prototype_dir() -> Path:
     return _first_existing(_PACKAGE / "_data" / "prototype", _CHECKOUT / "prototype" / "assets")
 
 
+def prototype_table(file_name: str) -> Path:
+    """A table shipped beside the prototype assets (``harness.csv``, ``constraints.csv``): in
+    the assets' folder (wheel) or its parent (checkout); PrototypeAssetError if in neither."""
+    from .errors import PrototypeAssetError
+
+    assets = prototype_dir()
+    for candidate in (assets / file_name, assets.parent / file_name):
+        if candidate.is_file():
+            return candidate
+    raise PrototypeAssetError(f"{file_name} not found near {assets}")
+
+
 def params_dir() -> Path:
     """Folder of the shipped parameter-set files (wheel: _data/params; checkout: params/)."""
     return _first_existing(_PACKAGE / "_data" / "params", _CHECKOUT / "params")
