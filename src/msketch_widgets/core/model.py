@@ -640,3 +640,27 @@ class Model:
     def __repr__(self) -> str:
         return (f"Model({self.prototype.name!r}, params={self._params_spec!r}, "
                 f"{self._cursor} edit(s))")
+
+    @property
+    @_serialised
+    def skeleton(self) -> pd.DataFrame:
+        """The joints of the current mesh (core/rig.py): joint, parent, x, y, z mm; once per
+        State."""
+        return self._derived.get(self.state, "skeleton", lambda: self.rig.skeleton(
+            self.vertices, self.control_points))
+
+    @property
+    def rig(self):
+        """The prototype's Rig (core/rig.py): joint rule, skin weights, posing (loaded on first
+        use: scipy.spatial stays out of a cold start)."""
+        from .rig import rig_for
+
+        return rig_for(self.prototype, self.harness)
+
+    @_serialised
+    def posed_vertices(self, pose) -> np.ndarray:
+        """(N, 3) current vertices (mm) posed by linear blend skinning about the current joints;
+        ``pose`` a preset ("A", "T", "relaxed") or a mapping joint -> rotation (core/rig.py).
+        A view: the model's State, measurements and edits stay on the rest pose."""
+        joints = self.skeleton[["x", "y", "z"]].to_numpy(float)
+        return self.rig.posed(self.vertices, joints, pose)
