@@ -118,8 +118,11 @@ def test_a_posed_export_carries_the_rig_transforms(model, tmp_path):
         skinning = G @ inverse_bind
         assert np.abs(skinning[:3, :3] - expected[j, :, :3]).max() < 1e-6
         assert np.abs(skinning[:3, 3] * 1000.0 - expected[j, :, 3]).max() < 0.01
-    with pytest.raises(ValueError, match="rigged=True"):
+    with pytest.raises(msk.PoseError, match="rigged=True"):
         msk.export_glb(model, tmp_path / "x.glb", pose="T")
+    with pytest.raises(msk.PoseError, match="unknown joint"):
+        msk.export_glb(model, tmp_path / "y.glb", rigged=True, pose={"nope": (0, 0, 0)})
+    assert not (tmp_path / "y.glb").exists()
 
 
 def test_the_khronos_validator_finds_no_errors_or_warnings(model, tmp_path, validator):

@@ -156,4 +156,5 @@ def test_presets_raise_and_lower_the_arms(model):
 def test_bad_poses_are_refused(model, pose, words):
     with pytest.raises(PoseError, match=words) as info:
         model.posed_vertices(pose)
-    assert isinstance(info.value, msk.MSketchError)
+    assert isinstance(info.value, msk.MSketchError) and msk.PoseError is PoseError
+    assert msk.POSE_PRESETS == ("A", "T", "relaxed")

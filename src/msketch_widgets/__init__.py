@@ -30,6 +30,8 @@ __version__ = "0.1.0"
 # Public name -> module that defines it, imported on first attribute access.
 _LAZY = {
     "SketchTool": "msketch_widgets.core.sketch",
+    "PoseError": "msketch_widgets.core.rig",
+    "POSE_PRESETS": "msketch_widgets.core.rig",
     "prototype_view": "msketch_widgets.widgets.view3d",
     "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
 }

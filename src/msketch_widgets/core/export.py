@@ -59,7 +59,9 @@ def export_glb(model, path, body_color=None, *, rigged: bool = False, pose=None)
     if rigged:
         return atomic_write(path, _rigged_glb(model, body_color, pose))
     if pose is not None:
-        raise ValueError("export_glb: a pose needs rigged=True")
+        from .rig import PoseError
+
+        raise PoseError("export_glb: a pose needs rigged=True")
 
     v = np.asarray(model.vertices) / 1000.0
     faces, groups = _parts(model)

@@ -54,7 +54,7 @@ LOOP_JOINTS = {"neck_loop": "neck01",
                   (("shoulder", "upperarm01"), ("elbow", "lowerarm01"), ("wrist", "wrist"),
                    ("knee", "lowerleg01"), ("ankle", "foot"))}}
 LOOP_SAMPLES = 64     # points round a loop for its centre
-PRESETS = ("A", "T", "relaxed")
+POSE_PRESETS = ("A", "T", "relaxed")
 #: the presets turn these joints to point the arm (joint -> elbow) as they say
 ARMS = (("upperarm01.L", "lowerarm01.L"), ("upperarm01.R", "lowerarm01.R"))
 
@@ -72,7 +72,8 @@ class Rig:
     R : (n_joints, N) sparse CSR joint-averaging matrix (module docstring), zero rows for
         the joints their loop drives; C : (n_joints, n_cp) sparse CSR loop-centre matrix.
     W : (N, n_joints) sparse CSR skin weights, rows sum to 1.
-    loops : joint name -> the harness loop that drives it.
+    loops : joint name -> the harness loop that drives it; harness : the Harness.
+    J0 : (n_joints, 3) rest joints, mm (``prototype.joints``).
     """
 
     def __init__(self, proto, harness):
@@ -91,7 +92,8 @@ class Rig:
         driven[[row[j] for j in self.loops]] = 1.0
         self.R = sp.csr_matrix(sp.diags(1.0 - driven) @ R)
         self.harness = harness
-        self._offset = driven[:, None] * self.J0 - self.C @ np.asarray(harness.control, float)   # (n_joints, 3)
+        C0 = np.asarray(harness.control, float)                        # (n_cp, 3) rest, mm
+        self._offset = driven[:, None] * self.J0 - self.C @ C0          # (n_joints, 3)
 
     def joints(self, vertices: np.ndarray, control: np.ndarray) -> np.ndarray:
         """(n_joints, 3) joints of a mesh: ``vertices`` (N, 3) and its harness ``control``
@@ -111,8 +113,9 @@ class Rig:
         Euler degrees / (3, 3) matrix) on a skeleton ``joints`` (n_joints, 3) mm."""
         local = np.repeat(np.eye(3)[None], len(self.names), axis=0)
         if isinstance(pose, str):
-            if pose not in PRESETS:
-                raise PoseError(f"unknown pose preset {pose!r}; presets: {', '.join(PRESETS)}")
+            if pose not in POSE_PRESETS:
+                raise PoseError(f"unknown pose preset {pose!r}; presets: "
+                                f"{', '.join(POSE_PRESETS)}")
             pose = self._preset(pose, joints)
         if not hasattr(pose, "items"):
             raise PoseError(f"a pose is a preset name or a mapping joint -> rotation, "
