@@ -7,7 +7,9 @@ Run: ``python benchmarks/bench_rig.py [--repeat 50]``. Prints:
   163 joints, then the (N, n_joints) × (n_joints, 12) skinning product) against the bare
   weights × transforms product alone (goal: ≤ 5 ms);
 * linear blend skinning's whole-body volume change and flipped body faces for an elbow bend
-  of 60° and 90° and for the T and relaxed presets, at rest and after a 30 mm longer forearm.
+  of 60° and 90° and for the T and relaxed presets, at rest and after a 30 mm longer forearm,
+  against dual-quaternion skinning (Kavan et al. 2008; written here as a measure only, on the
+  same top-4 weights as the GLB) and LBS on those top-4 weights.
 """
 from __future__ import annotations
 
@@ -23,7 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import median_ms  # noqa: E402
 
 import msketch_widgets as msk  # noqa: E402
+from msketch_widgets.core.export import top_weights  # noqa: E402
 from msketch_widgets.core.geometry import face_normals  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
 
 
 def volume(vertices: np.ndarray, faces: np.ndarray) -> float:
@@ -32,18 +36,48 @@ def volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
+def skinned(v: np.ndarray, m: np.ndarray, joints: np.ndarray, weights: np.ndarray,
+            dual: bool) -> np.ndarray:
+    """(N, 3) ``v`` skinned by transforms ``m`` (n_joints, 3, 4) on (N, 4) joints/weights:
+    linear blend, or dual quaternions (rotations sign-aligned to each vertex's first joint)."""
+    if not dual:
+        blend = np.einsum("nk,nkij->nij", weights, m[joints])
+        return np.einsum("nij,nj->ni", blend[:, :, :3], v) + blend[:, :, 3]
+    xyzw = Rotation.from_matrix(m[:, :, :3]).as_quat()
+    q = np.column_stack([xyzw[:, 3], xyzw[:, :3]])                  # (J, 4) w x y z
+    t = m[:, :, 3]
+    d = 0.5 * np.column_stack([-(t * q[:, 1:]).sum(1),               # (0, t) q
+                               q[:, :1] * t + np.cross(t, q[:, 1:])])
+    qk, dk = q[joints], d[joints]                                    # (N, 4, 4)
+    sign = np.sign(np.einsum("nki,ni->nk", qk, qk[:, 0]))
+    b0 = np.einsum("nk,nki->ni", weights * sign, qk)
+    be = np.einsum("nk,nki->ni", weights * sign, dk)
+    norm = np.linalg.norm(b0, axis=1, keepdims=True)
+    b0, be = b0 / norm, be / norm
+    w0, r, we, e = b0[:, :1], b0[:, 1:], be[:, :1], be[:, 1:]
+    return (v + 2.0 * np.cross(r, np.cross(r, v) + w0 * v)
+            + 2.0 * (w0 * e - we * r + np.cross(r, e)))
+
+
 def crease_table(model, label: str) -> None:
     faces = model.prototype.faces[model.prototype.face_groups["body"]]
     v = model.vertices
+    J = model.skeleton[["x", "y", "z"]].to_numpy(float)
+    joints, weights = top_weights(model.prototype.skin_weights)
+    joints, weights = joints.astype(np.int64), weights.astype(float)
     v0, n0 = volume(v, faces), face_normals(v, faces)
     poses = {"elbow 60°": {"lowerarm01.L": (0.0, 0.0, 60.0)},
              "elbow 90°": {"lowerarm01.L": (0.0, 0.0, 90.0)},
              "T": "T", "relaxed": "relaxed"}
     for name, pose in poses.items():
-        p = model.posed_vertices(pose)
-        flipped = int(((face_normals(p, faces) * n0).sum(axis=1) < 0).sum())
-        change = (volume(p, faces) - v0) / v0 * 100.0
-        print(f"  {label:10s} {name:10s} volume {change:+7.3f} %   flipped faces {flipped}")
+        m = model.rig.transforms(pose, J)
+        for method, p in (("LBS", model.posed_vertices(pose)),
+                          ("LBS top-4", skinned(v, m, joints, weights, False)),
+                          ("DQS top-4", skinned(v, m, joints, weights, True))):
+            flipped = int(((face_normals(p, faces) * n0).sum(axis=1) < 0).sum())
+            change = (volume(p, faces) - v0) / v0 * 100.0
+            print(f"  {label:10s} {name:10s} {method:9s} volume {change:+7.3f} %"
+                  f"   flipped faces {flipped}")
 
 
 def main() -> None:
@@ -71,7 +105,7 @@ def main() -> None:
     print(f"Rig.posed (transforms+skin) {t_pose:7.3f} ms   ratio {t_pose / t_bare:5.2f}")
     print(f"Model.posed_vertices        {t_model:7.3f} ms   ratio {t_model / t_bare:5.2f}"
           f"   (goal <= 5 ms)")
-    print("linear blend skinning, whole body:")
+    print("skinning, whole body (LBS: the shipped weights; top-4: the GLB's):")
     crease_table(model, "rest shape")
     a, b = model.landmark_position("radiale_l"), model.landmark_position("stylion_l")
     d = (b - a) / np.linalg.norm(b - a)

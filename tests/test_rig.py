@@ -158,3 +158,14 @@ def test_bad_poses_are_refused(model, pose, words):
         model.posed_vertices(pose)
     assert isinstance(info.value, msk.MSketchError) and msk.PoseError is PoseError
     assert msk.POSE_PRESETS == ("A", "T", "relaxed")
+
+
+def test_the_T_preset_on_an_edited_figure_turns_no_face_over(model):
+    _lengthen_forearm(model, 30.0)
+    faces = model.prototype.faces[model.prototype.face_groups["body"]]
+    v, posed = model.vertices, model.posed_vertices("T")
+    assert np.abs(posed - v).max() > 100.0           # the arms went up
+    flipped = (face_normals(v, faces) * face_normals(posed, faces)).sum(axis=1) < 0
+    assert flipped.sum() == 0
+    assert len(model.operations) == 1                # posing is a view: no history entry
+    assert np.abs(model.vertices - v).max() == 0.0
