@@ -39,7 +39,16 @@ def test_rest_skeleton_is_the_prototype_joints(model):
     assert list(sk["joint"]) == list(joints.index)
     assert list(sk["parent"]) == list(joints["parent"])
     assert np.abs(sk[["x", "y", "z"]].to_numpy() - joints[["x", "y", "z"]].to_numpy()).max() < 1e-6
-    assert model.skeleton is sk                      # cached per State
+    calls = []
+    rig_skeleton = model.rig.skeleton
+    model.rig.skeleton = lambda *a: calls.append(1) or rig_skeleton(*a)
+    try:
+        again = model.skeleton                       # cached per State: not recomputed,
+    finally:
+        del model.rig.skeleton
+    assert calls == [] and again.equals(sk)
+    again.loc[0, "x"] = 1e6                          # and a copy: editing it changes nothing
+    assert model.skeleton.loc[0, "x"] == sk.loc[0, "x"]
 
 
 def test_joints_follow_a_lengthened_forearm_and_stay_inside(model):

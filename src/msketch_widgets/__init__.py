@@ -10,8 +10,8 @@ from importlib import import_module
 
 from .core.errors import (EditError, ExportError, FoldWarning, HarnessTableError,
                           MeasurementError, MSketchError, ParameterFileError,
-                          MeshFileError, PrototypeAssetError, SessionError, SketchError,
-                          TargetFileError, ViewError)
+                          MeshFileError, PoseError, PrototypeAssetError, SessionError,
+                          SketchError, TargetFileError, ViewError)
 from .core.prototype import PROTOTYPE_NAMES, Prototype, load_prototype
 from .core.params import (LANDMARK_NAMES, ParameterSet,
                           list_parameter_sets, load_parameter_set, load_parameter_sets)
@@ -30,7 +30,6 @@ __version__ = "0.1.0"
 # Public name -> module that defines it, imported on first attribute access.
 _LAZY = {
     "SketchTool": "msketch_widgets.core.sketch",
-    "PoseError": "msketch_widgets.core.rig",
     "POSE_PRESETS": "msketch_widgets.core.rig",
     "prototype_view": "msketch_widgets.widgets.view3d",
     "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
@@ -38,14 +37,14 @@ _LAZY = {
 
 __all__ = ["MSketchError", "EditError", "ExportError", "FoldWarning", "HarnessTableError",
            "MeasurementError", "ParameterFileError", "PrototypeAssetError", "SessionError",
-           "SketchError", "TargetFileError", "ViewError",
+           "SketchError", "TargetFileError", "ViewError", "PoseError", "MeshFileError",
            "export_glb", "export_obj", "export_report_csv", "save_session",
            "PROTOTYPE_NAMES", "Prototype", "load_prototype",
            "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",
            "Reporter", "landmark_limits", "parameter_limits", "report", "style_report",
            "violations", "Model", "State", "Edit", "Harness", "measure", "measure_meshes",
-           "read_measurements", "write_measurements", "MeshFileError", "__version__", *_LAZY]
+           "read_measurements", "write_measurements", "__version__", *_LAZY]
 
 
 def __getattr__(name: str):

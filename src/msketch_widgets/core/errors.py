@@ -80,6 +80,10 @@ class MeshFileError(MSketchError, ValueError):
         return type(self), (self.source, self.problem)
 
 
+class PoseError(MSketchError, ValueError):
+    """A pose that cannot be applied: unknown joint or preset, or a bad rotation."""
+
+
 class ExportError(MSketchError, OSError):
     """A file could not be written; the message names the file and the reason. A file that
     was there before is left as it was."""

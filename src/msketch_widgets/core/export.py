@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from .appearance import part_colour, rgba255
-from .errors import ExportError  # noqa: F401  (raised by atomic_write; callers use export.ExportError)
+from .errors import ExportError, PoseError  # noqa: F401  (ExportError: for callers)
 from .fileio import atomic_write
 from .geometry import vertex_normals
 
@@ -59,8 +59,6 @@ def export_glb(model, path, body_color=None, *, rigged: bool = False, pose=None)
     if rigged:
         return atomic_write(path, _rigged_glb(model, body_color, pose))
     if pose is not None:
-        from .rig import PoseError
-
         raise PoseError("export_glb: a pose needs rigged=True")
 
     v = np.asarray(model.vertices) / 1000.0

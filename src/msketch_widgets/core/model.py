@@ -643,7 +643,7 @@ class Model:
         """The joints of the current mesh (core/rig.py): joint, parent, x, y, z mm; once per
         State."""
         return self._derived.get(self.state, "skeleton", lambda: self.rig.skeleton(
-            self.vertices, self.control_points))
+            self.vertices, self.control_points)).copy()
 
     @property
     def rig(self):

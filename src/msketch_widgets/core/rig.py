@@ -40,7 +40,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from .errors import MSketchError
+from .errors import PoseError
 
 NEIGHBOURS = 24       # body vertices per joint's vertex set, doubled up to 4 times until
 MAX_WEIGHT = 0.25     # no vertex weighs more than this in its joint
@@ -57,10 +57,6 @@ LOOP_SAMPLES = 64     # points round a loop for its centre
 POSE_PRESETS = ("A", "T", "relaxed")
 #: the presets turn these joints to point the arm (joint -> elbow) as they say
 ARMS = (("upperarm01.L", "lowerarm01.L"), ("upperarm01.R", "lowerarm01.R"))
-
-
-class PoseError(MSketchError, ValueError):
-    """A pose that cannot be applied: unknown joint or preset, or a bad rotation."""
 
 
 class Rig:
