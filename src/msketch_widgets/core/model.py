@@ -640,3 +640,47 @@ class Model:
     def __repr__(self) -> str:
         return (f"Model({self.prototype.name!r}, params={self._params_spec!r}, "
                 f"{self._cursor} edit(s))")
+
+    # ---- inverse edits: measurements drive the shape (core/inverse.py) ---------------------
+    @_serialised
+    def set_measurement(self, name: str, value: float, *, set: str | None = None
+                        ) -> pd.DataFrame:
+        """Make report row ``name`` equal ``value`` (its unit: mm, deg or ratio) as one
+        undoable edit, the other rows held; with symmetry on, a bilateral row's twin too.
+        Returns the residual table (``inverse.RESIDUAL_COLUMNS``). EditError, nothing
+        changed, for an unknown name, a value beyond mean ± 6 SD or an edit that folds."""
+        from . import inverse as _inverse   # here, not at the top: merges stay apart
+        rows = _inverse.rows_for(self._reporter, name, set, symmetric=self.state.symmetric)
+        targets = {i: _inverse.number(value, f"set_measurement({name!r})") for i in rows}
+        return self._fit(targets, "set_measurement")
+
+    @_serialised
+    def fit_measurements(self, sheet) -> pd.DataFrame:
+        """Fit a measurement sheet (a {parameter: value} dict, a DataFrame with columns
+        parameter, value[, set], or a CSV path) as one undoable edit, least squares in SDs,
+        the other rows held softly. Returns the residual table per requested row."""
+        from . import inverse as _inverse
+        targets = _inverse.read_sheet(self._reporter, sheet, symmetric=self.state.symmetric)
+        return self._fit(targets, "fit_measurements")
+
+    @_serialised
+    def caricature(self, factor: float, *, parameters=None, set: str | None = None
+                   ) -> pd.DataFrame:
+        """Scale every selected row's deviation from its mean by ``factor`` (0 = the
+        population mean, 1 = as is, 2 = twice as distinctive), one undoable edit.
+        ``parameters``: names of the rows to act on (default all of ``set`` or all)."""
+        from . import inverse as _inverse
+        targets = _inverse.caricature_targets(self._reporter, self.report(), factor,
+                                              parameters, set)
+        return self._fit(targets, "caricature")
+
+    @_serialised
+    def normalise(self, *, parameters=None, set: str | None = None) -> pd.DataFrame:
+        """``caricature(0, …)``: every selected row to its population mean."""
+        return self.caricature(0.0, parameters=parameters, set=set)
+
+    def _fit(self, targets: dict, what: str) -> pd.DataFrame:
+        from . import inverse as _inverse
+        _inverse.check_targets(self._reporter, targets, what)
+        self.apply(_inverse.solve(self, targets, what=what))
+        return _inverse.residuals(self, targets)

@@ -1,0 +1,257 @@
+"""Inverse edits: report values in, one ``move_landmarks`` Edit out (issue 12).
+
+A request is a set of report rows with target values. The landmark move ``dx`` ((n_lm·3,)
+mm) is found by damped Gauss–Newton on the rows' gradients (``Reporter.gradients``, the
+quotients by the chain rule), each step the least-squares solution of
+
+    min  W·Σ_t ((v_t + J_t·dx − target_t) / sd_t)²        requested rows (z units)
+       + μ·Σ_o ((v_o + J_o·dx − v0_o) / sd_o)²            every other row held softly
+       + λ·|x + dx − L_base|²                              move as little as possible (mm²)
+
+with ``J`` the (n_rows, n_lm·3) Jacobian of the report values at the current positions ``x``.
+Coincident landmarks (one prototype vertex) share one variable. Each step is proposed
+through the model's own edit path (``model.edit_for({"op": "move_landmarks", …})``) so
+symmetry, planes, the eye spheres and the volumes act; the next step starts from what they
+gave. The caller applies the final Edit (``model.apply``): fold guard and undo hold.
+
+Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
+(EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .errors import EditError
+from .symmetry import side_of, twin_name
+
+MAX_Z = 6.0       # targets beyond mean ± 6 SD are refused
+WARN_Z = 3.0      # targets beyond mean ± 3 SD are fitted with a warning
+TARGET_WEIGHT = 1e4   # W: requested rows against held rows (z units)
+HOLD_WEIGHT = 1.0     # μ
+MOVE_WEIGHT = 1e-4    # λ, per mm²
+ITERATIONS = 8
+TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
+RESIDUAL_COLUMNS = ("parameter", "set", "target", "value", "residual", "residual_sd")
+
+
+def jacobian(rep, P: np.ndarray, mesh=None) -> tuple[np.ndarray, np.ndarray]:
+    """(values (n_rows,), J (n_rows, n_lm·3)) of the report rows of ``rep`` (a Reporter) at
+    positions ``P`` (n_lm, 3) mm: d value / d position, per unit of the row (mm, deg, ratio)."""
+    meas = rep.measurements(P, mesh)
+    final = rep.finals(meas)
+    grads = rep.gradients(P, mesh)
+    J = np.zeros((rep.n_parameters, 3 * len(rep.landmark_names)))
+    for r_i, gi in enumerate(rep.reported.tolist()):
+        g_list = (rep.quotient_gradients(gi, meas, final, grads)[0] if gi in rep.quotients
+                  else grads.get(gi, []))
+        for li, g in g_list:
+            J[r_i, 3 * li:3 * li + 3] += g
+    return final[rep.reported], J
+
+
+def rows_for(rep, name, set_name=None, *, symmetric: bool = False) -> list[int]:
+    """Report row indices of parameter ``name`` (``set_name`` to choose among sets); with
+    ``symmetric`` a bilateral row brings its twin. EditError naming an unknown parameter."""
+    cols = rep.parameter_columns
+    params, sets = np.asarray(cols["parameter"], object), np.asarray(cols["set"], object)
+    hit = np.flatnonzero(params == name)
+    if set_name is not None:
+        hit = hit[sets[hit] == set_name]
+    if not len(hit):
+        where = f" in set {set_name!r}" if set_name is not None else ""
+        raise EditError(f"unknown parameter {name!r}{where}; the report's parameters are "
+                        f"{', '.join(dict.fromkeys(params.tolist()))}")
+    if len(hit) > 1:
+        raise EditError(f"parameter {name!r} is in several sets ({', '.join(sets[hit])}); "
+                        "give set=")
+    out = [int(hit[0])]
+    if symmetric and side_of(str(name)):
+        twin = np.flatnonzero((params == twin_name(str(name))) & (sets == sets[hit[0]]))
+        out += [int(i) for i in twin]
+    return out
+
+
+def population(rep) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, sd) arrays (n_rows,) of the report rows of ``rep``, in their units."""
+    j = rep.judge(np.zeros(rep.n_parameters))
+    return j["mean"], j["sd"]
+
+
+def check_targets(rep, targets: dict[int, float], what: str) -> None:
+    """EditError for a non-finite target or one beyond mean ± MAX_Z·sd; UserWarning beyond
+    WARN_Z."""
+    params = rep.parameter_columns["parameter"]
+    mean, sd = population(rep)
+    far = []
+    for r, v in targets.items():
+        if not np.isfinite(v):
+            raise EditError(f"{what}: the value for {params[r]!r} must be a finite number, "
+                            f"not {v!r}")
+        z = (v - mean[r]) / sd[r]
+        if abs(z) > MAX_Z:
+            raise EditError(f"{what}: {params[r]} = {v:g} is {z:+.1f} SD from the mean "
+                            f"{mean[r]:g} (sd {sd[r]:g}); plausible values lie within mean "
+                            f"± {MAX_Z:g} SD ({mean[r] - MAX_Z * sd[r]:g} … "
+                            f"{mean[r] + MAX_Z * sd[r]:g}). Nothing was changed")
+        if abs(z) > WARN_Z:
+            far.append(f"{params[r]} ({z:+.1f} SD)")
+    if far:
+        warnings.warn(f"{what}: fitting requests more than {WARN_Z:g} SD from the mean: "
+                      + ", ".join(far) + "; expect larger errors", UserWarning, stacklevel=4)
+
+
+def solve(model, targets: dict[int, float], *, what: str, weights=None):
+    """The Edit (``move_landmarks`` from ``model.state``) taking report rows ``targets``
+    ({row index: value}) to their values, the other rows held softly. ``weights``: optional
+    (n_rows,) extra weight per requested row (default 1)."""
+    rep = model._reporter
+    base = model.state
+    names = model.landmark_names
+    n_lm = len(names)
+    sd = population(rep)[1]
+    t_idx = np.array(sorted(targets), dtype=np.intp)
+    t_val = np.array([targets[i] for i in t_idx])
+    held = np.setdiff1d(np.arange(rep.n_parameters), t_idx)
+    w_t = np.sqrt(TARGET_WEIGHT * (np.ones(len(t_idx)) if weights is None
+                                   else np.asarray(weights, float)[t_idx])) / sd[t_idx]
+    w_o = np.sqrt(HOLD_WEIGHT) / sd[held]
+    T = _variables(model, names)                    # (n_lm·3, n_var)
+    L0 = base.landmarks
+    v0, _ = jacobian(rep, L0, model._mesh(base))
+    x, state, edit = L0, base, None
+    for _ in range(ITERATIONS):
+        v, J = jacobian(rep, x, model._mesh(state))
+        if np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
+            break
+        Jv = J @ T
+        A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
+                       np.sqrt(MOVE_WEIGHT) * T])
+        b = np.concatenate([w_t * (t_val - v[t_idx]), w_o * (v0[held] - v[held]),
+                            np.sqrt(MOVE_WEIGHT) * (L0 - x).ravel()])
+        dx = (T @ np.linalg.lstsq(A, b, rcond=None)[0]).reshape(n_lm, 3)
+        goal = x + dx
+        moved = np.flatnonzero(np.abs(goal - L0).max(axis=1) > 1e-9)
+        if not len(moved):
+            break
+        edit = model.edit_for({"op": "move_landmarks",
+                               "targets": {names[i]: goal[i].tolist() for i in moved}})
+        state, x = edit.state, edit.state.landmarks
+    if edit is None:
+        raise EditError(f"{what}: the requested values are already reached; nothing to do")
+    return edit
+
+
+def _variables(model, names) -> np.ndarray:
+    """(n_lm·3, n_var) map from the solve's variables to landmark moves: one 3-vector per
+    group of coincident landmarks (they move as one)."""
+    seen, cols = {}, []
+    for i, n in enumerate(names):
+        group = model.coincident(n)
+        key = group[0]
+        if key in seen:
+            continue
+        seen[key] = True
+        for a in range(3):
+            c = np.zeros(3 * len(names))
+            for m in group:
+                c[3 * names.index(m) + a] = 1.0
+            cols.append(c)
+    return np.array(cols).T
+
+
+def residuals(model, targets: dict[int, float]) -> pd.DataFrame:
+    """Requested vs achieved per requested row (columns RESIDUAL_COLUMNS; residual in the
+    row's unit, residual_sd in SDs)."""
+    rep = model._reporter
+    rows = sorted(targets)
+    cols = rep.parameter_columns
+    r = model.report()
+    value = r["value"].to_numpy()[rows]
+    target = np.array([targets[i] for i in rows])
+    return pd.DataFrame({"parameter": [cols["parameter"][i] for i in rows],
+                         "set": [cols["set"][i] for i in rows], "target": target,
+                         "value": value, "residual": value - target,
+                         "residual_sd": (value - target) / r["sd"].to_numpy()[rows]})
+
+
+def read_sheet(rep, sheet, *, symmetric: bool = False) -> dict[int, float]:
+    """{report row: value} of a measurement sheet: a {parameter: value} dict, a DataFrame
+    with columns ``parameter``, ``value`` (optional ``set``) or a CSV path with them.
+    EditError naming the row and column of a bad entry."""
+    where = "fit_measurements"
+    if isinstance(sheet, (str, Path)):
+        where = str(sheet)
+        try:
+            sheet = pd.read_csv(sheet, dtype={"parameter": str, "set": str})
+        except (OSError, ValueError, pd.errors.ParserError) as exc:
+            raise EditError(f"{where}: cannot read the measurement sheet ({exc})") from None
+    if isinstance(sheet, dict):
+        sheet = pd.DataFrame({"parameter": list(sheet), "value": list(sheet.values())})
+    if not isinstance(sheet, pd.DataFrame):
+        raise EditError(f"{where}: give a {{parameter: value}} dict, a DataFrame or a CSV "
+                        f"path, not {sheet!r:.60}")
+    missing = {"parameter", "value"} - set(sheet.columns)
+    if missing:
+        raise EditError(f"{where}: the sheet needs the columns parameter, value (missing "
+                        f"{', '.join(sorted(missing))})")
+    if sheet.empty:
+        raise EditError(f"{where}: the measurement sheet is empty")
+    out: dict[int, float] = {}
+    has_set = "set" in sheet.columns
+    for line, (_, row) in enumerate(sheet.iterrows(), start=1):
+        name = row["parameter"]
+        set_name = row["set"] if has_set and isinstance(row["set"], str) else None
+        try:
+            idx = rows_for(rep, name, set_name, symmetric=symmetric)
+        except EditError as exc:
+            raise EditError(f"{where}: row {line}, column 'parameter': {exc}") from None
+        v = row["value"]
+        try:
+            v = float(v) if not isinstance(v, (bool, np.bool_, str, bytes)) else None
+        except (TypeError, ValueError):
+            v = None
+        if v is None or not np.isfinite(v):
+            raise EditError(f"{where}: row {line}, column 'value': {row['value']!r} is not a "
+                            f"finite number (parameter {name!r})")
+        if idx[0] in out:
+            raise EditError(f"{where}: row {line}, column 'parameter': {name!r} is given "
+                            "twice")
+        for i in idx:
+            out.setdefault(i, v)
+    return out
+
+
+def number(value, what: str) -> float:
+    """``value`` as a finite float; EditError naming ``what`` otherwise."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise EditError(f"{what}: the value must be a number, not {value!r:.40}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise EditError(f"{what}: the value must be a number, not {value!r:.40}") from None
+    if not np.isfinite(v):
+        raise EditError(f"{what}: the value must be finite, not {value!r:.40}")
+    return v
+
+
+def caricature_targets(rep, report: pd.DataFrame, factor, parameters=None,
+                       set_name=None) -> dict[int, float]:
+    """{report row: mean + factor·(value − mean)} for the rows named in ``parameters``
+    (default all) of set ``set_name`` (default all sets)."""
+    f = number(factor, "caricature")
+    if parameters is None:
+        rows = np.flatnonzero(report["set"].to_numpy() == set_name) if set_name is not None \
+            else np.arange(len(report))
+        if not len(rows):
+            raise EditError(f"caricature: no report rows in set {set_name!r}")
+        rows = rows.tolist()
+    else:
+        if isinstance(parameters, str):
+            parameters = [parameters]
+        rows = [i for p in parameters for i in rows_for(rep, p, set_name)]
+    value, mean = report["value"].to_numpy(), report["mean"].to_numpy()
+    return {int(i): float(mean[i] + f * (value[i] - mean[i])) for i in rows}
