@@ -32,6 +32,8 @@ _LAZY = {
     "SketchTool": "msketch_widgets.core.sketch",
     "prototype_view": "msketch_widgets.widgets.view3d",
     "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
+    "sample_models": "msketch_widgets.core.sampling",
+    "sample_sheets": "msketch_widgets.core.sampling",
 }
 
 __all__ = ["MSketchError", "EditError", "ExportError", "FoldWarning", "HarnessTableError",

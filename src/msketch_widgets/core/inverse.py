@@ -9,7 +9,12 @@ quotients by the chain rule), each step the least-squares solution of
        + λ·|x + dx − L_base|²                              move as little as possible (mm²)
 
 with ``J`` the (n_rows, n_lm·3) Jacobian of the report values at the current positions ``x``.
-Coincident landmarks (one prototype vertex) share one variable. Each step is proposed
+The variables are the requested positions of the landmarks the report uses (one per group
+that moves together: coincident landmarks, mirrored twins when symmetric); their effect on
+every landmark (what follows: an ``en``'s eye, the eye sphere, the planes, the volumes) is
+probed once through ``model.propose``, so each step knows what the edit will do. Each
+step starts from the landmarks the last edit gave (an eye landmark asked off its sphere is
+put back on it, and the next request starts there). Each step is proposed
 through the model's own edit path (``model.edit_for({"op": "move_landmarks", …})``) so
 symmetry, planes, the eye spheres and the volumes act; the next step starts from what they
 gave. The caller applies the final Edit (``model.apply``): fold guard and undo hold.
@@ -111,7 +116,6 @@ def solve(model, targets: dict[int, float], *, what: str, weights=None):
     rep = model._reporter
     base = model.state
     names = model.landmark_names
-    n_lm = len(names)
     sd = population(rep)[1]
     t_idx = np.array(sorted(targets), dtype=np.intp)
     t_val = np.array([targets[i] for i in t_idx])
@@ -119,48 +123,67 @@ def solve(model, targets: dict[int, float], *, what: str, weights=None):
     w_t = np.sqrt(TARGET_WEIGHT * (np.ones(len(t_idx)) if weights is None
                                    else np.asarray(weights, float)[t_idx])) / sd[t_idx]
     w_o = np.sqrt(HOLD_WEIGHT) / sd[held]
-    T = _variables(model, names)                    # (n_lm·3, n_var)
     L0 = base.landmarks
-    v0, _ = jacobian(rep, L0, model._mesh(base))
+    v0, J0 = jacobian(rep, L0, model._mesh(base))
+    used = np.abs(J0).reshape(len(v0), len(names), 3).sum(axis=(0, 2)) > 0
+    reps = _representatives(model, base, used)
+    request = L0[reps].copy()                       # (n_rep, 3) targets of the representatives
+    T = _response(model, base, reps, request)       # (n_lm·3, n_rep·3)
     x, state, edit = L0, base, None
     for _ in range(ITERATIONS):
         v, J = jacobian(rep, x, model._mesh(state))
-        if np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
+        if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
             break
         Jv = J @ T
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
-                       np.sqrt(MOVE_WEIGHT) * T])
+                       np.sqrt(MOVE_WEIGHT) * T, np.sqrt(MOVE_WEIGHT) * np.eye(T.shape[1])])
         b = np.concatenate([w_t * (t_val - v[t_idx]), w_o * (v0[held] - v[held]),
-                            np.sqrt(MOVE_WEIGHT) * (L0 - x).ravel()])
-        dx = (T @ np.linalg.lstsq(A, b, rcond=None)[0]).reshape(n_lm, 3)
-        goal = x + dx
-        moved = np.flatnonzero(np.abs(goal - L0).max(axis=1) > 1e-9)
-        if not len(moved):
-            break
+                            np.sqrt(MOVE_WEIGHT) * (L0 - x).ravel(),
+                            np.sqrt(MOVE_WEIGHT) * (L0[reps] - request).ravel()])
+        request = request + np.linalg.solve(A.T @ A, A.T @ b).reshape(-1, 3)  # normal eqs
         edit = model.edit_for({"op": "move_landmarks",
-                               "targets": {names[i]: goal[i].tolist() for i in moved}})
+                               "targets": {names[i]: p.tolist() for i, p in zip(reps, request)}})
         state, x = edit.state, edit.state.landmarks
+        request = x[reps].copy()    # what the edit gave: no drift off the eye spheres
     if edit is None:
-        raise EditError(f"{what}: the requested values are already reached; nothing to do")
+        raise EditError(f"{what}: nothing to fit")
     return edit
 
 
-def _variables(model, names) -> np.ndarray:
-    """(n_lm·3, n_var) map from the solve's variables to landmark moves: one 3-vector per
-    group of coincident landmarks (they move as one)."""
-    seen, cols = {}, []
-    for i, n in enumerate(names):
-        group = model.coincident(n)
-        key = group[0]
-        if key in seen:
-            continue
-        seen[key] = True
+PROBE_MM = 1e-3   # finite-difference step of the edit's response, mm
+
+
+def _representatives(model, state, used: np.ndarray) -> np.ndarray:
+    """Indices of the landmarks of ``used`` (bool (n_lm,)) the solve moves: one per
+    ``moves_with`` group (coincident landmarks, mirrored twins when symmetric: the others
+    follow it)."""
+    names = model.landmark_names
+    groups, out = set(), []
+    for i in np.flatnonzero(used):
+        group = model.moves_with(names[i], state)
+        key = frozenset(group)
+        if key not in groups:
+            groups.add(key)
+            out.append(i)
+    return np.array(out, dtype=np.intp)
+
+
+def _response(model, state, reps: np.ndarray, request: np.ndarray) -> np.ndarray:
+    """(n_lm·3, n_rep·3) d landmarks / d request of the edit moving landmarks ``reps`` to
+    ``request`` (n_rep, 3) mm from ``state``, by ``PROBE_MM`` probes of ``model.propose``
+    (what follows a landmark follows: coincident ones, an ``en``'s eye, the mirrored twin,
+    the eye sphere, the planes, the volumes)."""
+    names = model.landmark_names
+    def landmarks(req):
+        return model.propose({names[i]: p for i, p in zip(reps, req)}, state=state).landmarks
+    L = landmarks(request)
+    cols = []
+    for k in range(len(reps)):
         for a in range(3):
-            c = np.zeros(3 * len(names))
-            for m in group:
-                c[3 * names.index(m) + a] = 1.0
-            cols.append(c)
-    return np.array(cols).T
+            req = request.copy()
+            req[k, a] += PROBE_MM
+            cols.append(((landmarks(req) - L) / PROBE_MM).ravel())
+    return np.array(cols).reshape(-1, 3 * len(names)).T
 
 
 def residuals(model, targets: dict[int, float]) -> pd.DataFrame:
@@ -201,6 +224,7 @@ def read_sheet(rep, sheet, *, symmetric: bool = False) -> dict[int, float]:
     if sheet.empty:
         raise EditError(f"{where}: the measurement sheet is empty")
     out: dict[int, float] = {}
+    given: set[int] = set()
     has_set = "set" in sheet.columns
     for line, (_, row) in enumerate(sheet.iterrows(), start=1):
         name = row["parameter"]
@@ -217,11 +241,14 @@ def read_sheet(rep, sheet, *, symmetric: bool = False) -> dict[int, float]:
         if v is None or not np.isfinite(v):
             raise EditError(f"{where}: row {line}, column 'value': {row['value']!r} is not a "
                             f"finite number (parameter {name!r})")
-        if idx[0] in out:
+        if idx[0] in given:
             raise EditError(f"{where}: row {line}, column 'parameter': {name!r} is given "
                             "twice")
-        for i in idx:
-            out.setdefault(i, v)
+        given.add(idx[0])
+        out[idx[0]] = v
+        for i in idx[1:]:           # a twin (symmetry) unless the sheet gives it itself
+            if i not in given:
+                out[i] = v
     return out
 
 
