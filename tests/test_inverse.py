@@ -1,0 +1,143 @@
+"""Inverse edits (core/inverse.py): set a value, fit a sheet, normalise, caricature."""
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import msketch_widgets as msk
+from msketch_widgets.core import inverse
+
+# rows whose landmarks move freely (the eye rows are held by the eye sphere, the vermilion
+# rows by the lips' own rules: see the report of issue 12)
+FREE_ROWS = ["nasal_height", "nasal_protrusion", "nasal_width", "nasal_bridge_length",
+             "facial_height", "mandibular_width", "bizygomatic_width", "philtral_width",
+             "nasal_ala_length_l", "labial_fissure_width", "subnasal_width"]
+
+
+def _z(model):
+    return model.report().set_index("parameter")["z"]
+
+
+@pytest.mark.parametrize("name, dz", [("nasal_height", 1.5), ("nasal_protrusion", 1.0),
+                                      ("nasal_width", -1.5), ("facial_height", 0.5)])
+def test_set_measurement_reaches_value_holding_the_others(model, name, dz):
+    r0 = model.report().set_index("parameter")
+    value = r0.loc[name, "mean"] + dz * r0.loc[name, "sd"]
+    res = model.set_measurement(name, value)
+    r1 = model.report().set_index("parameter")
+    assert abs(r1.loc[name, "value"] - value) < 0.05
+    assert abs(res["value"].iloc[0] - value) < 0.05 and res["parameter"].iloc[0] == name
+    others = r0.index != name
+    assert np.median(np.abs(r1["z"][others] - r0["z"][others])) <= 0.2
+    assert model.folded_faces().size == 0
+    assert model.operations[-1]["op"] == "move_landmarks"
+
+
+def test_set_measurement_bilateral_moves_both_sides(model):
+    r0 = model.report().set_index("parameter")
+    value = r0.loc["nasal_ala_length_l", "mean"] + 1.0
+    model.set_measurement("nasal_ala_length_l", value)
+    r1 = model.report().set_index("parameter")
+    assert abs(r1.loc["nasal_ala_length_l", "value"] - value) < 0.05
+    assert abs(r1.loc["nasal_ala_length_r", "value"] - value) < 0.05
+
+
+def test_undo_restores_bit_identically(model):
+    V0, L0 = model.vertices.copy(), model.state.landmarks.copy()
+    model.set_measurement("nasal_height", 56.0)
+    assert not np.array_equal(model.vertices, V0)
+    model.undo()
+    assert np.array_equal(model.vertices, V0) and np.array_equal(model.state.landmarks, L0)
+
+
+@pytest.mark.parametrize("args, words", [
+    (("no_such_row", 50.0), "unknown parameter 'no_such_row'"),
+    (("nasal_height", 53.41 + 7 * 3.54), "SD from the mean"),
+    (("nasal_height", float("nan")), "finite"),
+    (("nasal_height", "56"), "must be a number"),
+])
+def test_set_measurement_refuses_bad_input_unchanged(model, args, words):
+    state, n_ops = model.state, len(model.operations)
+    with pytest.raises(msk.EditError, match=words):
+        model.set_measurement(*args)
+    assert model.state is state and len(model.operations) == n_ops
+
+
+def test_set_measurement_unknown_set(model):
+    with pytest.raises(msk.EditError, match="in set 'canon'"):
+        model.set_measurement("nasal_height", 55.0, set="canon")
+
+
+def test_far_request_warns(model):
+    r0 = model.report().set_index("parameter")
+    value = r0.loc["nasal_width", "mean"] + 3.5 * r0.loc["nasal_width", "sd"]
+    with pytest.warns(UserWarning, match="more than 3 SD"):
+        model.set_measurement("nasal_width", value)
+
+
+def _sheet(model, z):
+    r = model.report().set_index("parameter")
+    return {p: float(r.loc[p, "mean"] + zi * r.loc[p, "sd"]) for p, zi in zip(FREE_ROWS, z)}
+
+
+def test_fit_measurements_dict_dataframe_and_csv_agree(model, tmp_path):
+    sheet = _sheet(model, np.random.default_rng(3).uniform(-1.5, 1.5, len(FREE_ROWS)))
+    res = model.fit_measurements(sheet)
+    assert list(res.columns) == list(inverse.RESIDUAL_COLUMNS)
+    assert set(sheet) <= set(res["parameter"])
+    assert res["residual"].abs().mean() < 0.25 and res["residual"].abs().max() < 1.0
+    assert model.folded_faces().size == 0
+    V_dict = model.vertices.copy()
+    model.undo()
+    frame = pd.DataFrame({"parameter": list(sheet), "value": list(sheet.values())})
+    frame.to_csv(tmp_path / "sheet.csv", index=False)
+    model.fit_measurements(tmp_path / "sheet.csv")
+    assert np.array_equal(model.vertices, V_dict)
+    model.undo()
+    frame["set"] = "3dfn-european-female"
+    model.fit_measurements(frame)
+    assert np.array_equal(model.vertices, V_dict)
+
+
+@pytest.mark.parametrize("sheet, words", [
+    ({"nasal_height": 55.0, "nose_length": 40.0}, "row 2, column 'parameter'"),
+    ({"nasal_height": 55.0, "nasal_width": "wide"}, "row 2, column 'value'"),
+    (pd.DataFrame({"parameter": ["nasal_height"]}), "missing value"),
+    (pd.DataFrame({"parameter": ["nasal_height", "nasal_height"], "value": [55.0, 56.0]}),
+     "given twice"),
+    ("/nonexistent/sheet.csv", "cannot read"),
+    (42, "give a"),
+])
+def test_fit_measurements_refuses_bad_sheets_unchanged(model, sheet, words):
+    state = model.state
+    with pytest.raises(msk.EditError, match=words):
+        model.fit_measurements(sheet)
+    assert model.state is state
+
+
+def test_caricature_zero_is_the_mean_and_two_doubles(model):
+    z0 = _z(model)
+    model.normalise()
+    z_mean = _z(model)
+    assert (z_mean.abs() <= 0.25).mean() >= 0.8      # most rows at the mean
+    assert model.folded_faces().size == 0
+    model.undo()
+    model.caricature(2.0, parameters=["nasal_height", "nasal_width", "nasal_protrusion"])
+    z2 = _z(model)
+    for p in ("nasal_height", "nasal_width", "nasal_protrusion"):
+        assert abs(z2[p] - 2 * z0[p]) < 0.1, p
+    assert model.folded_faces().size == 0
+
+
+def test_caricature_one_changes_nothing_much(model):
+    z0 = _z(model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.caricature(1.0)
+    assert np.abs(_z(model) - z0).max() < 0.05
+
+
+def test_caricature_refuses_a_bad_factor(model):
+    with pytest.raises(msk.EditError, match="must be a number"):
+        model.caricature("twice")
