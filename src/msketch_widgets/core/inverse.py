@@ -155,15 +155,17 @@ PROBE_MM = 1e-3   # finite-difference step of the edit's response, mm
 
 def _representatives(model, state, used: np.ndarray) -> np.ndarray:
     """Indices of the landmarks of ``used`` (bool (n_lm,)) the solve moves: one per
-    ``moves_with`` group (coincident landmarks, mirrored twins when symmetric: the others
-    follow it)."""
+    ``moves_with`` group (coincident landmarks, mirrored twins when symmetric follow it),
+    leaving out followers (the eye landmarks of an ``en``: they move with the eye, whose
+    size is ``scale_eye``'s; moved on their own along the eyeball they fold the lids)."""
     names = model.landmark_names
-    groups, out = set(), []
-    for i in np.flatnonzero(used):
-        group = model.moves_with(names[i], state)
-        key = frozenset(group)
-        if key not in groups:
-            groups.add(key)
+    groups = {i: frozenset(model.moves_with(names[i], state)) for i in np.flatnonzero(used)}
+    followers = {m for i, g in groups.items() for m in g
+                 if names[i] not in model.moves_with(m, state)}
+    seen, out = set(), []
+    for i, g in groups.items():
+        if g not in seen and names[i] not in followers:
+            seen.add(g)
             out.append(i)
     return np.array(out, dtype=np.intp)
 
