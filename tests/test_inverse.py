@@ -141,3 +141,12 @@ def test_caricature_one_changes_nothing_much(model):
 def test_caricature_refuses_a_bad_factor(model):
     with pytest.raises(msk.EditError, match="must be a number"):
         model.caricature("twice")
+
+
+def test_unreachable_value_is_reported_with_a_warning(model):
+    r0 = model.report().set_index("parameter")
+    value = r0.loc["palpebral_fissure_length_l", "mean"] + 1.0
+    with pytest.warns(UserWarning, match="palpebral_fissure_length_l reached"):
+        res = model.set_measurement("palpebral_fissure_length_l", value)
+    assert np.allclose(res["value"], model.report().set_index("parameter").loc[
+        res["parameter"], "value"])

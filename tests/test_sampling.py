@@ -38,10 +38,11 @@ def test_bad_arguments_refused(shared_model, kwargs, words):
         sample_sheets(shared_model._reporter, n, **kwargs)
 
 
-def test_sample_models_fit_their_sheets_reproducibly():
-    params = "farkas-naw-female"
-    a = msk.sample_models(2, params=params, seed=4, scale=0.5)
-    b = msk.sample_models(2, params=params, seed=4, scale=0.5)
+@pytest.mark.parametrize("params, scale", [("farkas-naw-female", 0.5),
+                                           ("3dfn-european-female", 1.0)])
+def test_sample_models_fit_their_sheets_reproducibly(params, scale):
+    a = msk.sample_models(3, params=params, seed=4, scale=scale)
+    b = msk.sample_models(3, params=params, seed=4, scale=scale)
     for m, n in zip(a, b):
         assert np.array_equal(m.vertices, n.vertices)
         assert m.folded_faces().size == 0 and len(m.operations) == 1

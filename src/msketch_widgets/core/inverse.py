@@ -40,6 +40,7 @@ HOLD_WEIGHT = 1.0     # μ
 MOVE_WEIGHT = 1e-4    # λ, per mm²
 ITERATIONS = 8
 TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
+REACHED = 0.05        # set_measurement: reached within this (the row's unit)
 RESIDUAL_COLUMNS = ("parameter", "set", "target", "value", "residual", "residual_sd")
 
 
@@ -106,7 +107,7 @@ def check_targets(rep, targets: dict[int, float], what: str) -> None:
             far.append(f"{params[r]} ({z:+.1f} SD)")
     if far:
         warnings.warn(f"{what}: fitting requests more than {WARN_Z:g} SD from the mean: "
-                      + ", ".join(far) + "; expect larger errors", UserWarning, stacklevel=4)
+                      + ", ".join(far) + "; expect larger errors", UserWarning, stacklevel=5)
 
 
 def solve(model, targets: dict[int, float], *, what: str, weights=None):
@@ -284,3 +285,13 @@ def caricature_targets(rep, report: pd.DataFrame, factor, parameters=None,
         rows = [i for p in parameters for i in rows_for(rep, p, set_name)]
     value, mean = report["value"].to_numpy(), report["mean"].to_numpy()
     return {int(i): float(mean[i] + f * (value[i] - mean[i])) for i in rows}
+
+
+def warn_unreached(result: pd.DataFrame, what: str) -> None:
+    """UserWarning naming the rows of a residual table not within ``REACHED`` of target."""
+    far = result[result["residual"].abs() > REACHED]
+    if len(far):
+        warnings.warn(f"{what}: " + "; ".join(
+            f"{r.parameter} reached {r.value:.3f} instead of {r.target:.3f}"
+            for r in far.itertuples()) + " (held by the landmark rules, e.g. the eye "
+            "sphere: try scale_eye)", UserWarning, stacklevel=4)
