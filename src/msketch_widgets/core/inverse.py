@@ -1,23 +1,22 @@
 """Inverse edits: report values in, one ``move_landmarks`` Edit out (issue 12).
 
-A request is a set of report rows with target values. The landmark move ``dx`` ((n_lm·3,)
-mm) is found by damped Gauss–Newton on the rows' gradients (``Reporter.gradients``, the
-quotients by the chain rule), each step the least-squares solution of
+A request is a set of report rows with target values. The variables are the requested
+positions ``q`` (n_rep, 3) mm of the landmarks the report uses, one per group that moves
+together (coincident landmarks, mirrored twins when symmetric); the eye landmarks of an
+``en`` only follow it (moved alone along the eyeball they fold the lids; the eye's size is
+``scale_eye``'s). ``T`` (n_lm·3, n_rep·3) is what the edit does to every landmark per unit
+of ``q`` (the eye sphere, planes and volumes included), probed once through
+``model.propose``. Damped Gauss–Newton: each step ``dq`` solves (normal equations)
 
-    min  W·Σ_t ((v_t + J_t·dx − target_t) / sd_t)²        requested rows (z units)
-       + μ·Σ_o ((v_o + J_o·dx − v0_o) / sd_o)²            every other row held softly
-       + λ·|x + dx − L_base|²                              move as little as possible (mm²)
+    min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
+       + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
+       + λ·|x + T·dq − L_base|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
 
-with ``J`` the (n_rows, n_lm·3) Jacobian of the report values at the current positions ``x``.
-The variables are the requested positions of the landmarks the report uses (one per group
-that moves together: coincident landmarks, mirrored twins when symmetric); their effect on
-every landmark (what follows: an ``en``'s eye, the eye sphere, the planes, the volumes) is
-probed once through ``model.propose``, so each step knows what the edit will do. Each
-step starts from the landmarks the last edit gave (an eye landmark asked off its sphere is
-put back on it, and the next request starts there). Each step is proposed
-through the model's own edit path (``model.edit_for({"op": "move_landmarks", …})``) so
-symmetry, planes, the eye spheres and the volumes act; the next step starts from what they
-gave. The caller applies the final Edit (``model.apply``): fold guard and undo hold.
+with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
+quotients by the chain rule) at the landmarks ``x`` the last step's edit gave. Each step is
+an edit made through the model's own path (``model.edit_for({"op": "move_landmarks", …})``)
+and the next starts from the landmarks it gave; the caller applies the last one
+(``model.apply``): fold guard and undo hold.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
@@ -110,10 +109,9 @@ def check_targets(rep, targets: dict[int, float], what: str) -> None:
                       + ", ".join(far) + "; expect larger errors", UserWarning, stacklevel=5)
 
 
-def solve(model, targets: dict[int, float], *, what: str, weights=None):
+def solve(model, targets: dict[int, float], *, what: str):
     """The Edit (``move_landmarks`` from ``model.state``) taking report rows ``targets``
-    ({row index: value}) to their values, the other rows held softly. ``weights``: optional
-    (n_rows,) extra weight per requested row (default 1)."""
+    ({row index: value}) to their values, the other rows held softly (module docstring)."""
     rep = model._reporter
     base = model.state
     names = model.landmark_names
@@ -121,8 +119,7 @@ def solve(model, targets: dict[int, float], *, what: str, weights=None):
     t_idx = np.array(sorted(targets), dtype=np.intp)
     t_val = np.array([targets[i] for i in t_idx])
     held = np.setdiff1d(np.arange(rep.n_parameters), t_idx)
-    w_t = np.sqrt(TARGET_WEIGHT * (np.ones(len(t_idx)) if weights is None
-                                   else np.asarray(weights, float)[t_idx])) / sd[t_idx]
+    w_t = np.sqrt(TARGET_WEIGHT) / sd[t_idx]
     w_o = np.sqrt(HOLD_WEIGHT) / sd[held]
     L0 = base.landmarks
     v0, J0 = jacobian(rep, L0, model._mesh(base))
@@ -145,7 +142,7 @@ def solve(model, targets: dict[int, float], *, what: str, weights=None):
         edit = model.edit_for({"op": "move_landmarks",
                                "targets": {names[i]: p.tolist() for i, p in zip(reps, request)}})
         state, x = edit.state, edit.state.landmarks
-        request = x[reps].copy()    # what the edit gave: no drift off the eye spheres
+        request = x[reps].copy()    # the next step starts from what the edit gave
     if edit is None:
         raise EditError(f"{what}: nothing to fit")
     return edit
