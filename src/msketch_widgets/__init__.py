@@ -33,6 +33,8 @@ _LAZY = {
     "POSE_PRESETS": "msketch_widgets.core.rig",
     "prototype_view": "msketch_widgets.widgets.view3d",
     "ModelSketchWidget": "msketch_widgets.widgets.sketch_widget",
+    "sample_models": "msketch_widgets.core.sampling",
+    "sample_sheets": "msketch_widgets.core.sampling",
 }
 
 __all__ = ["MSketchError", "EditError", "ExportError", "FoldWarning", "HarnessTableError",

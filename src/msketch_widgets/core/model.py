@@ -221,8 +221,15 @@ class Model:
     def parameter_sets(self) -> tuple:
         return self._reporter.sets
 
-    def _mesh(self, state: State):
-        """The body of ``state`` for tangential (surface) distances; None when no set has one."""
+    @property
+    def reporter(self) -> Reporter:
+        """The compiled parameter sets (core/reporter.py): values, gradients, limits of any
+        landmark positions; replaced when ``params`` changes."""
+        return self._reporter
+
+    def measurement_mesh(self, state: State):
+        """The body of ``state`` for tangential (surface) distances, as the Reporter takes it
+        ((vertices, faces, landmark vertices)); None when no set has one."""
         if not self._reporter.has_tangential:
             return None
         body = self.prototype.groups["body"]
@@ -232,12 +239,12 @@ class Model:
     def _report(self) -> pd.DataFrame:
         s = self.state
         return self._derived.get(s, "report", lambda: self._reporter.report(
-            s.landmarks, self.k, self._mesh(s)))
+            s.landmarks, self.k, self.measurement_mesh(s)))
 
     def _limits(self) -> tuple:
         s = self.state
         return self._derived.get(s, "limits", lambda: self._reporter.limits(
-            s.landmarks, self.k, self._mesh(s)))
+            s.landmarks, self.k, self.measurement_mesh(s)))
 
     @_serialised
     def report(self) -> pd.DataFrame:
@@ -660,3 +667,51 @@ class Model:
         A view: the model's State, measurements and edits stay on the rest pose."""
         joints = self.skeleton[["x", "y", "z"]].to_numpy(float)
         return self.rig.posed(self.vertices, joints, pose)
+
+    # ---- inverse edits: measurements drive the shape (core/inverse.py) ---------------------
+    @_serialised
+    def set_measurement(self, name: str, value: float, *, set: str | None = None
+                        ) -> pd.DataFrame:
+        """Make report row ``name`` equal ``value`` (its unit: mm, deg or ratio) as one
+        undoable edit, the other rows held; with symmetry on, a bilateral row's twin too.
+        Returns the residual table (``inverse.RESIDUAL_COLUMNS``); a UserWarning when the
+        value is not reached within ``inverse.REACHED`` (e.g. the eye rows, which change with
+        ``scale_eye``). EditError, nothing changed, for an unknown name, a value beyond mean
+        ± 6 SD or an edit that folds."""
+        from . import inverse as _inverse   # here, not at the top: merges stay apart
+        rows = _inverse.rows_for(self._reporter, name, set, symmetric=self.state.symmetric)
+        targets = {i: _inverse.number(value, f"set_measurement({name!r})") for i in rows}
+        result = self._fit(targets, "set_measurement")
+        _inverse.warn_unreached(result, "set_measurement")
+        return result
+
+    @_serialised
+    def fit_measurements(self, sheet) -> pd.DataFrame:
+        """Fit a measurement sheet (a {parameter: value} dict, a DataFrame with columns
+        parameter, value[, set], or a CSV path) as one undoable edit, least squares in SDs,
+        the other rows held softly. Returns the residual table per requested row."""
+        from . import inverse as _inverse
+        targets = _inverse.read_sheet(self._reporter, sheet, symmetric=self.state.symmetric)
+        return self._fit(targets, "fit_measurements")
+
+    @_serialised
+    def caricature(self, factor: float, *, parameters=None, set: str | None = None
+                   ) -> pd.DataFrame:
+        """Scale every selected row's deviation from its mean by ``factor`` (0 = the
+        population mean, 1 = as is, 2 = twice as distinctive), one undoable edit.
+        ``parameters``: names of the rows to act on (default all of ``set`` or all)."""
+        from . import inverse as _inverse
+        targets = _inverse.caricature_targets(self._reporter, self.report(), factor,
+                                              parameters, set)
+        return self._fit(targets, "caricature")
+
+    @_serialised
+    def normalise(self, *, parameters=None, set: str | None = None) -> pd.DataFrame:
+        """``caricature(0, …)``: every selected row to its population mean."""
+        return self.caricature(0.0, parameters=parameters, set=set)
+
+    def _fit(self, targets: dict, what: str) -> pd.DataFrame:
+        from . import inverse as _inverse
+        _inverse.check_targets(self._reporter, targets, what)
+        self.apply(_inverse.solve(self, targets, what=what))
+        return _inverse.residuals(self, targets)

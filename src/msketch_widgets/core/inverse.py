@@ -1,0 +1,294 @@
+"""Inverse edits: report values in, one ``move_landmarks`` Edit out (issue 12).
+
+A request is a set of report rows with target values. The variables are the requested
+positions ``q`` (n_rep, 3) mm of the landmarks the report uses, one per group that moves
+together (coincident landmarks, mirrored twins when symmetric); the eye landmarks of an
+``en`` only follow it (moved alone along the eyeball they fold the lids; the eye's size is
+``scale_eye``'s). ``T`` (n_lm·3, n_rep·3) is what the edit does to every landmark per unit
+of ``q`` (the eye sphere, planes and volumes included), probed once through
+``model.propose``. Damped Gauss–Newton: each step ``dq`` solves (normal equations)
+
+    min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
+       + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
+       + λ·|x + T·dq − L_base|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
+
+with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
+quotients by the chain rule) at the landmarks ``x`` the last step's edit gave. Each step is
+an edit made through the model's own path (``model.edit_for({"op": "move_landmarks", …})``)
+and the next starts from the landmarks it gave; the caller applies the last one
+(``model.apply``): fold guard and undo hold.
+
+Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
+(EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .errors import EditError
+from .symmetry import side_of, twin_name
+
+MAX_Z = 6.0       # targets beyond mean ± 6 SD are refused
+WARN_Z = 3.0      # targets beyond mean ± 3 SD are fitted with a warning
+TARGET_WEIGHT = 1e4   # W: requested rows against held rows (z units)
+HOLD_WEIGHT = 1.0     # μ
+MOVE_WEIGHT = 1e-4    # λ, per mm²
+ITERATIONS = 8
+TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
+REACHED = 0.05        # set_measurement: reached within this (the row's unit)
+RESIDUAL_COLUMNS = ("parameter", "set", "target", "value", "residual", "residual_sd")
+
+
+def jacobian(rep, P: np.ndarray, mesh=None) -> tuple[np.ndarray, np.ndarray]:
+    """(values (n_rows,), J (n_rows, n_lm·3)) of the report rows of ``rep`` (a Reporter) at
+    positions ``P`` (n_lm, 3) mm: d value / d position, per unit of the row (mm, deg, ratio)."""
+    meas = rep.measurements(P, mesh)
+    final = rep.finals(meas)
+    grads = rep.gradients(P, mesh)
+    J = np.zeros((rep.n_parameters, 3 * len(rep.landmark_names)))
+    for r_i, gi in enumerate(rep.reported.tolist()):
+        g_list = (rep.quotient_gradients(gi, meas, final, grads)[0] if gi in rep.quotients
+                  else grads.get(gi, []))
+        for li, g in g_list:
+            J[r_i, 3 * li:3 * li + 3] += g
+    return final[rep.reported], J
+
+
+def rows_for(rep, name, set_name=None, *, symmetric: bool = False) -> list[int]:
+    """Report row indices of parameter ``name`` (``set_name`` to choose among sets); with
+    ``symmetric`` a bilateral row brings its twin. EditError naming an unknown parameter."""
+    cols = rep.parameter_columns
+    params, sets = np.asarray(cols["parameter"], object), np.asarray(cols["set"], object)
+    hit = np.flatnonzero(params == name)
+    if set_name is not None:
+        hit = hit[sets[hit] == set_name]
+    if not len(hit):
+        where = f" in set {set_name!r}" if set_name is not None else ""
+        raise EditError(f"unknown parameter {name!r}{where}; the report's parameters are "
+                        f"{', '.join(dict.fromkeys(params.tolist()))}")
+    if len(hit) > 1:
+        raise EditError(f"parameter {name!r} is in several sets ({', '.join(sets[hit])}); "
+                        "give set=")
+    out = [int(hit[0])]
+    if symmetric and side_of(str(name)):
+        twin = np.flatnonzero((params == twin_name(str(name))) & (sets == sets[hit[0]]))
+        out += [int(i) for i in twin]
+    return out
+
+
+def population(rep) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, sd) arrays (n_rows,) of the report rows of ``rep``, in their units."""
+    j = rep.judge(np.zeros(rep.n_parameters))
+    return j["mean"], j["sd"]
+
+
+def check_targets(rep, targets: dict[int, float], what: str) -> None:
+    """EditError for a non-finite target or one beyond mean ± MAX_Z·sd; UserWarning beyond
+    WARN_Z."""
+    params = rep.parameter_columns["parameter"]
+    mean, sd = population(rep)
+    far = []
+    for r, v in targets.items():
+        if not np.isfinite(v):
+            raise EditError(f"{what}: the value for {params[r]!r} must be a finite number, "
+                            f"not {v!r}")
+        z = (v - mean[r]) / sd[r]
+        if abs(z) > MAX_Z:
+            raise EditError(f"{what}: {params[r]} = {v:g} is {z:+.1f} SD from the mean "
+                            f"{mean[r]:g} (sd {sd[r]:g}); plausible values lie within mean "
+                            f"± {MAX_Z:g} SD ({mean[r] - MAX_Z * sd[r]:g} … "
+                            f"{mean[r] + MAX_Z * sd[r]:g}). Nothing was changed")
+        if abs(z) > WARN_Z:
+            far.append(f"{params[r]} ({z:+.1f} SD)")
+    if far:
+        warnings.warn(f"{what}: fitting requests more than {WARN_Z:g} SD from the mean: "
+                      + ", ".join(far) + "; expect larger errors", UserWarning, stacklevel=5)
+
+
+def solve(model, targets: dict[int, float], *, what: str):
+    """The Edit (``move_landmarks`` from ``model.state``) taking report rows ``targets``
+    ({row index: value}) to their values, the other rows held softly (module docstring)."""
+    rep = model.reporter
+    base = model.state
+    names = model.landmark_names
+    sd = population(rep)[1]
+    t_idx = np.array(sorted(targets), dtype=np.intp)
+    t_val = np.array([targets[i] for i in t_idx])
+    held = np.setdiff1d(np.arange(rep.n_parameters), t_idx)
+    w_t = np.sqrt(TARGET_WEIGHT) / sd[t_idx]
+    w_o = np.sqrt(HOLD_WEIGHT) / sd[held]
+    L0 = base.landmarks
+    v0, J0 = jacobian(rep, L0, model.measurement_mesh(base))
+    used = np.abs(J0).reshape(len(v0), len(names), 3).sum(axis=(0, 2)) > 0
+    reps = _representatives(model, base, used)
+    request = L0[reps].copy()                       # (n_rep, 3) targets of the representatives
+    T = _response(model, base, reps, request)       # (n_lm·3, n_rep·3)
+    x, state, edit = L0, base, None
+    for _ in range(ITERATIONS):
+        v, J = jacobian(rep, x, model.measurement_mesh(state))
+        if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
+            break
+        Jv = J @ T
+        A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
+                       np.sqrt(MOVE_WEIGHT) * T, np.sqrt(MOVE_WEIGHT) * np.eye(T.shape[1])])
+        b = np.concatenate([w_t * (t_val - v[t_idx]), w_o * (v0[held] - v[held]),
+                            np.sqrt(MOVE_WEIGHT) * (L0 - x).ravel(),
+                            np.sqrt(MOVE_WEIGHT) * (L0[reps] - request).ravel()])
+        request = request + np.linalg.solve(A.T @ A, A.T @ b).reshape(-1, 3)  # normal eqs
+        edit = model.edit_for({"op": "move_landmarks",
+                               "targets": {names[i]: p.tolist() for i, p in zip(reps, request)}})
+        state, x = edit.state, edit.state.landmarks
+        request = x[reps].copy()    # the next step starts from what the edit gave
+    if edit is None:
+        raise EditError(f"{what}: nothing to fit")
+    return edit
+
+
+PROBE_MM = 1e-3   # finite-difference step of the edit's response, mm
+
+
+def _representatives(model, state, used: np.ndarray) -> np.ndarray:
+    """Indices of the landmarks of ``used`` (bool (n_lm,)) the solve moves: one per
+    ``moves_with`` group (coincident landmarks, mirrored twins when symmetric follow it),
+    leaving out followers (the eye landmarks of an ``en``: they move with the eye, whose
+    size is ``scale_eye``'s; moved on their own along the eyeball they fold the lids)."""
+    names = model.landmark_names
+    groups = {i: frozenset(model.moves_with(names[i], state)) for i in np.flatnonzero(used)}
+    followers = {m for i, g in groups.items() for m in g
+                 if names[i] not in model.moves_with(m, state)}
+    seen, out = set(), []
+    for i, g in groups.items():
+        if g not in seen and names[i] not in followers:
+            seen.add(g)
+            out.append(i)
+    return np.array(out, dtype=np.intp)
+
+
+def _response(model, state, reps: np.ndarray, request: np.ndarray) -> np.ndarray:
+    """(n_lm·3, n_rep·3) d landmarks / d request of the edit moving landmarks ``reps`` to
+    ``request`` (n_rep, 3) mm from ``state``, by ``PROBE_MM`` probes of ``model.propose``
+    (what follows a landmark follows: coincident ones, an ``en``'s eye, the mirrored twin,
+    the eye sphere, the planes, the volumes)."""
+    names = model.landmark_names
+    def landmarks(req):
+        return model.propose({names[i]: p for i, p in zip(reps, req)}, state=state).landmarks
+    L = landmarks(request)
+    cols = []
+    for k in range(len(reps)):
+        for a in range(3):
+            req = request.copy()
+            req[k, a] += PROBE_MM
+            cols.append(((landmarks(req) - L) / PROBE_MM).ravel())
+    return np.array(cols).reshape(-1, 3 * len(names)).T
+
+
+def residuals(model, targets: dict[int, float]) -> pd.DataFrame:
+    """Requested vs achieved per requested row (columns RESIDUAL_COLUMNS; residual in the
+    row's unit, residual_sd in SDs)."""
+    rep = model.reporter
+    rows = sorted(targets)
+    cols = rep.parameter_columns
+    r = model.report()
+    value = r["value"].to_numpy()[rows]
+    target = np.array([targets[i] for i in rows])
+    return pd.DataFrame({"parameter": [cols["parameter"][i] for i in rows],
+                         "set": [cols["set"][i] for i in rows], "target": target,
+                         "value": value, "residual": value - target,
+                         "residual_sd": (value - target) / r["sd"].to_numpy()[rows]})
+
+
+def read_sheet(rep, sheet, *, symmetric: bool = False) -> dict[int, float]:
+    """{report row: value} of a measurement sheet: a {parameter: value} dict, a DataFrame
+    with columns ``parameter``, ``value`` (optional ``set``) or a CSV path with them.
+    EditError naming the row and column of a bad entry."""
+    where = "fit_measurements"
+    if isinstance(sheet, (str, Path)):
+        where = str(sheet)
+        try:
+            sheet = pd.read_csv(sheet, dtype={"parameter": str, "set": str})
+        except (OSError, ValueError, pd.errors.ParserError) as exc:
+            raise EditError(f"{where}: cannot read the measurement sheet ({exc})") from None
+    if isinstance(sheet, dict):
+        sheet = pd.DataFrame({"parameter": list(sheet), "value": list(sheet.values())})
+    if not isinstance(sheet, pd.DataFrame):
+        raise EditError(f"{where}: give a {{parameter: value}} dict, a DataFrame or a CSV "
+                        f"path, not {sheet!r:.60}")
+    missing = {"parameter", "value"} - set(sheet.columns)
+    if missing:
+        raise EditError(f"{where}: the sheet needs the columns parameter, value (missing "
+                        f"{', '.join(sorted(missing))})")
+    if sheet.empty:
+        raise EditError(f"{where}: the measurement sheet is empty")
+    out: dict[int, float] = {}
+    given: set[int] = set()
+    has_set = "set" in sheet.columns
+    for line, (_, row) in enumerate(sheet.iterrows(), start=1):
+        name = row["parameter"]
+        set_name = row["set"] if has_set and isinstance(row["set"], str) else None
+        try:
+            idx = rows_for(rep, name, set_name, symmetric=symmetric)
+        except EditError as exc:
+            raise EditError(f"{where}: row {line}, column 'parameter': {exc}") from None
+        v = row["value"]
+        try:
+            v = float(v) if not isinstance(v, (bool, np.bool_, str, bytes)) else None
+        except (TypeError, ValueError):
+            v = None
+        if v is None or not np.isfinite(v):
+            raise EditError(f"{where}: row {line}, column 'value': {row['value']!r} is not a "
+                            f"finite number (parameter {name!r})")
+        if idx[0] in given:
+            raise EditError(f"{where}: row {line}, column 'parameter': {name!r} is given "
+                            "twice")
+        given.add(idx[0])
+        out[idx[0]] = v
+        for i in idx[1:]:           # a twin (symmetry) unless the sheet gives it itself
+            if i not in given:
+                out[i] = v
+    return out
+
+
+def number(value, what: str) -> float:
+    """``value`` as a finite float; EditError naming ``what`` otherwise."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise EditError(f"{what}: the value must be a number, not {value!r:.40}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise EditError(f"{what}: the value must be a number, not {value!r:.40}") from None
+    if not np.isfinite(v):
+        raise EditError(f"{what}: the value must be finite, not {value!r:.40}")
+    return v
+
+
+def caricature_targets(rep, report: pd.DataFrame, factor, parameters=None,
+                       set_name=None) -> dict[int, float]:
+    """{report row: mean + factor·(value − mean)} for the rows named in ``parameters``
+    (default all) of set ``set_name`` (default all sets)."""
+    f = number(factor, "caricature")
+    if parameters is None:
+        rows = np.flatnonzero(report["set"].to_numpy() == set_name) if set_name is not None \
+            else np.arange(len(report))
+        if not len(rows):
+            raise EditError(f"caricature: no report rows in set {set_name!r}")
+        rows = rows.tolist()
+    else:
+        if isinstance(parameters, str):
+            parameters = [parameters]
+        rows = [i for p in parameters for i in rows_for(rep, p, set_name)]
+    value, mean = report["value"].to_numpy(), report["mean"].to_numpy()
+    return {int(i): float(mean[i] + f * (value[i] - mean[i])) for i in rows}
+
+
+def warn_unreached(result: pd.DataFrame, what: str) -> None:
+    """UserWarning naming the rows of a residual table not within ``REACHED`` of target."""
+    far = result[result["residual"].abs() > REACHED]
+    if len(far):
+        warnings.warn(f"{what}: " + "; ".join(
+            f"{r.parameter} reached {r.value:.3f} instead of {r.target:.3f}"
+            for r in far.itertuples()) + " (held by the landmark rules, e.g. the eye "
+            "sphere: try scale_eye)", UserWarning, stacklevel=4)
