@@ -541,3 +541,86 @@ def test_a_sketch_result_prints_as_one_line(model):
     text = repr(result)
     assert "\n" not in text and "curve='profile'" in text and "anchor='prn'" in text
     model.undo()
+
+
+# ---- neighbours follow (issue 11) ------------------------------------------------------------
+def _moved(model, before, names) -> dict:
+    idx = {n: i for i, n in enumerate(model.landmark_names)}
+    return {n: model.state.landmarks[idx[n]] - before[idx[n]] for n in names}
+
+
+def _other_features(model, features) -> list[str]:
+    """Landmarks on no curve of ``features`` nor on the profile (head landmarks only)."""
+    inside = {n for c in model.harness.curves if c.feature in features or c.name == "profile"
+              for n in c.landmarks}
+    head = {n for c in model.harness.curves if c.feature in ("eye", "brow", "ear", "face")
+            for n in c.landmarks}
+    return sorted(head - inside)
+
+
+def test_a_longer_nose_carries_its_wings_and_sides(model):
+    L0 = model.state.landmarks.copy()
+    side = model.harness["nose_side_l"]
+    side0 = side.evaluate(np.linspace(0, 1, 50), model.control_points[side.cp])
+    tool = SketchTool(model, "left")
+    tool.highlight(through(model, ["se", "prn", "sn"], "left"))
+    # the tip forward and up (+z is -u, +y is +v in the left view)
+    result = tool.sketch(_bump_at(model, "left", "profile", "se", "sn",
+                                  {"prn": (-5.0, 2.0)}, width=0.03))
+    assert {"al_l", "ac_l", "sbal_l"} <= set(result.followed)
+    d = _moved(model, L0, ["prn", "al_l", "al_r", "ac_l", "ac_r"])
+    tip = d["prn"]
+    for name in ("al_l", "al_r", "ac_l", "ac_r"):
+        along = d[name] @ tip / (tip @ tip)            # the fraction of the tip's move
+        assert 0.03 < along < 0.8, (name, d[name], tip)
+        assert d[name][0] == 0.0                       # depth (x) kept in the left view
+    assert np.array_equal(d["al_l"] * [-1, 1, 1], d["al_r"])   # symmetric
+    side_move = side.evaluate(np.linspace(0, 1, 50), model.control_points[side.cp]) - side0
+    along = side_move @ tip / np.linalg.norm(tip)      # mm along the tip's move
+    assert along.max() > 0.03 * np.linalg.norm(tip)    # the side of the nose follows
+    assert along.min() > -0.01                         # and never goes against it
+    assert len(model.folded_faces()) == 0
+    others = _other_features(model, ("nose",))
+    assert others and not np.abs(np.array(list(_moved(model, L0, others).values()))).any()
+    assert fit_errors(model, result)["curve_max"] <= 1.0      # the stroke's fidelity stays
+    model.undo()
+    assert np.array_equal(model.state.landmarks, L0)
+
+
+def test_the_inner_lip_curve_follows_the_outer_one_less(model):
+    L0 = model.state.landmarks.copy()
+    u = np.linspace(0, 1, 60)
+    outer, inner = model.harness["lip_upper_l"], model.harness["mouth_l"]
+    outer0 = outer.evaluate(u, model.control_points[outer.cp])
+    inner0 = inner.evaluate(u, model.control_points[inner.cp])
+    tool = SketchTool(model, "front")
+    tool.highlight(through(model, ["ch_l", "ls"], "front"))
+    assert tool.curve == "lip_upper_l"
+    result = tool.sketch(sample(displaced_section(model, "front", "lip_upper_l", "ch_l",
+                                                  "ls", -2.5), "smooth", "front"))
+    assert "sto" in result.followed
+    d_out = outer.evaluate(u, model.control_points[outer.cp]) - outer0
+    d_in = inner.evaluate(u, model.control_points[inner.cp]) - inner0
+    big = np.linalg.norm(d_out, axis=1).max()
+    assert big > 1.0
+    assert 0.02 * big < np.linalg.norm(d_in, axis=1).max() < np.linalg.norm(d_out, axis=1).max()
+    # the same direction: the inner curve's mean move points along the outer one's
+    assert d_in.mean(axis=0) @ d_out.mean(axis=0) > 0
+    assert len(model.folded_faces()) == 0
+    others = _other_features(model, ("lips",))
+    assert not np.abs(np.array(list(_moved(model, L0, others).values()))).any()
+    nose = ["al_l", "al_r", "ac_l", "sbal_l", "se"]            # another feature
+    assert not np.abs(np.array(list(_moved(model, L0, nose).values()))).any()
+    assert fit_errors(model, result)["curve_max"] <= 1.0
+
+
+def test_followers_keep_the_selection_rules(model):
+    """The anchor, the selection and what moves with it are never followers; features of
+    the face, body and joints drag nothing."""
+    from msketch_widgets.core.sketch.follow import followers
+    state = model.state
+    nose = followers(model, state, model.harness["profile"], ("se", "prn", "c'", "sn"))
+    assert {"al_l", "ac_l", "sbal_l"} <= set(nose)
+    assert not {"se", "prn", "c'", "sn", "al_r", "ac_r", "sbal_r"} & set(nose)  # twins mirror
+    assert followers(model, state, model.harness["profile"], ("sl", "pg", "gn")) == []
+    assert followers(model, state, model.harness["jawline_l"], ("go_l", "gn")) == []

@@ -10,7 +10,9 @@ extremum type and axis; the optimal order-preserving assignment is found by dyna
 programming (``assign``). The landmarks move in the plane to their points; the stroke is
 split at them, each piece resampled by arc length against the matching piece of the curve,
 and the curve's control points are solved (least squares, the rest of the curve held with a
-taper) so the curve lies on the stroke (``fit_curve``). Moved points keep their depth.
+taper) so the curve lies on the stroke (``fit_curve``). The feature's unselected landmarks
+then follow the fitted curve (``follow``) and the curve is fitted again with them moved, so
+it still lies on the stroke. Moved points keep their depth.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from .. import views as V
 from ..deform import smootherstep
 from ..errors import SketchError
 from ..regularise import second_differences
+from .follow import follow_targets
 from .selection import fmt
 from .strokes import analyse, arclength, polyline_distance
 
@@ -45,8 +48,10 @@ class SketchResult:
     smoothed: np.ndarray              # (m, 2) the resampled, smoothed stroke the fit used
     mapped: dict                      # landmark -> (2,) plane point it was mapped to
     targets: dict                     # landmark -> (3,) world position asked of the model
+    #                                   (the mapped landmarks and the followers)
     features: tuple = field(default=())
     section: tuple | None = None      # (u_start, u_end) of the fitted part of ``curve``
+    followed: tuple = ()              # unselected landmarks of the feature that followed
     # the part of the fit applied: < 1 when the whole would fold the mesh (mapped and targets
     # are the whole fit's), and ``breach`` (constraints.Breach) what the whole would break
     fraction: float = 1.0
@@ -105,15 +110,27 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     mapped = {n: pts_map[j] for j, n in enumerate(order)}
     # coincident landmarks follow their unit; in-between landmarks are in the units
     targets = {n: V.with_plane(L_now[idx[n]], mapped[n], view) for n in order}
-    moved = model.propose(targets, state=state)
-    cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
-    delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
-    offsets = state.offsets.copy()
-    offsets[curve.cp] += V.unproject(delta, view, 0.0)
+
+    def fitted_offsets(targets):
+        """(n_cp, 3) offsets putting the curve on the stroke once ``targets`` are moved."""
+        moved = model.propose(targets, state=state)
+        cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
+        delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
+        offsets = state.offsets.copy()
+        offsets[curve.cp] += V.unproject(delta, view, 0.0)
+        return offsets
+
+    offsets = fitted_offsets(targets)
+    # neighbours follow (``follow``): then the curve is fitted again with them moved
+    follow = follow_targets(model, state, curve, view, selected, targets, offsets)
+    if follow:
+        targets = {**targets, **follow}
+        offsets = fitted_offsets(targets)
     section = (float(u_units[0] % 1.0 if curve.closed else u_units[0]),
                float(u_units[-1] % 1.0 if curve.closed else u_units[-1]))
     result = SketchResult(view, curve.name, tuple(selected), order[0], shift,
-                          uv + shift, smooth, mapped, targets, tuple(feats), section)
+                          uv + shift, smooth, mapped, targets, tuple(feats), section,
+                          followed=tuple(follow))
     return result, offsets
 
 

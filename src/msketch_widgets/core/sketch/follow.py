@@ -1,0 +1,79 @@
+"""Neighbours follow: a stroke's feature moves with its curve (issue 11).
+
+A sketch fits one curve (``fitting``); the same feature's other landmarks (the nose wings
+when a profile stroke moves the nose, the stomion when the upper lip moves) then move with
+it: by the curve's displacement ΔC averaged over its samples i with the wire falloff
+f_i = (1 − (d_i/r)²)² of their distance d_i (mm) from the landmark (``deform.wire_falloff``,
+r the curve's dropoff), faded by the nearest sample's falloff:
+
+    L_f' = L_f + max_i f_i · Σ_i f_i ΔC_i / Σ_i f_i      in the view's plane (depth kept)
+
+so a wing beside the tip takes a fraction of the tip's move, not only of the nearest point's.
+The landmark fields then carry the mesh and the feature's other curves smoothly. This is
+linear in the fit and recorded as ordinary landmark targets, so undo is exact and a session
+replays it bit for bit; no new matrix is needed. Chosen over spreading D through a smooth
+matrix over the feature's control points because the landmarks already move the mesh
+smoothly through their biharmonic fields, while D moves it only through the wires.
+
+What stays (thesis §6.3): the selection (the anchor included) goes where the stroke maps it;
+whatever moves with a selected landmark (coincident, mirror twin, eye) follows its rules;
+landmarks of other features stay. Followed features are FOLLOW_FEATURES: the eye's landmarks
+ride on the eye sphere and its lids open and close independently, and the face, body and
+joint curves span many parts, so they do not drag their neighbours.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import views as V
+from ..deform import wire_falloff
+
+FOLLOW_FEATURES = ("nose", "lips")
+SAMPLES = 1000  # curve samples for the nearest point (profile ~0.5 mm apart)
+
+
+def followers(model, state, curve, selected) -> list[str]:
+    """The landmarks that follow a stroke on ``curve`` selecting ``selected`` in ``state``:
+    those on the curves of every FOLLOW_FEATURES feature the curve or a selected landmark
+    belongs to, less the selection and what moves with it or with an earlier follower
+    (a mirror twin follows its twin's move). In harness order."""
+    chosen = set(selected)
+    features = {c.feature for c in model.harness.curves
+                if c.feature in FOLLOW_FEATURES
+                and (c.name == curve.name or chosen & set(c.landmarks))}
+    still: set[str] = set()
+    for n in selected:
+        still.update(model.moves_with(n, state))
+    out = []
+    for c in model.harness.curves:
+        if c.feature not in features:
+            continue
+        for n in c.landmarks:
+            if n not in still:
+                out.append(n)
+                still.update(model.moves_with(n, state))
+    return out
+
+
+def follow_targets(model, state, curve, view: str, selected, targets: dict,
+                   offsets: np.ndarray) -> dict:
+    """{landmark: (3,) world mm}: where the followers (``followers``) go when the stroke's
+    fit (landmark ``targets`` {name: (3,)} and (n_cp, 3) ``offsets``) moves ``curve`` from
+    ``state``; followers beyond the curve's dropoff are left out (they stay)."""
+    names = followers(model, state, curve, selected)
+    if not names:
+        return {}
+    before = model.control_points_of(state, sculpted=False)[curve.cp]
+    fitted = model.propose(targets, offsets, (curve.name,), state=state)
+    after = model.control_points_of(fitted, sculpted=False)[curve.cp]
+    B = curve.basis(np.linspace(0.0, 1.0, SAMPLES, endpoint=not curve.closed))
+    on, moved = B @ before, B @ (after - before)          # (SAMPLES, 3) mm
+    idx = {n: i for i, n in enumerate(model.landmark_names)}
+    out = {}
+    for n in names:
+        p = state.landmarks[idx[n]]
+        f = wire_falloff(np.linalg.norm(on - p, axis=1), curve.dropoff)   # (SAMPLES,)
+        if f.max() > 0.0:
+            move = f.max() * (f @ moved) / f.sum()
+            out[n] = V.with_plane(p, V.project(p + move, view), view)
+    return out
