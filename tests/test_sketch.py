@@ -606,6 +606,10 @@ def test_the_inner_lip_curve_follows_the_outer_one_less(model):
     assert 0.02 * big < np.linalg.norm(d_in, axis=1).max() < np.linalg.norm(d_out, axis=1).max()
     # the same direction: the inner curve's mean move points along the outer one's
     assert d_in.mean(axis=0) @ d_out.mean(axis=0) > 0
+    # the stomion (unselected, on the inner curve) takes a part of the philtrum's move
+    d = _moved(model, L0, ["cph_l", "sto"])
+    along = d["sto"] @ d["cph_l"] / (d["cph_l"] @ d["cph_l"])
+    assert 0.05 < along < 1.0, d
     assert len(model.folded_faces()) == 0
     others = _other_features(model, ("lips",))
     assert not np.abs(np.array(list(_moved(model, L0, others).values()))).any()
