@@ -142,7 +142,9 @@ def test_a_sketch_that_folds_the_mesh_says_so_and_where(widget):
     widget.stroke(_dense(widget.to_canvas(hard)))
     # the fold-free part of the sketch is applied (issue 11), and the status says so and where
     assert m.can_undo and m.folded_faces().size == 0
-    assert "triangle(s) over near &#x27;" in widget.status.value, widget.status.value
+    near = re.search(r"triangle\(s\) over near (&#x27;|&quot;)(.+?)\1", widget.status.value)
+    assert near and near.group(2).replace("&#x27;", "'") in m.landmark_names, \
+        widget.status.value
     assert "of it was applied" in widget.status.value
     widget.controls.undo_button.click()
     assert m.folded_faces().size == 0

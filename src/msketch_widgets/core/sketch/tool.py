@@ -193,8 +193,7 @@ class SketchTool:
                 edit = m.partial(m.edit_for(record), t)
                 result.fraction, result.breach = t, breach
         except EditError as exc:
-            raise SketchError(f"the sketch was refused by the model ({exc}); draw a gentler "
-                              "stroke") from None
+            raise _refused(exc) from None
         return edit, result
 
     def sketch(self, points) -> SketchResult:
@@ -204,8 +203,7 @@ class SketchTool:
         try:
             self.model.apply(edit)
         except EditError as exc:
-            raise SketchError(f"the sketch was refused by the model ({exc}); draw a gentler "
-                              "stroke") from None
+            raise _refused(exc) from None
         self.last = result
         self._phase = "highlight"
         if result.breach is not None:
@@ -225,8 +223,11 @@ class SketchTool:
             raise SketchError("nothing is selected; first highlight the landmarks to reshape "
                               "(tool.highlight(stroke) or tool.select(names))")
         uv = self._plane_stroke(points, "sketch")
-        return solve(self.model, self._view, self._selection.names, self._selection.curve,
-                     uv, self.reach)
+        try:
+            return solve(self.model, self._view, self._selection.names,
+                         self._selection.curve, uv, self.reach)
+        except EditError as exc:   # the followers' fit asks the model (fitting, follow)
+            raise _refused(exc) from None
 
     # ---- strokes on this model ----------------------------------------------------------------
     def _plane_stroke(self, points, what: str) -> np.ndarray:
@@ -246,6 +247,11 @@ class SketchTool:
         if hit is None or hit[0] != key:
             hit = self._cached[kind] = (key, compute())
         return hit[1]
+
+
+def _refused(exc: EditError) -> SketchError:
+    """The SketchError of a sketch the model refused (``exc`` says why)."""
+    return SketchError(f"the sketch was refused by the model ({exc}); draw a gentler stroke")
 
 
 def rerun(model, inputs: dict):
