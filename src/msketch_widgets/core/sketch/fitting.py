@@ -11,8 +11,8 @@ programming (``assign``). The landmarks move in the plane to their points; the s
 split at them, each piece resampled by arc length against the matching piece of the curve,
 and the curve's control points are solved (least squares, the rest of the curve held with a
 taper) so the curve lies on the stroke (``fit_curve``). The feature's unselected landmarks
-then follow the fitted curve (``follow``), and the curve's offsets take back what their
-fields add along it, so the curve still lies on the stroke. Moved points keep their depth.
+then follow the fitted curve (``follow``) and the curve is fitted again with them moved, so
+it still lies on the stroke. Moved points keep their depth.
 """
 from __future__ import annotations
 
@@ -110,18 +110,22 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     mapped = {n: pts_map[j] for j, n in enumerate(order)}
     # coincident landmarks follow their unit; in-between landmarks are in the units
     targets = {n: V.with_plane(L_now[idx[n]], mapped[n], view) for n in order}
-    cp_a = model.control_points_of(model.propose(targets, state=state), sculpted=False)
-    delta = fit_curve(curve, V.project(cp_a[curve.cp], view), u_units, s_map, smooth, s)
-    offsets = state.offsets.copy()
-    offsets[curve.cp] += V.unproject(delta, view, 0.0)
-    # neighbours follow (``follow``); the curve's offsets take back what the followers'
-    # fields add along it, so the curve stays exactly where the fit put it in the plane
+
+    def fitted_offsets(targets):
+        """(n_cp, 3) offsets putting the curve on the stroke once ``targets`` are moved."""
+        moved = model.propose(targets, state=state)
+        cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
+        delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
+        offsets = state.offsets.copy()
+        offsets[curve.cp] += V.unproject(delta, view, 0.0)
+        return offsets
+
+    offsets = fitted_offsets(targets)
+    # neighbours follow (``follow``): then the curve is fitted again with them moved
     follow = follow_targets(model, state, curve, view, selected, targets, offsets)
     if follow:
         targets = {**targets, **follow}
-        cp_b = model.control_points_of(model.propose(targets, state=state), sculpted=False)
-        offsets[curve.cp] -= V.unproject(V.project(cp_b[curve.cp] - cp_a[curve.cp], view),
-                                         view, 0.0)
+        offsets = fitted_offsets(targets)
     section = (float(u_units[0] % 1.0 if curve.closed else u_units[0]),
                float(u_units[-1] % 1.0 if curve.closed else u_units[-1]))
     result = SketchResult(view, curve.name, tuple(selected), order[0], shift,

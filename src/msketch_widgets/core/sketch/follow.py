@@ -29,7 +29,7 @@ from .. import views as V
 from ..deform import wire_falloff
 
 FOLLOW_FEATURES = ("nose", "lips")
-SAMPLES = 1000  # curve samples for the nearest point (profile ~0.5 mm apart)
+SAMPLES = 1000  # curve samples (at most 0.6 mm apart along the profile)
 
 
 def followers(model, state, curve, selected) -> list[str]:
