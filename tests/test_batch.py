@@ -322,3 +322,9 @@ def test_written_tables_carry_the_sets_provenance(edited, tmp_path, suffix):
         msk.write_measurements(measure(shapes[0][0], SETS[:1], wide=True), tmp_path / "w.csv")
     with pytest.raises(msk.ExportError, match=r"\.csv or \.parquet"):
         msk.write_measurements(table, tmp_path / "m.xlsx")
+
+
+def test_numbers_too_large_for_a_float_are_a_measurement_error():
+    names = msk.Model().landmark_names
+    with pytest.raises(msk.MeasurementError, match="numbers"):
+        measure([[[10**400, 0, 0]] * len(names)], SETS, names=names)

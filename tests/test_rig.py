@@ -160,7 +160,8 @@ def test_presets_raise_and_lower_the_arms(model):
 @pytest.mark.parametrize("pose, words", [
     ("X", "unknown pose preset"), ({"nope": (0, 0, 0)}, "unknown joint 'nope'"),
     ({"head": (0, 0)}, "'head'"), ({"head": np.ones((3, 3))}, "not a rotation"),
-    ({"head": (0, np.nan, 0)}, "finite"), (3, "mapping"),
+    ({"head": (0, np.nan, 0)}, "finite"), (3, "mapping"), ({"head": "abc"}, "not .abc."),
+    ({"head": (10**400, 0, 0)}, "finite"),
 ])
 def test_bad_poses_are_refused(model, pose, words):
     with pytest.raises(PoseError, match=words) as info:

@@ -172,7 +172,7 @@ def as_batch(landmarks, names=None, default_names=()) -> tuple[np.ndarray, tuple
                           names, default_names, None)
     try:
         P = np.asarray(landmarks, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise MeasurementError("measure: landmarks must be a (B, n_landmarks, 3) array of "
                                "numbers, a long DataFrame or a dict of DataFrames") from None
     if P.ndim == 2:
@@ -210,7 +210,7 @@ def _from_long(frame: pd.DataFrame, names, default_names, labels):
         raise MeasurementError("measure: a landmark is given twice for the same sample")
     try:
         xyz = frame[["x", "y", "z"]].to_numpy(dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise MeasurementError("measure: x, y, z must be numbers (mm)") from None
     P = np.full((len(labels), len(names), 3), np.nan)
     P[row, col] = xyz

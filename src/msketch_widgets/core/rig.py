@@ -167,7 +167,11 @@ class Rig:
 
 def _rotation_matrix(name: str, rotation) -> np.ndarray:
     """(3, 3) rotation of one pose entry: Euler degrees (3,) or a rotation matrix (3, 3)."""
-    a = np.asarray(rotation, dtype=float)
+    try:
+        a = np.asarray(rotation, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise PoseError(f"pose[{name!r}]: expected 3 finite Euler angles in degrees or a 3×3 "
+                        f"rotation matrix, not {rotation!r:.40}") from None
     if a.shape == (3,) and np.isfinite(a).all():
         return Rotation.from_euler(EULER_ORDER, a, degrees=True).as_matrix()
     if a.shape == (3, 3) and np.isfinite(a).all():
