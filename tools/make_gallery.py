@@ -373,10 +373,10 @@ TABLES = [
     Variation("7.4", "single-eyelid", F, lids(crease=Reshape({"crease_l": (0, -3.6)}))),
     # nose profiles: one stroke each; screen left is forward in the left view
     Variation("7.5", "greek", F, (profile("g", "prn", Reshape({"n": (-2, 0), "se": (-2.5, 0)})),)),
-    Variation("7.5", "roman", F, (profile("n", "prn", Reshape({"se": (-4, 0)}, bump=(-2, 0),
-                                                             at=0.6, width=0.2)),)),
+    Variation("7.5", "roman", F, (profile("n", "prn", Reshape({"se": (-4, 0)}, bump=(-5, 0),
+                                                             at=0.6, width=0.22)),)),
     Variation("7.5", "hawk", F, (profile("n", "sn", Reshape({"se": (-4, 0), "prn": (0, -3)},
-                                                           bump=(-1.5, 0), at=0.4,
+                                                           bump=(-3.5, 0), at=0.42,
                                                            width=0.15)),)),
     Variation("7.5", "snub", F, (profile("se", "sn", Reshape({"prn": (2, 2)})),)),
     Variation("7.5", "turned-up", F, (profile("se", "sn", Reshape({"prn": (0, 3)}, bump=(2, 0),
