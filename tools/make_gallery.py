@@ -12,8 +12,9 @@ SketchTool exactly as the widget's pen applies them; no landmark coordinate is e
 Caricatures are the one exception the thesis makes (Figures 7.6-7.7): ``Model.caricature``.
 
 Every session carries a ``gallery`` record: name, thesis table or figure, prototype, views
-used, number of strokes (sketch operations) and the final landmark positions (mm), which
-``tests/test_gallery.py`` compares with a replay. What defines each variation (the
+used (in the order first used), number of strokes (sketch operations), the final landmark positions (mm), which
+``tests/test_gallery.py`` compares with a replay, and the definition's conditions as measured
+when it was made (condition, value, threshold, before, ok). What defines each variation (the
 measurement it must meet) is in ``notebooks/gallery/definitions.csv``, read by ``definitions``.
 """
 from __future__ import annotations
@@ -182,7 +183,7 @@ def gallery_record(variation: Variation, model) -> dict:
     """The session's ``gallery`` metadata (see the module docstring)."""
     return {"name": variation.name, "table": variation.table,
             "prototype": variation.prototype,
-            "views": sorted({s.view for s in variation.strokes}),
+            "views": list(dict.fromkeys(s.view for s in variation.strokes)),  # first use
             "strokes": len(variation.strokes),
             "caricature": variation.caricature,
             "landmarks": {n: [float(x) for x in p]
@@ -364,8 +365,8 @@ TABLES = [
     eye("7.2", "low", "front", 0.0, -4.5),
     eye("7.3", "deep-set", "left", 4.5, 0.0),          # left view: screen right is backward
     eye("7.3", "protruding", "left", -4.5, 0.0),
-    Variation("7.4", "almond", F, lids(upper=Reshape({"ps_l": (0, -0.8), "ex_l": (1.0, 0.6)}),
-                                       lower=Reshape({"pi_l": (0, 0.8)}))),
+    Variation("7.4", "almond", F, lids(upper=Reshape({"ps_l": (0, -1.2), "ex_l": (1.0, 0.6)}),
+                                       lower=Reshape({"pi_l": (0, 1.2)}))),
     Variation("7.4", "round", F, lids(upper=Reshape({"ps_l": (0, 1.5)}),
                                       lower=Reshape({"pi_l": (0, -1.5)}))),
     Variation("7.4", "upturned", F, lids(upper=Reshape({"ex_l": (0, 3.0)}))),
@@ -383,7 +384,7 @@ TABLES = [
                                                                  at=0.4, width=0.2)),)),
     Variation("7.5", "saddle", F, (profile("n", "prn", Reshape({"se": (3, 0)}, bump=(2, 0),
                                                               at=0.5, width=0.2)),)),
-    Variation("7.5", "long", F, (profile("se", "sn", Reshape({"prn": (-3, -4.5)})),)),
+    Variation("7.5", "long", F, (profile("se", "sn", Reshape({"prn": (-4, -4.5)})),)),
     Variation("7.5", "flat", F, (profile("se", "sn", Reshape({"prn": (3, 0)})),)),
     # tip and nostrils, bottom view (screen right: the character's left; up: forward)
     Variation("7.6", "wide-base", F, (Stroke("bottom", ("sn", "sbal_l", "al_l"),
@@ -393,7 +394,7 @@ TABLES = [
                                                         "sbal_l": (-1.5, 0)})),)),
     Variation("7.6", "wide-nostrils", F, (Stroke("bottom", ("sbal_l",), Move(2.3, 0)),)),
     Variation("7.6", "narrow-nostrils", F, (Stroke("bottom", ("sbal_l",), Move(-2.8, 0)),)),
-    Variation("7.6", "projecting-tip", F, (Stroke("bottom", ("prn",), Move(0, 3)),)),
+    Variation("7.6", "projecting-tip", F, (Stroke("bottom", ("prn",), Move(0, 3.5)),)),
     Variation("7.6", "retracted-tip", F, (Stroke("bottom", ("prn",), Move(0, -4)),)),
     # lips
     Variation("7.7", "full", F, (Stroke("left", ("sn", "li"),
@@ -405,7 +406,7 @@ TABLES = [
     Variation("7.7", "cupids-bow", F, (Stroke("front", ("ch_l", "ls"),
                                               Reshape({"cph_l": (0, 1.2), "ls": (0, -0.5)})),)),
     Variation("7.7", "no-cupids-bow", F, (Stroke("front", ("ch_l", "ls"),
-                                                 Reshape({"cph_l": (0, -1.8)})),)),
+                                                 Reshape({"cph_l": (0, -2.2)})),)),
     # face shapes: a jawline stroke and a cheekbone-to-temple stroke
     Variation("7.8", "square", F, (jaw(Reshape({"go_l": (6, -2)})),
                                    cheek(Reshape({"zy_l": (0, 0), "ft_l": (2, 0)})))),
@@ -417,7 +418,7 @@ TABLES = [
                                    cheek(Reshape({"zy_l": (-3, 0), "ft_l": (0, 0)})))),
     Variation("7.8", "diamond", F, (jaw(Reshape({"go_l": (-4, 0)})),
                                     cheek(Reshape({"zy_l": (4, 0), "ft_l": (-4, 0)})))),
-    Variation("7.8", "oval", F, (jaw(Reshape({"go_l": (-2, -1), "gn": (0, -7)})),
+    Variation("7.8", "oval", F, (jaw(Reshape({"go_l": (-2, -1), "gn": (0, -8.5)})),
                                  cheek(Reshape({"zy_l": (1.5, 0), "ft_l": (0, 0)})))),
     # body types (Figure 7.5), front view
     Variation("fig7.5", "heavy-set", F, (
@@ -475,13 +476,13 @@ def main(argv=None):
         model = make(v)
         judge = judges.setdefault(v.prototype, Judge(v.prototype))
         session = model.session()
-        session["gallery"] = gallery_record(v, model)
+        session["gallery"] = record = gallery_record(v, model)
+        res = (judge.judge(defs[v.key][1], model.state.landmarks, model.vertices)
+               if v.key in defs else [])
+        record["definition"] = res
         write_session(session_path(v), session)
-        verdict = ""
-        if v.key in defs:
-            res = judge.judge(defs[v.key][1], model.state.landmarks, model.vertices)
-            verdict = "  ".join(f"{r['condition']}: {r['value']:.2f} vs {r['threshold']:.2f} "
-                                f"{'ok' if r['ok'] else 'NOT MET'}" for r in res)
+        verdict = "  ".join(f"{r['condition']}: {r['value']:.2f} vs {r['threshold']:.2f} "
+                            f"{'ok' if r['ok'] else 'NOT MET'}" for r in res)
         print(f"{v.key:32s} {len(v.strokes):2d} strokes  {verdict}")
 
 

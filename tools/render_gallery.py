@@ -67,16 +67,17 @@ def box_for(model, view, centre, half, offset=(0.0, 0.0)):
 
 
 def strokes_in(ops, view):
-    """[(kind, (n, 2) plane points)] of the sketch operations drawn in ``view``."""
+    """[(highlight (n, 2), sketch (m, 2), single landmark?)] of the sketch operations drawn
+    in ``view`` (plane points, mm)."""
     from msketch_widgets.core import views as V
     out = []
     for op in ops:
         inputs = op.get("inputs", {})
         if inputs.get("tool") != "sketch" or not V.same_plane(inputs["view"], view):
             continue
-        for kind in ("highlight", "stroke"):
-            p = np.asarray(inputs[kind], float)
-            out.append((kind, p if p.shape[1] == 2 else V.project(p, view)))
+        h, p = (np.asarray(inputs[k], float) for k in ("highlight", "stroke"))
+        out.append((h if h.shape[1] == 2 else V.project(h, view),
+                    p if p.shape[1] == 2 else V.project(p, view), len(inputs["selected"]) == 1))
     return out
 
 
@@ -109,10 +110,13 @@ def render_table(table, variations, plt, per_row: int = 4):
             box = box_for(model, vw, centre, half, offset)
             keep = drawn_faces(model, vw, FLOOR.get(table))
             draw(ax_b, proto.vertices, proto.faces[keep], vw, box=box)
-            for kind, p in strokes_in(ops, vw):
-                ax_b.plot(p[:, 0], p[:, 1], "--" if kind == "highlight" else "-",
-                          lw=0.9 if kind == "highlight" else 1.3,
-                          color="tab:green" if kind == "highlight" else "tab:purple")
+            drawn = strokes_in(ops, vw)
+            for h, p, single in drawn:
+                ax_b.plot(h[:, 0], h[:, 1], "--", lw=0.9, color="tab:green")
+                ax_b.plot(p[:, 0], p[:, 1], "-", lw=1.3, color="tab:purple")
+                if single:   # one landmark: an arrow from it to the dash drawn at its new place
+                    ax_b.annotate("", p.mean(axis=0), h.mean(axis=0),
+                                  arrowprops=dict(arrowstyle="->", lw=1.0, color="tab:purple"))
             draw(ax_a, model.vertices, proto.faces[keep], vw, box=box)
             for curves, style in ((before, dict(lw=0.6, color="0.45", ls=":")),
                                   (after, dict(lw=0.7, color="tab:blue"))):
@@ -121,7 +125,7 @@ def render_table(table, variations, plt, per_row: int = 4):
                     ax_a.plot(p2[:, 0], p2[:, 1], **style)
             for ax in (ax_b, ax_a):
                 ax.set_xlim(*box[0]), ax.set_ylim(*box[1])
-            n = len(strokes_in(ops, vw)) // 2
+            n = len(drawn)
             ax_b.set_title(f"{v.name}: before, {n} stroke(s) · {vw}", fontsize=8)
             ax_a.set_title(f"after · {v.prototype}", fontsize=8)
     fig.suptitle(title + "  (green dashed: highlight, purple: sketch; after: harness now "
