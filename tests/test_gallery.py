@@ -40,6 +40,8 @@ def sketch_operations(model) -> int:
 def test_every_variation_has_a_session_and_a_definition():
     assert len(TABLE_KEYS) == 38 == len(set(TABLE_KEYS))
     assert sorted(DEFINITIONS) == sorted(TABLE_KEYS)
+    for v in G.TABLES:   # the prototype written beside each definition is the recipe's
+        assert DEFINITIONS[v.key][0]["prototype"] == v.prototype, v.key
     assert sorted(p.stem for p in SESSIONS) == sorted(v.key for v in G.VARIATIONS)
     faces = G.NEW_FACES
     assert len(faces) >= 8 and {v.prototype for v in faces} == {"female", "male"}
@@ -100,6 +102,8 @@ def test_conditions_are_read_by_a_fixed_grammar():
     assert c.threshold(before=30.0, norm=(31.3, 2.66)) == pytest.approx(36.62)
     assert G.parse_condition("x < before * 0.9", "here").threshold(10.0, None) == 9.0
     assert G.parse_condition("x < 3", "here").holds(2.9, 3.0)
-    for bad in ("x > __import__('os')", "x >> 2", "x > before + 2 sd", "x > mean *", "> 2"):
+    assert G.parse_condition("x > mean", "here").threshold(0.0, (5.0, 1.0)) == 5.0
+    for bad in ("x > __import__('os')", "x >> 2", "x > before + 2 sd", "x > mean *", "> 2",
+                "x > mean 2 sd", "x > mean + 2", "x > before 2", "x > 2 sd", "x > + 2"):
         with pytest.raises(ValueError, match="here"):
             G.parse_condition(bad, "here")

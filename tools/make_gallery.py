@@ -69,9 +69,9 @@ class Reshape:
 
 @dataclass(frozen=True)
 class Stroke:
-    """One select-and-sketch operation: a highlight through ``through`` in ``view``, then
-    ``shape`` drawn. ``curve`` names the harness curve whose section is redrawn (default: the
-    one the tool designates)."""
+    """One select-and-sketch operation: a highlight through the landmarks ``through`` (as
+    seen in ``view``), then ``shape`` (Move or Reshape) drawn on the curve the tool
+    designates."""
 
     view: str
     through: tuple
@@ -133,8 +133,8 @@ def sketch_stroke(model, stroke: Stroke, selected, curve: str | None) -> np.ndar
     uv, u = section(model, curve, first, last, stroke.view)
     c = model.harness[curve]
     uu = dict(zip(c.landmarks, c.landmark_u))
-    s = np.r_[0, np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))] / 1.0
-    t = s / s[-1]
+    s = np.r_[0, np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))]
+    t = s / s[-1]   # (n,) fraction of the section's length as seen
     at = {n: float(np.interp(uu[n], u, t) if u[-1] > u[0] else np.interp(-uu[n], -u, t))
           for n in selected}
     if shape.moves.get(first, (0, 0)) != (0, 0):
@@ -229,11 +229,16 @@ class Condition:
 def parse_condition(text: str, where: str) -> Condition:
     """One condition of the fixed grammar (``Condition``); ValueError naming ``where``."""
     m = _TEST.match(text)
-    ok = m is not None and (m["ref"] is not None or (m["num"] and not m["sign"] and not m["sd"]))
-    if ok and m["ref"] and m["sign"] and not m["num"]:
+    if m is None:
         ok = False
-    if ok and m["sd"] and (m["ref"] != "mean" or m["sign"] not in "+-"):
-        ok = False
+    elif m["ref"] is None:                       # a plain number
+        ok = bool(m["num"]) and not m["sign"] and not m["sd"]
+    elif m["ref"] == "mean":                     # mean, or mean ± N sd
+        ok = (m["sign"] is None and not m["num"] and not m["sd"]) or \
+            (m["sign"] in ("+", "-") and bool(m["num"]) and bool(m["sd"]))
+    else:                                        # before, or before + N, - N, * N
+        ok = (m["sign"] is None and not m["num"]) or (bool(m["sign"]) and bool(m["num"]))
+        ok = ok and not m["sd"]
     if not ok:
         raise ValueError(f"{where}: cannot read {text!r} (NAME < or > NUMBER | mean ± N sd | "
                          "before + N | before - N | before * N)")
