@@ -475,19 +475,19 @@ def _side(g, pattern, threshold=0.5):
 
 
 @landmark("cervicale", "m", "cervicale: tip of the 7th cervical spinous process",
-          "most posterior midline vertex within 25 mm of the neck01 joint's height")
+          "midline vertex behind the neck01 joint nearest its height (the rig's base of the "
+          "neck, the C7/T1 level)")
 def _cervicale(g, L):
-    y = g.joints["neck01"][1]
-    return g.pick(g.midline & (np.abs(g.v[:, 1] - y) < 25), -g.v[:, 2], "cervicale")
+    j = g.joints["neck01"]
+    return g.pick(g.midline & (g.v[:, 2] < j[2]), -np.abs(g.v[:, 1] - j[1]), "cervicale")
 
 
 @landmark("suprasternale", "m", "suprasternale: jugular notch, top of the sternum",
-          "most posterior front-midline vertex 0–50 mm below the neck01 joint")
+          "midline vertex in front of the clavicle joints nearest their height (the rig's "
+          "clavicle heads are the sternoclavicular joints; the notch lies between them)")
 def _suprasternale(g, L):
-    y = g.joints["neck01"][1]
-    band = g.midline & (g.v[:, 2] > g.joints["neck01"][2]) & (g.v[:, 1] < y) & \
-        (g.v[:, 1] > y - 50)
-    return g.pick(band, -g.v[:, 2], "suprasternale")
+    j = g.joints["clavicle.L"]
+    return g.pick(g.midline & (g.v[:, 2] > j[2]), -np.abs(g.v[:, 1] - j[1]), "suprasternale")
 
 
 @landmark("omphalion", "m", "omphalion: centre of the navel",
@@ -514,28 +514,56 @@ def _acromion(g, L):
     return g.pick(near, (g.v - j) @ np.array([1.0, 2.0, 0.0]), "acromion")
 
 
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.linalg.norm(x)
+
+
+def _forearm_axis(g) -> np.ndarray:
+    """(3,) unit vector from the elbow (lowerarm01) to the wrist joint, left arm."""
+    return _unit(g.joints["wrist.L"] - g.joints["lowerarm01.L"])
+
+
+def _farthest_in_joint_plane(g, mask, joint, direction, reach, what) -> int:
+    """The vertex of ``mask`` within 3 mm of the plane through ``joint`` (3,) across the
+    forearm and within ``reach`` mm of it, farthest along ``direction`` (3,)."""
+    axis = _forearm_axis(g)
+    rel = g.v - joint
+    band = mask & (np.abs(rel @ axis) < 3) & (np.linalg.norm(rel, axis=1) < reach)
+    return g.pick(band, rel @ direction, what)
+
+
 @landmark("radiale", "b", "radiale: top of the head of the radius, at the elbow",
-          "most lateral arm vertex within 15 mm of the lowerarm01 joint's height")
+          "arm vertex in the plane across the forearm (elbow -> wrist joints) through the "
+          "lowerarm01 (elbow) joint, within 70 mm of it, farthest along the elbow's lateral "
+          "axis (upper arm x forearm: the flexion axis, its end away from the body)")
 def _radiale(g, L):
-    j = g.joints["lowerarm01.L"]
-    arm = _side(g, r"(upperarm|lowerarm).*\.L") & (np.abs(g.v[:, 1] - j[1]) < 15)
-    return g.pick(arm, g.v[:, 0], "radiale")
+    elbow = g.joints["lowerarm01.L"]
+    upper = _unit(elbow - g.joints["upperarm01.L"])
+    flexion = _unit(np.cross(upper, _forearm_axis(g)))
+    lateral = flexion if flexion[0] > 0 else -flexion
+    return _farthest_in_joint_plane(g, _side(g, r"(upperarm|lowerarm).*\.L"), elbow, lateral,
+                                    70, "radiale")
 
 
 @landmark("stylion", "b", "stylion: tip of the radial styloid process at the wrist",
-          "most anterior (thumb-side) vertex within 15 mm of the wrist joint's height among "
-          "forearm and hand vertices")
+          "forearm or wrist vertex in the plane across the forearm through the wrist joint, "
+          "within 60 mm of it, farthest toward the thumb (the wrist -> finger1-1 joint "
+          "direction across the forearm: the radial side)")
 def _stylion(g, L):
-    j = g.joints["wrist.L"]
-    band = _side(g, r"(lowerarm.*|wrist)\.L", 0.3) & (np.abs(g.v[:, 1] - j[1]) < 15)
-    return g.pick(band, g.v[:, 2], "stylion")
+    wrist, axis = g.joints["wrist.L"], _forearm_axis(g)
+    thumb = g.joints["finger1-1.L"] - wrist
+    radial = _unit(thumb - (thumb @ axis) * axis)
+    return _farthest_in_joint_plane(g, _side(g, r"(lowerarm.*|wrist)\.L", 0.3), wrist, radial,
+                                    60, "stylion")
 
 
 @landmark("dactylion", "b", "dactylion: tip of the middle finger",
-          "hand vertex farthest from the wrist joint")
+          "vertex skinned mostly (>= 0.5) to the middle finger's last phalanx (finger3-3) "
+          "farthest along that phalanx (finger3-2 -> finger3-3 joints)")
 def _dactylion(g, L):
-    hand = _side(g, r"(finger.*|metacarpal.*|wrist)\.L", 0.3)
-    return g.pick(hand, np.linalg.norm(g.v - g.joints["wrist.L"], axis=1), "dactylion")
+    tip = g.joints["finger3-3.L"]
+    along = _unit(tip - g.joints["finger3-2.L"])
+    return g.pick(_side(g, r"finger3-3\.L"), (g.v - tip) @ along, "dactylion")
 
 
 @landmark("iliocristale", "b", "iliocristale: highest point of the iliac crest, at the side",

@@ -58,8 +58,9 @@ def test_a_limb_landmark_cannot_be_pushed_inside_the_limb(model, name):
     k = list(vol.landmarks).index(model._rules.index(name))
     p = model.landmark_position(name)
     axis = nearest_on_polyline(p[None], vol.bones)[0]
-    inward = (axis - p) / np.linalg.norm(axis - p)
-    proposed = model.propose({name: p + 40.0 * inward})     # 40 mm into the limb
+    depth = np.linalg.norm(axis - p)
+    inward = (axis - p) / depth
+    proposed = model.propose({name: p + 0.9 * depth * inward})     # nearly onto the bone
     got = proposed.landmarks[model._rules.index(name)]
     d = np.linalg.norm(got - nearest_on_polyline(got[None], vol.bones)[0])
     assert d == pytest.approx(vol.radius[k]) and vol.radius[k] > 5.0

@@ -77,3 +77,47 @@ def test_body_geometry(proto):
     assert y("iliocristale_l") > y("trochanterion_l") > y("crotch")
     assert pos(proto, "thelion_l")[2] > pos(proto, "suprasternale")[2]
     assert pos(proto, "cervicale")[2] < 0 < pos(proto, "suprasternale")[2]
+
+
+def joint(proto, name):
+    return proto.joints.loc[name, ["x", "y", "z"]].to_numpy(float)
+
+
+def along_forearm(proto, name, joint_name):
+    """mm from the plane across the forearm (elbow -> wrist joints) through ``joint_name``."""
+    axis = joint(proto, "wrist.L") - joint(proto, "lowerarm01.L")
+    return float((pos(proto, name) - joint(proto, joint_name)) @ axis / np.linalg.norm(axis))
+
+
+def test_body_landmarks_agree_with_the_skeleton(proto):
+    """The anatomical sanity table: each body landmark where its definition and the
+    prototype's own rig put it (ISO 7250-1 / ANSUR II measurer's handbook)."""
+    dist = lambda a, b: float(np.linalg.norm(a - b))  # noqa: E731
+    y = lambda n: pos(proto, n)[1]  # noqa: E731
+    stature = proto.stature
+    # cervicale (C7 tip) stands above the jugular notch: 69 mm (female) / 80 mm (male) in
+    # the ANSUR II means; the heights' share of stature as in ANSUR II (0.857, 0.815 +- 0.02)
+    assert 40 < y("cervicale") - y("suprasternale") < 100
+    assert y("cervicale") / stature == pytest.approx(0.857, abs=0.02)
+    assert y("suprasternale") / stature == pytest.approx(0.815, abs=0.02)
+    assert y("suprasternale") > y("thelion_l") and y("cervicale") > y("acromion_l")
+    # the forearm: radiale at the elbow, stylion at the wrist, so radiale-stylion is the
+    # elbow-wrist joint distance within a few mm
+    assert abs(along_forearm(proto, "radiale_l", "lowerarm01.L")) < 3
+    assert abs(along_forearm(proto, "stylion_l", "wrist.L")) < 3
+    forearm = dist(joint(proto, "lowerarm01.L"), joint(proto, "wrist.L"))
+    assert dist(pos(proto, "radiale_l"), pos(proto, "stylion_l")) == pytest.approx(forearm, abs=6)
+    # stylion on the thumb side of the wrist; radiale on the outer side of the elbow
+    thumb = joint(proto, "finger1-1.L")
+    assert dist(pos(proto, "stylion_l"), thumb) < dist(joint(proto, "wrist.L"), thumb)
+    assert pos(proto, "radiale_l")[0] > joint(proto, "lowerarm01.L")[0]
+    # hand length: stylion (at the wrist) to the middle fingertip ~ the wrist joint to it
+    hand = dist(joint(proto, "wrist.L"), pos(proto, "dactylion_l"))
+    assert dist(pos(proto, "stylion_l"), pos(proto, "dactylion_l")) == pytest.approx(hand, abs=5)
+    tip_to_joint = dist(pos(proto, "dactylion_l"), joint(proto, "finger3-3.L"))
+    assert tip_to_joint < 30, "dactylion ends the middle finger"
+    # acromion above the shoulder joint; the upper arm as long as the joints say (+ the
+    # acromion's height over the humeral head)
+    assert 0 < y("acromion_l") - joint(proto, "upperarm01.L")[1] < 60
+    upper = dist(joint(proto, "upperarm01.L"), joint(proto, "lowerarm01.L"))
+    assert 0 < dist(pos(proto, "acromion_l"), pos(proto, "radiale_l")) - upper < 30

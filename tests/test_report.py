@@ -412,9 +412,9 @@ def test_shipped_sets_on_the_prototype():
     assert (lm.loc[ok, "distance"] == 0).all()
     assert (lm.loc[~ok, "distance"] > 0).all()
     f = lm[lm["feasible"]]
-    for ax in "xyz":
+    for ax in "xyz":   # Dykstra's projection stops at 1e-7 mm a sweep: a flat box to 1e-5
         t = f[f"target_{ax}"]
-        assert ((f[f"{ax}_min"] <= t + 1e-6) & (t <= f[f"{ax}_max"] + 1e-6)).all()
+        assert ((f[f"{ax}_min"] <= t + 1e-5) & (t <= f[f"{ax}_max"] + 1e-5)).all()
 
 
 def test_landmark_box_contains_the_target_even_when_limits_couple_axes(tmp_path):

@@ -81,8 +81,8 @@ def test_joints_follow_a_lengthened_forearm_and_stay_inside(model):
 
 
 def test_loops_drive_their_joints_and_the_arm_joints_follow_a_longer_upper_arm(model):
-    assert {"wrist.L", "upperarm01.L", "lowerleg01.R", "foot.L"} <= set(model.rig.loops)
-    assert "lowerarm01.L" not in model.rig.loops    # its loop is 60 mm down the forearm
+    assert {"wrist.L", "lowerarm01.L", "upperarm01.L", "lowerleg01.R", "foot.L"} <= \
+        set(model.rig.loops)
     rest = model.skeleton
     a, b = model.landmark_position("acromion_l"), model.landmark_position("radiale_l")
     d = (b - a) / np.linalg.norm(b - a)
@@ -90,7 +90,8 @@ def test_loops_drive_their_joints_and_the_arm_joints_follow_a_longer_upper_arm(m
     model.move_landmarks({n: model.landmark_position(n) + 20.0 * d
                           for n in ("radiale_l", "stylion_l", "dactylion_l")})
     # each arm joint moves as the body round it (within 40 mm at rest) does; the deformation
-    # moves the elbow region little (about 1.5 mm) and the wrist more (about 10 mm)
+    # moves the elbow loop (through radiale) about 8 mm, mid-forearm little (about 2 mm) and
+    # the wrist most (about 14 mm)
     moved = []
     for joint in ("lowerarm01.L", "lowerarm02.L", "wrist.L"):
         shift = _xyz(model.skeleton, joint) - _xyz(rest, joint)
@@ -98,7 +99,7 @@ def test_loops_drive_their_joints_and_the_arm_joints_follow_a_longer_upper_arm(m
         around = (model.vertices[:13380] - v0[:13380])[near].mean(axis=0)
         assert np.linalg.norm(shift - around) < 3.0, joint
         moved.append(shift @ d)
-    assert 0.5 < moved[0] < moved[1] < moved[2]
+    assert min(moved) > 0.5 and moved[2] == max(moved)
 
 
 def test_identity_pose_is_the_current_mesh(model):

@@ -16,8 +16,7 @@ joint loop (feature "joint", a cross-section traced through it) whose rest centr
 
     J = J0 + C · (CP − C0)     C : (n_joints, n_cp) sparse, the loop's mean over ``LOOP_SAMPLES``
 
-(the elbow and neck loops are traced through radiale and cervicale, 60 mm and more from
-their joints, so those joints keep the vertex rule).
+(a loop traced through a landmark farther than that keeps the vertex rule).
 
 Posing. A pose maps joint names to rotations about the current joints, in the parent's
 posed frame (rest axes are the world axes: x left→right of the figure, y up, z front).
