@@ -120,7 +120,7 @@ def test_caricature_zero_is_the_mean_and_two_doubles(model):
     z0 = _z(model)
     model.normalise()
     z_mean = _z(model)
-    assert (z_mean.abs() <= 0.25).mean() >= 0.8      # most rows at the mean
+    assert (z_mean.abs() <= 0.25).all(), z_mean[z_mean.abs() > 0.25]   # the eye rows too
     assert model.folded_faces().size == 0
     model.undo()
     model.caricature(2.0, parameters=["nasal_height", "nasal_width", "nasal_protrusion"])
@@ -143,10 +143,58 @@ def test_caricature_refuses_a_bad_factor(model):
         model.caricature("twice")
 
 
-def test_unreachable_value_is_reported_with_a_warning(model):
+def test_eye_rows_are_reached_through_the_eye_size_in_one_edit(model):
     r0 = model.report().set_index("parameter")
+    before = model.state
     value = r0.loc["palpebral_fissure_length_l", "mean"] + 1.0
-    with pytest.warns(UserWarning, match="palpebral_fissure_length_l reached"):
-        res = model.set_measurement("palpebral_fissure_length_l", value)
-    assert np.allclose(res["value"], model.report().set_index("parameter").loc[
-        res["parameter"], "value"])
+    res = model.set_measurement("palpebral_fissure_length_l", value)
+    assert np.abs(res["residual"]).max() < 0.05
+    assert (model.state.eye_scale > before.eye_scale).all(), "both eyes grew (symmetry on)"
+    assert model.folded_faces().size == 0
+    model.undo()                                  # one edit: one undo
+    assert model.state is before and not model.can_undo
+
+
+MIDLINE_ROW = """# name: midline-test
+# population: a row the midline plane holds at 0
+# sex: female
+# age: 18-25
+# method: exact
+# symmetry: none
+# source: this test
+# citation: this test
+name,landmark1,landmark2,type,axis,unit,mean,sd,mean2,sd2,source,description
+nose_tip_sideways,prn,sn,axial,x,mm,1.0,0.5,,,test,prn beside sn (both on the midline)
+"""
+
+
+def test_unreachable_value_is_reported_with_a_warning(tmp_path):
+    path = tmp_path / "midline-test.csv"
+    path.write_text(MIDLINE_ROW)
+    model = msk.Model(params=str(path))
+    with pytest.warns(UserWarning, match="nose_tip_sideways reached 0.000 instead of 2.000"):
+        res = model.set_measurement("nose_tip_sideways", 2.0)
+    assert res["value"].tolist() == [0.0] and model.folded_faces().size == 0
+
+@pytest.mark.parametrize("sets", ["ansur2-body-female", "canon-figure-drawing"])
+def test_normalise_reaches_the_mean_fold_free(sets):
+    """The far requests of a body set (stature +48 mm, cervicale +63 mm) and of the canons
+    (the eye gap +8.5 SD): the head moves as a whole, nothing folds."""
+    model = msk.Model(msk.load_prototype("female"), params=sets)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)     # rows beyond 3 SD are warned of
+        model.normalise()
+    z = _z(model)
+    assert (z.abs() <= 0.25).all(), z[z.abs() > 0.25]
+    assert model.folded_faces().size == 0
+
+
+def test_a_fit_with_the_eye_size_replays_from_its_session(model, tmp_path):
+    r0 = model.report().set_index("parameter")
+    model.fit_measurements({"outercanthal_width": r0.loc["outercanthal_width", "mean"] + 3,
+                            "nasal_height": r0.loc["nasal_height", "mean"]})
+    model.save_session(tmp_path / "fit.json")
+    again = msk.Model.load_session(tmp_path / "fit.json")
+    assert np.array_equal(again.state.landmarks, model.state.landmarks)
+    assert np.array_equal(again.state.eye_scale, model.state.eye_scale)
+    assert not np.array_equal(model.state.eye_scale, np.ones(2))

@@ -253,10 +253,21 @@ class EditRules:
         return self._moved(state, {name: p}), {"name": name, "xyz": p.tolist()}
 
     def _move_landmarks(self, state, op):
+        """Landmarks to ``targets``; with ``eye_scale`` ((left, right)) the eyes take those
+        sizes in the same edit (the inverse edits fit the eye rows so)."""
         if not isinstance(op["targets"], dict) or not op["targets"]:
             raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
         pts = self.targets(op["targets"], "move_landmarks")
-        return self._moved(state, pts), {"targets": {n: p.tolist() for n, p in pts.items()}}
+        record = {"targets": {n: p.tolist() for n, p in pts.items()}}
+        if op.get("eye_scale") is not None:
+            scales = op["eye_scale"]
+            if not isinstance(scales, (list, tuple, np.ndarray)) or len(scales) != 2:
+                raise EditError("move_landmarks: eye_scale must be a (left, right) pair, not "
+                                f"{scales!r:.40}")
+            es = np.array([eye_scale(v, "move_landmarks: eye_scale") for v in scales])
+            state = replace(state, eye_scale=es)
+            record["eye_scale"] = es.tolist()
+        return self._moved(state, pts), record
 
     def _edit(self, state, op):
         pts = self.targets(op["targets"], "edit")
@@ -277,9 +288,7 @@ class EditRules:
         side, scale = op["side"], op["scale"]
         if side not in ("l", "r"):
             raise EditError(f"scale_eye: side must be 'l' or 'r', not {side!r}")
-        s = real_number(scale, "scale_eye: scale", EditError)
-        if not np.isfinite(s) or not 0.5 <= s <= 2.0:
-            raise EditError(f"scale_eye: scale {s} is outside 0.5–2.0")
+        s = eye_scale(scale, "scale_eye: scale")
         es = state.eye_scale.copy()
         sides = [side] + (["r" if side == "l" else "l"]
                           if state.symmetric and "eye" not in state.asymmetric else [])
@@ -343,6 +352,9 @@ class EditRules:
             op["xyz"] = moved({op["name"]: op["xyz"]})[op["name"]]
         elif kind == "move_landmarks":
             op["targets"] = moved(op["targets"])
+            if op.get("eye_scale") is not None:
+                op["eye_scale"] = blend(base.eye_scale, np.asarray(op["eye_scale"], float),
+                                        t).tolist()
         elif kind == "edit":
             op["targets"] = moved(op["targets"])
             op["offsets"] = {c: blend(base.offsets[self.harness[c].cp], np.asarray(r, float),
@@ -350,6 +362,17 @@ class EditRules:
         else:
             op["scale"] = float(blend(base.eye_scale["lr".index(op["side"])], op["scale"], t))
         return self.edit_for(base, op)
+
+
+EYE_SCALES = (0.5, 2.0)   # an eye's size against the prototype's, smallest and largest
+
+
+def eye_scale(value, what: str) -> float:
+    """``value`` as an eye scale within EYE_SCALES; EditError naming ``what`` otherwise."""
+    s = real_number(value, what, EditError)
+    if not np.isfinite(s) or not EYE_SCALES[0] <= s <= EYE_SCALES[1]:
+        raise EditError(f"{what}: {s} is outside {EYE_SCALES[0]}–{EYE_SCALES[1]}")
+    return s
 
 
 def blend(a, b, t: float):

@@ -1,22 +1,28 @@
 """Inverse edits: report values in, one ``move_landmarks`` Edit out (issue 12).
 
-A request is a set of report rows with target values. The variables are the requested
-positions ``q`` (n_rep, 3) mm of the landmarks the report uses, one per group that moves
-together (coincident landmarks, mirrored twins when symmetric); the eye landmarks of an
-``en`` only follow it (moved alone along the eyeball they fold the lids; the eye's size is
-``scale_eye``'s). ``T`` (n_lm·3, n_rep·3) is what the edit does to every landmark per unit
-of ``q`` (the eye sphere, planes and volumes included), probed once through
-``model.propose``. Damped Gauss–Newton: each step ``dq`` solves (normal equations)
+A request is a set of report rows with target values. The variables ``q`` are the
+requested positions (n_rep, 3) mm of every landmark, one per group that moves together
+(coincident landmarks, mirrored twins when symmetric; the eye landmarks of an ``en`` only
+follow it: moved alone along the eyeball they fold the lids), and, when the report uses an
+eye landmark, the eyes' sizes (as radii, mm: ``EYE_RADIUS_MM`` × scale; one for both eyes
+when they mirror), which the same edit sets. ``T`` (n_lm·3, n_var) is what the edit does to
+every landmark per unit of ``q`` (the eye sphere, planes and volumes included), probed
+through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (normal equations)
 
     min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
        + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
+       + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
        + λ·|x + T·dq − L_base|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
 
 with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
-quotients by the chain rule) at the landmarks ``x`` the last step's edit gave. Each step is
-an edit made through the model's own path (``model.edit_for({"op": "move_landmarks", …})``)
-and the next starts from the landmarks it gave; the caller applies the last one
-(``model.apply``): fold guard and undo hold.
+quotients by the chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
+the differences of each landmark's move from its ``NEIGHBOURS`` nearest landmarks' per
+``STRAIN_MM`` apart (a strain). Without ``σ`` a far request moved the requested landmarks
+alone: normalise to ANSUR II raised tragion 54 mm past the ear around it and sellion 7 mm
+past nasion (folded); with it the head rises as a whole. Each step is an edit made through
+the model's own path (``model.edit_for({"op": "move_landmarks", …})``) and the next starts
+from the landmarks it gave; the caller applies the last one (``model.apply``): fold guard
+and undo hold.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
@@ -29,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .edits import EYE_SCALES
 from .errors import EditError
 from .symmetry import side_of, twin_name
 
@@ -36,7 +43,8 @@ MAX_Z = 6.0       # targets beyond mean ± 6 SD are refused
 WARN_Z = 3.0      # targets beyond mean ± 3 SD are fitted with a warning
 TARGET_WEIGHT = 1e4   # W: requested rows against held rows (z units)
 HOLD_WEIGHT = 1.0     # μ
-MOVE_WEIGHT = 1e-4    # λ, per mm²
+MOVE_WEIGHT = 1e-5    # λ, per mm²
+SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
 ITERATIONS = 8
 TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
 REACHED = 0.05        # set_measurement: reached within this (the row's unit)
@@ -124,31 +132,83 @@ def solve(model, targets: dict[int, float], *, what: str):
     L0 = base.landmarks
     v0, J0 = jacobian(rep, L0, model.measurement_mesh(base))
     used = np.abs(J0).reshape(len(v0), len(names), 3).sum(axis=(0, 2)) > 0
-    reps = _representatives(model, base, used)
-    request = L0[reps].copy()                       # (n_rep, 3) targets of the representatives
-    T = _response(model, base, reps, request)       # (n_lm·3, n_rep·3)
+    reps = _representatives(model, base, np.ones(len(names), bool))
+    eyes = _eye_variables(model, base, used)
+    G = np.kron(_neighbour_differences(L0), np.eye(3))      # (n_edges·3, n_lm·3)
+    q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
+    q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
+    T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
     x, state, edit = L0, base, None
     for _ in range(ITERATIONS):
         v, J = jacobian(rep, x, model.measurement_mesh(state))
         if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
             break
         Jv = J @ T
+        moved = (x - L0).ravel()
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
-                       np.sqrt(MOVE_WEIGHT) * T, np.sqrt(MOVE_WEIGHT) * np.eye(T.shape[1])])
+                       np.sqrt(MOVE_WEIGHT) * T, np.sqrt(MOVE_WEIGHT) * np.eye(len(q)),
+                       np.sqrt(SMOOTH_WEIGHT) * (G @ T)])
         b = np.concatenate([w_t * (t_val - v[t_idx]), w_o * (v0[held] - v[held]),
-                            np.sqrt(MOVE_WEIGHT) * (L0 - x).ravel(),
-                            np.sqrt(MOVE_WEIGHT) * (L0[reps] - request).ravel()])
-        request = request + np.linalg.solve(A.T @ A, A.T @ b).reshape(-1, 3)  # normal eqs
-        edit = model.edit_for({"op": "move_landmarks",
-                               "targets": {names[i]: p.tolist() for i, p in zip(reps, request)}})
+                            -np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q0 - q),
+                            -np.sqrt(SMOOTH_WEIGHT) * (G @ moved)])
+        q = q + np.linalg.solve(A.T @ A, A.T @ b)  # normal equations
+        edit = model.edit_for(_operation(model, base, reps, eyes, q))
         state, x = edit.state, edit.state.landmarks
-        request = x[reps].copy()    # the next step starts from what the edit gave
+        q = np.concatenate([x[reps].ravel(), EYE_RADIUS_MM * state.eye_scale[eyes[0]]])
     if edit is None:
         raise EditError(f"{what}: nothing to fit")
     return edit
 
 
 PROBE_MM = 1e-3   # finite-difference step of the edit's response, mm
+EYE_RADIUS_MM = 12.0   # an eye scale's variable is the eye's radius change, about mm
+NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept alike
+STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
+
+
+def _neighbour_differences(L: np.ndarray) -> np.ndarray:
+    """(n_edges, n_lm) rows (e_i − e_j)·STRAIN_MM / |L_i − L_j| for each landmark ``i`` and
+    its ``NEIGHBOURS`` nearest landmarks ``j`` in ``L`` (n_lm, 3) mm: the moves of near
+    landmarks are kept alike, the nearer the more (a difference per mm apart: a strain)."""
+    d = np.linalg.norm(L[:, None] - L[None], axis=2)
+    np.fill_diagonal(d, np.inf)
+    near = np.argsort(d, axis=1)[:, :NEIGHBOURS]
+    edges = {tuple(sorted((i, int(j)))) for i in range(len(L)) for j in near[i]
+             if np.isfinite(d[i, j])}
+    D = np.zeros((len(edges), len(L)))
+    for k, (i, j) in enumerate(sorted(edges)):
+        w = STRAIN_MM / max(d[i, j], 1e-6)
+        D[k, i], D[k, j] = w, -w
+    return D
+
+
+def _eye_variables(model, state, used: np.ndarray) -> tuple[np.ndarray, list[list[int]]]:
+    """``(first, sides)``: the eye scale each variable reads (index 0 left, 1 right) and the
+    eyes it sets, one variable for both eyes when they mirror; none unless the report uses
+    an eye landmark that only follows its ``en`` (their distances change with the size)."""
+    names = model.landmark_names
+    eye_rows = [n for i, n in enumerate(names) if used[i] and n[:-2] in EYE_FOLLOWERS]
+    if not eye_rows:
+        return np.zeros(0, np.intp), []
+    if state.symmetric and "eye" not in state.asymmetric:
+        return np.array([0], np.intp), [[0, 1]]
+    return np.array([0, 1], np.intp), [[0], [1]]
+
+
+EYE_FOLLOWERS = ("ex", "ps", "pi", "crease")   # on the eye sphere, following their en
+
+
+def _operation(model, state, reps, eyes, q) -> dict:
+    """The ``move_landmarks`` record for variables ``q`` (n_rep·3 + n_eye,)."""
+    names = model.landmark_names
+    P = q[:3 * len(reps)].reshape(-1, 3)
+    op = {"op": "move_landmarks", "targets": {names[i]: p.tolist() for i, p in zip(reps, P)}}
+    if len(eyes[0]):
+        es = state.eye_scale.astype(float).copy()
+        for value, sides in zip(q[3 * len(reps):] / EYE_RADIUS_MM, eyes[1]):
+            es[sides] = np.clip(value, *EYE_SCALES)
+        op["eye_scale"] = es.tolist()
+    return op
 
 
 def _representatives(model, state, used: np.ndarray) -> np.ndarray:
@@ -168,22 +228,40 @@ def _representatives(model, state, used: np.ndarray) -> np.ndarray:
     return np.array(out, dtype=np.intp)
 
 
-def _response(model, state, reps: np.ndarray, request: np.ndarray) -> np.ndarray:
-    """(n_lm·3, n_rep·3) d landmarks / d request of the edit moving landmarks ``reps`` to
-    ``request`` (n_rep, 3) mm from ``state``, by ``PROBE_MM`` probes of ``model.propose``
-    (what follows a landmark follows: coincident ones, an ``en``'s eye, the mirrored twin,
-    the eye sphere, the planes, the volumes)."""
+def _response(model, state, reps: np.ndarray, eyes, q: np.ndarray) -> np.ndarray:
+    """(n_lm·3, n_var) d landmarks / d variables ``q`` (the positions of landmarks ``reps``,
+    then the eye radii) of the edit from ``state``, by ``PROBE_MM`` probes of
+    ``model.edit_for`` (what follows a landmark follows: coincident ones, an ``en``'s eye,
+    the mirrored twin, the eye sphere, the planes, the volumes). A landmark's group moves
+    only its own members, so one probe per axis moves every group at once; a group holding
+    a sculpt sphere's anchor (``en``: the eye and its lids follow it) is probed alone."""
     names = model.landmark_names
-    def landmarks(req):
-        return model.propose({names[i]: p for i, p in zip(reps, req)}, state=state).landmarks
-    L = landmarks(request)
-    cols = []
-    for k in range(len(reps)):
-        for a in range(3):
-            req = request.copy()
-            req[k, a] += PROBE_MM
-            cols.append(((landmarks(req) - L) / PROBE_MM).ravel())
-    return np.array(cols).reshape(-1, 3 * len(names)).T
+    index = {n: i for i, n in enumerate(names)}
+    anchors = {sp.anchor for sp in model.deformer.spheres if sp.anchor is not None}
+    members = [[index[m] for m in model.moves_with(names[i], state)] for i in reps]
+    alone = [k for k, g in enumerate(members) if anchors & {names[m] for m in g}]
+    together = [k for k in range(len(reps)) if k not in alone]
+
+    def moved_by(dq):
+        return (model.edit_for(_operation(model, state, reps, eyes, q + dq), state)
+                .state.landmarks - L) / PROBE_MM
+    L = model.edit_for(_operation(model, state, reps, eyes, q), state).state.landmarks
+    T = np.zeros((len(names), 3, len(q)))
+    for a in range(3):
+        dq = np.zeros(len(q))
+        dq[3 * np.array(together, dtype=np.intp) + a] = PROBE_MM
+        d = moved_by(dq)
+        for k in together:
+            T[members[k], :, 3 * k + a] = d[members[k]]
+        for k in alone:
+            dq = np.zeros(len(q))
+            dq[3 * k + a] = PROBE_MM
+            T[:, :, 3 * k + a] = moved_by(dq)
+    for v in range(3 * len(reps), len(q)):
+        dq = np.zeros(len(q))
+        dq[v] = PROBE_MM
+        T[:, :, v] = moved_by(dq)
+    return T.reshape(3 * len(names), len(q))
 
 
 def residuals(model, targets: dict[int, float]) -> pd.DataFrame:
@@ -290,5 +368,5 @@ def warn_unreached(result: pd.DataFrame, what: str) -> None:
     if len(far):
         warnings.warn(f"{what}: " + "; ".join(
             f"{r.parameter} reached {r.value:.3f} instead of {r.target:.3f}"
-            for r in far.itertuples()) + " (held by the landmark rules, e.g. the eye "
-            "sphere: try scale_eye)", UserWarning, stacklevel=4)
+            for r in far.itertuples()) + " (held by the landmark rules: the planes, "
+            "the limb volumes, the eye sizes' range)", UserWarning, stacklevel=4)

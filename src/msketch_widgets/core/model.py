@@ -675,9 +675,10 @@ class Model:
         """Make report row ``name`` equal ``value`` (its unit: mm, deg or ratio) as one
         undoable edit, the other rows held; with symmetry on, a bilateral row's twin too.
         Returns the residual table (``inverse.RESIDUAL_COLUMNS``); a UserWarning when the
-        value is not reached within ``inverse.REACHED`` (e.g. the eye rows, which change with
-        ``scale_eye``). EditError, nothing changed, for an unknown name, a value beyond mean
-        ± 6 SD or an edit that folds."""
+        value is not reached within ``inverse.REACHED`` (a landmark held by a plane or a limb
+        volume; the eye rows are reached through the eyes' size, in the same edit).
+        EditError, nothing changed, for an unknown name, a value beyond mean ± 6 SD or an
+        edit that folds."""
         from . import inverse as _inverse   # here, not at the top: merges stay apart
         rows = _inverse.rows_for(self._reporter, name, set, symmetric=self.state.symmetric)
         targets = {i: _inverse.number(value, f"set_measurement({name!r})") for i in rows}
