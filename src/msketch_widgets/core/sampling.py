@@ -1,19 +1,24 @@
-"""Plausible figures drawn from a population: z ~ N(0, scale²) per report row, then fitted.
+"""Plausible figures drawn from a population: z ~ N(0, scale²·R) over the report rows, then
+fitted.
 
-Correlations between rows are not known for the shipped sets here, so each row's z is drawn
-independently (the assumption MPFB2 and Anny make; real populations are correlated, so such
-samples cover less of a population than correlated draws would). Bilateral rows share one z
-per pair (a figure is sampled symmetric). Each sample is one ``fit_measurements`` edit on a
-fresh Model of the prototype, so it is fold-checked and undoable like any edit; a draw the
-model refuses (its fit would fold the mesh) is replaced by the next one.
+``R`` is the correlation matrix of the rows where it is known: a set may ship one as
+``params/correlations/<set>.csv`` (the ANSUR II body sets do, computed from the raw survey
+data by ``tools/ansur2_correlations.py``). Elsewhere the rows are assumed independent: the
+face sets (3D Facial Norms, Farkas) and the canons publish means and SDs only, so their z are
+drawn independently (as MPFB2 and Anny draw every trait), and rows of different sets are
+independent of each other. Bilateral rows share one z per pair (a figure is sampled
+symmetric). Each sample is one ``fit_measurements`` edit on a fresh Model of the prototype,
+so it is fold-checked and undoable like any edit; a draw the model refuses (its fit would
+fold the mesh) is replaced by the next one.
 """
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
-from .errors import EditError
+from .errors import EditError, ParameterFileError
 from .inverse import population
+from .paths import params_dir
 from .symmetry import side_of, twin_name
 
 
@@ -44,9 +49,47 @@ def _draw(reporter, rng: np.random.Generator, n: int, scale: float) -> list[pd.D
     first: dict = {}
     draw = [first.setdefault((s, twin_name(p) if side_of(p) == "r" else p), len(first))
             for p, s in zip(params, sets)]
-    z = rng.standard_normal((int(n), len(first)))[:, draw]
+    R = np.eye(len(first))
+    for set_name in dict.fromkeys(sets):
+        known = correlations(set_name)
+        if known is None:
+            continue
+        keys = [(set_name, name.replace("{s}", "l")) for name in known.index]
+        missing = [k[1] for k in keys if k not in first]
+        if missing:
+            raise EditError(f"sample_models: the correlations of {set_name!r} name rows the "
+                            f"set does not have: {', '.join(missing)}")
+        at = np.array([first[k] for k in keys])
+        R[np.ix_(at, at)] = known.to_numpy()
+    z = (rng.standard_normal((int(n), len(first))) @ np.linalg.cholesky(R).T)[:, draw]
     values = mean + float(scale) * sd * z
     return [pd.DataFrame({"parameter": params, "set": sets, "value": v}) for v in values]
+
+
+def correlations(set_name: str) -> pd.DataFrame | None:
+    """The shipped (k, k) correlation matrix of set ``set_name``'s rows (index and columns
+    the rows as the set's file names them), or None when none is shipped.
+    ParameterFileError naming the file and problem for a table that is not a correlation
+    matrix (square, the same names across and down, symmetric, ones on the diagonal,
+    positive definite)."""
+    path = params_dir() / "correlations" / f"{set_name}.csv"
+    if not path.is_file():
+        return None
+    try:
+        table = pd.read_csv(path, comment="#", index_col=0, dtype={"parameter": str})
+    except (OSError, ValueError, pd.errors.ParserError) as exc:
+        raise ParameterFileError(path, None, None, f"cannot read the table ({exc})") from None
+    values = table.to_numpy()
+    if list(table.index) != list(table.columns) or not np.issubdtype(values.dtype, np.number):
+        problem = "the rows and the columns must name the same parameters, in the same order"
+    elif not np.all(np.isfinite(values)) or not np.allclose(values, values.T) or \
+            not np.allclose(np.diag(values), 1.0) or np.abs(values).max() > 1.0:
+        problem = "not a correlation matrix (finite, symmetric, ones on the diagonal)"
+    elif np.linalg.eigvalsh(values).min() <= 0:
+        problem = "the matrix is not positive definite"
+    else:
+        return table
+    raise ParameterFileError(path, None, None, problem)
 
 
 def sample_models(n: int, *, params=None, seed: int = 0, prototype: str = "female",
