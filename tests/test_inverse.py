@@ -1,5 +1,6 @@
 """Inverse edits (core/inverse.py): set a value, fit a sheet, normalise, caricature."""
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -198,3 +199,16 @@ def test_a_fit_with_the_eye_size_replays_from_its_session(model, tmp_path):
     assert np.array_equal(again.state.landmarks, model.state.landmarks)
     assert np.array_equal(again.state.eye_scale, model.state.eye_scale)
     assert not np.array_equal(model.state.eye_scale, np.ones(2))
+
+
+def test_fit_to_the_mean_face_of_a_population_not_shipped():
+    """Farkas 2005's East Asian men (tests/data: means published, SDs borrowed): every row
+    within 0.5 SD (the goal: 90 %), fold-free."""
+    path = Path(__file__).parent / "data" / "farkas2005-east-asian-male.csv"
+    assert path.stem not in msk.list_parameter_sets()
+    model = msk.Model("male", params=str(path))
+    r = model.report()
+    assert (r["z"].abs() > 0.5).sum() >= 4, "the prototype is not that face"
+    res = model.fit_measurements(dict(zip(r["parameter"], r["mean"])))
+    assert (res["residual_sd"].abs() <= 0.5).mean() >= 0.9
+    assert model.folded_faces().size == 0

@@ -21,8 +21,11 @@ the differences of each landmark's move from its ``NEIGHBOURS`` nearest landmark
 alone: normalise to ANSUR II raised tragion 54 mm past the ear around it and sellion 7 mm
 past nasion (folded); with it the head rises as a whole. Each step is an edit made through
 the model's own path (``model.edit_for({"op": "move_landmarks", …})``) and the next starts
-from the landmarks it gave; the caller applies the last one (``model.apply``): fold guard
-and undo hold.
+from the landmarks it gave. A step is taken only if it lowers the objective and folds no
+triangle (``model.breach``); otherwise it is damped (Levenberg–Marquardt, ``H + δ·diag H``)
+and tried again: an inconsistent sheet (sn–sts longer than sn–ls + ls–sts) made the plain
+Gauss–Newton step throw labiale superius 128 mm. The caller applies the last edit
+(``model.apply``): fold guard and undo hold.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
@@ -47,6 +50,9 @@ MOVE_WEIGHT = 1e-5    # λ, per mm²
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
 ITERATIONS = 8
 TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
+STALL = 1e-6          # ... or when a step lowers the cost by less than this share of it
+MIN_DAMPING, MAX_DAMPING = 1e-4, 1e4   # Levenberg–Marquardt damping (× diag of the normal
+                                       # equations): first tried, given up beyond
 REACHED = 0.05        # set_measurement: reached within this (the row's unit)
 RESIDUAL_COLUMNS = ("parameter", "set", "target", "value", "residual", "residual_sd")
 
@@ -138,25 +144,52 @@ def solve(model, targets: dict[int, float], *, what: str):
     q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
     q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
-    x, state, edit = L0, base, None
+    GT = G @ T
+
+    def residual(x, v, q):
+        """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
+        moved = (x - L0).ravel()
+        return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
+                               np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q - q0),
+                               np.sqrt(SMOOTH_WEIGHT) * (G @ moved)])
+
+    x, state, edit, v, J = L0, base, None, v0, J0
+    cost, damping = float(residual(x, v, q) @ residual(x, v, q)), 0.0
     for _ in range(ITERATIONS):
-        v, J = jacobian(rep, x, model.measurement_mesh(state))
         if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
             break
         Jv = J @ T
-        moved = (x - L0).ravel()
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
                        np.sqrt(MOVE_WEIGHT) * T, np.sqrt(MOVE_WEIGHT) * np.eye(len(q)),
-                       np.sqrt(SMOOTH_WEIGHT) * (G @ T)])
-        b = np.concatenate([w_t * (t_val - v[t_idx]), w_o * (v0[held] - v[held]),
-                            -np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q0 - q),
-                            -np.sqrt(SMOOTH_WEIGHT) * (G @ moved)])
-        q = q + np.linalg.solve(A.T @ A, A.T @ b)  # normal equations
-        edit = model.edit_for(_operation(model, base, reps, eyes, q))
-        state, x = edit.state, edit.state.landmarks
-        q = np.concatenate([x[reps].ravel(), EYE_RADIUS_MM * state.eye_scale[eyes[0]]])
-    if edit is None:
-        raise EditError(f"{what}: nothing to fit")
+                       np.sqrt(SMOOTH_WEIGHT) * GT])
+        H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
+        while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
+            dq = np.linalg.solve(H + damping * np.diag(np.diag(H)), g)
+            try:
+                trial = model.edit_for(_operation(model, base, reps, eyes, q + dq))
+            except EditError:           # a step past what an edit allows: shorter
+                trial = None
+            if trial is not None:
+                x_t = trial.state.landmarks
+                q_t = np.concatenate([x_t[reps].ravel(),
+                                      EYE_RADIUS_MM * trial.state.eye_scale[eyes[0]]])
+                v_t, J_t = jacobian(rep, x_t, model.measurement_mesh(trial.state))
+                r_t = residual(x_t, v_t, q_t)
+                if r_t @ r_t < cost and model.breach(trial) is None:
+                    break       # lower and fold-free: taken
+            if damping > MAX_DAMPING:
+                trial = None
+                break
+            damping = max(10.0 * damping, MIN_DAMPING)
+        if trial is None:
+            break
+        improved = cost - float(r_t @ r_t)
+        edit, state, x, q, v, J = trial, trial.state, x_t, q_t, v_t, J_t
+        cost, damping = float(r_t @ r_t), damping / 10.0
+        if improved < STALL * cost:
+            break
+    if edit is None:    # no step lowers the cost fold-free: the shape as it is
+        edit = model.edit_for(_operation(model, base, reps, eyes, q0))
     return edit
 
 
@@ -369,4 +402,4 @@ def warn_unreached(result: pd.DataFrame, what: str) -> None:
         warnings.warn(f"{what}: " + "; ".join(
             f"{r.parameter} reached {r.value:.3f} instead of {r.target:.3f}"
             for r in far.itertuples()) + " (held by the landmark rules: the planes, "
-            "the limb volumes, the eye sizes' range)", UserWarning, stacklevel=4)
+            "the limb volumes, the eye sizes' range; or every step further folds the mesh)", UserWarning, stacklevel=4)
