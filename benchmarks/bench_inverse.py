@@ -1,19 +1,32 @@
 """Benchmark: the inverse edits (issue 12) on the female prototype with 3dfn-european-female.
 
-Run: ``python benchmarks/bench_inverse.py [--sheets 30]``. Prints
+Run: ``python benchmarks/bench_inverse.py [--sheets 30] [--samples 100]`` (``OMP_NUM_THREADS=1``
+on a shared machine: these are small dense solves). Prints
 
 * the same-run baseline: one plain ``move_landmarks`` edit (edit_for + apply + undo), ms;
 * ``set_measurement`` per report row (to mean + 1 SD, then undone): median ms, how many rows
   reached within 0.05 (their unit), the median |Δz| of the other rows, fold-free count;
+* ``normalise()`` on three sets: the largest |z| after, fold-free, ms;
 * ``fit_measurements`` of sheets of 20 rows drawn within 2 SD of the means (z ~ U(−2, 2),
-  seeded): ms per sheet (median) and the ratio to the baseline, how many fitted fold-free,
-  mean absolute error (mm) over all rows and over the rows off the eye (the eye rows change
-  with the eye's size, not with landmark moves), against Wuhrer & Shu (2013): 1.74 mm;
-* the same at 4 SD (z = ±4), the error reported as the issue asks.
+  seeded; a bilateral pair gets one value: the model is symmetric): ms per sheet (median)
+  and the ratio to the baseline, how many fitted fold-free, mean absolute error (mm) over
+  all rows, over the rows off the eye and the lips' midline (rows that independent draws
+  make inconsistent: ex–ex, en–en and en–ex have two degrees of freedom, sn–sts ≈ sn–ls +
+  ls–sts), the share of rows within 1 and 2 mm (ISO 20685-1 allows 1–2 mm on the head),
+  against Wuhrer & Shu (2013): 1.74 mm;
+* the same at 4 SD (z = ±4), the error reported, and whether the > 3 SD warning came;
+* the body set fitted to real people: ANSUR II women (White, 18–25) from the raw data beside
+  the checkout (``../shared/reference/ansur2_raw``, skipped if absent): MAE (Wuhrer & Shu:
+  1.10 mm for real people), rows within ISO 20685-1's 4 mm (heights, breadths) / 5 mm;
+* the mean faces of two populations the project does not ship (``tests/data``): rows within
+  0.5 SD, fold-free, ms;
+* ``sample_models`` on the body set: fold-free count and the fitted figures' correlations
+  against the shipped ANSUR II matrix.
 """
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 import time
 import warnings
@@ -25,36 +38,85 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import msketch_widgets as msk  # noqa: E402
+from msketch_widgets.core.sampling import correlations  # noqa: E402
+from msketch_widgets.core.symmetry import side_of, twin_name  # noqa: E402
 from timing import median_ms  # noqa: E402
 
 EYE_ROWS = ("innercanthal_width", "outercanthal_width", "palpebral_fissure_length_l",
             "palpebral_fissure_length_r")
+LIP_MIDLINE_ROWS = ("philtral_length", "upper_lip_height", "upper_vermilion_height")
 
 
-def fit_sheets(model, n, z_of, seed):
-    """(ms per fit list, fold-free count, |residual| arrays per fitted sheet, names)."""
-    rng = np.random.default_rng(seed)
-    r = model.report()
-    times, errors, ok = [], [], 0
-    for _ in range(n):
-        rows = rng.choice(len(r), size=min(20, len(r)), replace=False)
-        sheet = {r.parameter[i]: float(r["mean"][i] + z_of(rng) * r.sd[i]) for i in rows}
+def sheet_of(r, rows, z_of, rng):
+    """{parameter: value} for report rows ``rows`` of report ``r``, z from ``z_of(rng)``,
+    one z per bilateral pair."""
+    z = {}
+    return {r.parameter[i]: float(r["mean"][i] + z.setdefault(
+        twin_name(r.parameter[i]) if side_of(r.parameter[i]) == "r" else r.parameter[i],
+        z_of(rng)) * r.sd[i]) for i in rows}
+
+
+def fit_sheets(model, sheets):
+    """(ms per fit array, fold-free count, |residual| Series per fitted sheet, warned count)."""
+    times, errors, ok, warned = [], [], 0, 0
+    for sheet in sheets:
         t0 = time.perf_counter()
-        try:
-            res = model.fit_measurements(sheet)
-        except msk.EditError:
-            times.append(time.perf_counter() - t0)
-            continue
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                res = model.fit_measurements(sheet)
+            except msk.EditError:
+                times.append(time.perf_counter() - t0)
+                continue
         times.append(time.perf_counter() - t0)
+        warned += any("more than 3 SD" in str(w.message) for w in caught)
         ok += model.folded_faces().size == 0
         errors.append(res.set_index("parameter")["residual"].abs())
         model.undo()
-    return np.array(times) * 1e3, ok, errors
+    return np.array(times) * 1e3, ok, errors, warned
+
+
+def mae_words(errs, dependent=()):
+    if not errs:
+        return "no sheet fitted"
+    allerr = np.concatenate([e.to_numpy() for e in errs])
+    words = f"MAE {allerr.mean():.3f} mm"
+    if dependent:
+        off = np.concatenate([e.drop([n for n in dependent if n in e.index]).to_numpy()
+                              for e in errs])
+        words += f" (off the eye and lip-midline rows {off.mean():.3f} mm)"
+    return words + (f"; rows within 1 mm {np.mean(allerr <= 1):.0%}, 2 mm "
+                    f"{np.mean(allerr <= 2):.0%}, 4 mm {np.mean(allerr <= 4):.0%}, "
+                    f"5 mm {np.mean(allerr <= 5):.0%}")
+
+
+def real_people(n, seed):
+    """Sheets of ``n`` ANSUR II women (White, 18-25) for ansur2-body-female, or None."""
+    tool_path = Path(__file__).resolve().parents[1] / "tools" / "ansur2_correlations.py"
+    spec = importlib.util.spec_from_file_location("ansur2_correlations", tool_path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    raw = Path(__file__).resolve().parents[2] / "shared/reference/ansur2_raw" / \
+        tool.RAW_FILES["female"]
+    if not raw.is_file():
+        return None
+    root = tool_path.parents[1]
+    columns = tool.set_columns(root / "params" / "ansur2-body-female.csv")
+    people = tool.group_of(tool.read_raw(raw)).sample(n, random_state=seed)
+    sheets = []
+    for _, person in people.iterrows():
+        sheet = {}
+        for name, col in zip(columns["parameter"], columns["column"]):
+            for side in ("l", "r") if "{s}" in name else ("",):
+                sheet[name.replace("{s}", side)] = float(person[col])
+        sheets.append(sheet)
+    return sheets
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sheets", type=int, default=30)
+    ap.add_argument("--samples", type=int, default=100)
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     model = msk.Model("female", params="3dfn-european-female")
@@ -90,19 +152,61 @@ def main() -> None:
           f"({ms / base:.1f}x the plain edit); reached within 0.05: {reached}/{len(r0)}; "
           f"refused (folds): {folds}; other rows' median |dz| (worst row): {max(dz):.3f}")
 
+    for sets in ("3dfn-european-female", "ansur2-body-female", "canon-figure-drawing"):
+        m = msk.Model("female", params=sets)
+        t0 = time.perf_counter()
+        m.normalise()
+        ms = (time.perf_counter() - t0) * 1e3
+        print(f"normalise() with {sets}: max |z| after {m.report()['z'].abs().max():.3f}, "
+              f"folded faces {m.folded_faces().size}, {ms:.0f} ms")
+
+    dependent = EYE_ROWS + LIP_MIDLINE_ROWS
     for label, z_of in (("within 2 SD", lambda g: g.uniform(-2, 2)),
                         ("at 4 SD", lambda g: 4.0 * g.choice((-1.0, 1.0)))):
-        t, ok, errs = fit_sheets(model, args.sheets, z_of, seed=1)
-        if errs:
-            allerr = np.concatenate([e.to_numpy() for e in errs])
-            off_eye = np.concatenate([e.drop([n for n in EYE_ROWS if n in e.index]).to_numpy()
-                                      for e in errs])
-            mae = f"MAE {allerr.mean():.3f} mm (off the eye {off_eye.mean():.3f} mm)"
-        else:
-            mae = "no sheet fitted"
+        rng = np.random.default_rng(1)
+        sheets = [sheet_of(r0, rng.choice(len(r0), size=min(20, len(r0)), replace=False),
+                           z_of, rng) for _ in range(args.sheets)]
+        t, ok, errs, warned = fit_sheets(model, sheets)
         print(f"fit_measurements, 20-row sheets {label}: {np.median(t):.1f} ms per sheet "
-              f"({np.median(t) / base:.1f}x the plain edit); fitted fold-free {ok}/"
-              f"{args.sheets}; {mae}; Wuhrer & Shu 2013: 1.74 mm (2 SD: 6.4, 4 SD: 15.5)")
+              f"({np.median(t) / base:.1f}x the plain edit; slowest {t.max():.0f} ms); fitted "
+              f"fold-free {ok}/{args.sheets}; warned > 3 SD: {warned}; "
+              f"{mae_words(errs, dependent)}; Wuhrer & Shu 2013: 1.74 mm (2 SD: 6.4, 4 SD: "
+              "15.5)")
+
+    body = msk.Model("female", params="ansur2-body-female")
+    people = real_people(args.sheets, seed=2)
+    if people is None:
+        print("real people: ANSUR II raw data not beside the checkout, skipped")
+    else:
+        t, ok, errs, warned = fit_sheets(body, people)
+        print(f"fit_measurements, {len(people)} ANSUR II women (all 37 rows each): "
+              f"{np.median(t):.0f} ms per sheet; fold-free {ok}/{len(people)}; warned > 3 SD: "
+              f"{warned}; {mae_words(errs)}; Wuhrer & Shu 2013 (real people): 1.10 mm")
+
+    data = Path(__file__).resolve().parents[1] / "tests" / "data"
+    for name in ("farkas2005-east-asian-male", "hk-chinese-3d-male"):
+        m = msk.Model("male", params=str(data / f"{name}.csv"))
+        r = m.report()
+        t0 = time.perf_counter()
+        res = m.fit_measurements(dict(zip(r.parameter, r["mean"])))
+        ms = (time.perf_counter() - t0) * 1e3
+        within = (res["residual_sd"].abs() <= 0.5).mean()
+        print(f"fit to the mean face of {name} (not shipped): rows within 0.5 SD {within:.0%} "
+              f"(goal 90 %), largest |residual| {res['residual_sd'].abs().max():.2f} SD, "
+              f"folded faces {m.folded_faces().size}, {ms:.0f} ms")
+
+    t0 = time.perf_counter()
+    samples = msk.sample_models(args.samples, params="ansur2-body-female", seed=0)
+    ms = (time.perf_counter() - t0) * 1e3 / args.samples
+    known = correlations("ansur2-body-female")
+    names = [n.replace("{s}", "l") for n in known.index]
+    values = np.array([s.report().set_index("parameter").loc[names, "value"].to_numpy()
+                       for s in samples])
+    dr = np.abs(np.corrcoef(values, rowvar=False) - known.to_numpy())
+    print(f"sample_models({args.samples}, ansur2-body-female): {ms:.0f} ms per sample; fold-"
+          f"free {sum(s.folded_faces().size == 0 for s in samples)}/{args.samples}; fitted "
+          f"figures' correlations vs ANSUR II: mean |dr| {dr.mean():.3f}, max {dr.max():.3f} "
+          f"(n = {args.samples}: sampling error ~{1 / np.sqrt(args.samples):.2f} near r = 0)")
 
 
 if __name__ == "__main__":
