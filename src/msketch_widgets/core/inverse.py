@@ -16,7 +16,7 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
 
 with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
 quotients by the chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
-the differences of each landmark's move from its ``NEIGHBOURS`` nearest landmarks' per
+(per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each landmark's move from its ``NEIGHBOURS`` nearest landmarks' per
 ``STRAIN_MM`` apart (a strain). Without ``σ`` a far request moved the requested landmarks
 alone: normalise to ANSUR II raised tragion 54 mm past the ear around it and sellion 7 mm
 past nasion (folded); with it the head rises as a whole. Each step is an edit made through
@@ -140,18 +140,18 @@ def solve(model, targets: dict[int, float], *, what: str):
     used = np.abs(J0).reshape(len(v0), len(names), 3).sum(axis=(0, 2)) > 0
     reps = _representatives(model, base, np.ones(len(names), bool))
     eyes = _eye_variables(model, base, used)
-    G = np.kron(_neighbour_differences(L0), np.eye(3))      # (n_edges·3, n_lm·3)
+    D = _neighbour_differences(L0)                            # (n_edges, n_lm)
     q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
     q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
-    GT = G @ T
+    GT = np.einsum("el,lav->eav", D, T.reshape(len(names), 3, -1)).reshape(-1, len(q))
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
         moved = (x - L0).ravel()
         return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
                                np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q - q0),
-                               np.sqrt(SMOOTH_WEIGHT) * (G @ moved)])
+                               np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel()])
 
     x, state, edit, v, J = L0, base, None, v0, J0
     cost, damping = float(residual(x, v, q) @ residual(x, v, q)), 0.0
