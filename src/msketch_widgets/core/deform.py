@@ -38,6 +38,11 @@ IDW_POWER = 1.0          # inverse-distance exponent of the blend between wires
 CLUSTER_CUTOFF = 1e-3    # smaller control-point weights are dropped (the curve stays)
 FIELD_CUTOFF = 1e-3      # smaller landmark-field weights are dropped (F stays sparse)
 SAMPLES_PER_MM = 1.0     # curve sampling for closest-point binding
+# where lids and lips meet, sub-millimetre triangles turn over under small differences of
+# motion: there the displacement is averaged over CORNER_KERNEL_MM (``_corner_smoothing``)
+CORNERS = ("ex_l", "ex_r", "ch_l", "ch_r")
+CORNER_RADIUS_MM = 7.0
+CORNER_KERNEL_MM = 1.0
 EYE_PARTS = {"l": "eye_l", "r": "eye_r"}
 # rigid helper parts: part -> landmarks whose mean displacement they follow
 HELPER_ANCHORS = {"teeth_upper": ("sn",), "teeth_lower": ("pg", "gn", "me"),
@@ -97,13 +102,15 @@ class Deformer:
         self.V0 = proto.vertices
         if A is None or W is None or field is None or field_x is None:
             reach = [self._binding(c) for c in harness.curves]   # (verts, d, u) per curve
+            smoothing = self._corner_smoothing()
             # the field over every reach tells which curves each landmark moves (A); solved
             # again within their reach, it moves nothing beyond them (locality)
-            A = self._cluster_matrix(self._landmark_field(reach))
-            field, field_x = (self._field_matrix(self._landmark_field(reach, dom), dom)
+            A = self._cluster_matrix(self._landmark_field(reach, smoothing))
+            field, field_x = (self._field_matrix(self._landmark_field(reach, smoothing, dom),
+                                                 dom)
                               for dom in (self._domains(A, reach, across)
                                           for across in (False, True)))
-            W = self._wire_matrix(reach)
+            W = self._wire_matrix(reach, smoothing)
         self.A, self.W, self.field, self.field_x = A, W, field, field_x
         self.helpers = self._helper_matrix()
         # x (across the mirror plane) has its own field; y and z share one. Each is kept by
@@ -120,13 +127,15 @@ class Deformer:
             a.setflags(write=False)
 
     # ---- precomputation ---------------------------------------------------------------
-    def _landmark_field(self, reach: list, domains: np.ndarray | None = None) -> np.ndarray:
+    def _landmark_field(self, reach: list, smoothing: sp.csr_matrix,
+                        domains: np.ndarray | None = None) -> np.ndarray:
         """(n_body, n_landmarks) the landmarks' biharmonic field over the body: column j is
         1 on landmark j's vertex (coincident landmarks share it), 0 on every other
         landmark's and 0 with zero slope beyond its domain, column j of ``domains`` (n_body,
         n_landmarks) bool; default: the reach of every curve, beyond which nothing ever
         moves. The columns sum to about 1 away from the domains' edges, so landmarks moved
-        together move the surface rigidly. The right side's columns mirror the left's and
+        together move the surface rigidly. ``smoothing`` (``_corner_smoothing``) then averages
+        it at the eye and mouth corners. The right side's columns mirror the left's and
         midline ones are symmetrised (exactly mirror-symmetric). Columns with the same domain
         share one factorisation."""
         body = self.proto.groups["body"]
@@ -153,6 +162,7 @@ class Deformer:
         for cols in groups.values():
             free = np.flatnonzero(domains[:, cols[0]])
             F[free[:, None], cols] = interpolation(Q, free, handles, values[:, cols])
+        F = smoothing @ F
         mirror = self.proto.mirror[body]
         for j, name in enumerate(self.names):
             t = self.index[twin_name(name)]
@@ -214,30 +224,105 @@ class Deformer:
         A[np.abs(A) < CLUSTER_CUTOFF] = 0.0
         return A
 
-    def _wire_matrix(self, reach: list) -> sp.csr_matrix:
-        """(N, n_cp) sparse wire-deformer weights, inverse-distance blended across curves
-        (body vertices only; the eyes, teeth, tongue and lashes have their own rules)."""
+    def _wire_matrix(self, reach: list, smoothing: sp.csr_matrix) -> sp.csr_matrix:
+        """(N, n_cp) sparse W: how the body follows what moves a curve beyond the landmark
+        field (stroke offsets D, sculpt pushes). Each curve's own field G_c (``_curve_field``)
+        holds the mesh to the curve; the curves' fields are blended by inverse distance,
+        w_c = g_c / (d_c + EPS_MM) with g_c = Σ_j G_c[:, j] clipped to [0, 1], under the
+        envelope 1 − Π(1 − g_c), so crossing curves share a vertex rather than move it
+        twice. Body vertices only; the eyelashes ride on their lid curves."""
         n = len(self.V0)
         rows, cols, vals = [], [], []
         sum_w = np.zeros(n)
-        keep_prob = np.ones(n)  # Π(1 − f): the envelope is 1 − this
-        for c, (verts, d, uk) in zip(self.harness.curves, reach):
-            if not len(verts):
-                continue
-            f = wire_falloff(d, c.dropoff)
-            w = f / (d + EPS_MM) ** IDW_POWER
-            basis = c.basis(uk).tocoo()
-            rows.append(verts[basis.row])
-            cols.append(c.cp[basis.col])
-            vals.append(w[basis.row] * basis.data)
-            np.add.at(sum_w, verts, w)
-            np.multiply.at(keep_prob, verts, 1 - f)
+        keep_prob = np.ones(n)  # Π(1 − g): the envelope is 1 − this
+        for verts, d, G, cp in self._curve_fields(reach, smoothing):
+            g = np.clip(G.sum(axis=1), 0.0, 1.0)
+            inverse = 1.0 / (d + EPS_MM) ** IDW_POWER
+            r, j = np.nonzero(np.abs(G) >= FIELD_CUTOFF)
+            rows.append(verts[r])
+            cols.append(cp[j])
+            vals.append(inverse[r] * G[r, j])
+            np.add.at(sum_w, verts, g * inverse)
+            np.multiply.at(keep_prob, verts, 1 - g)
         rows, cols, vals = map(np.concatenate, (rows, cols, vals))
         envelope = 1 - keep_prob
         scale = np.divide(envelope, sum_w, out=np.zeros(n), where=sum_w > 0)
         W = sp.csr_matrix((vals * scale[rows], (rows, cols)), shape=(n, len(self.C0)))
         W.sum_duplicates()
         return W + self._lash_matrix()
+
+    def _curve_fields(self, reach: list, smoothing: sp.csr_matrix):
+        """Per curve (verts, d, G, cp): its reach's body vertices (k,), their distance to
+        it (k,) mm, and its field G (k, n_control): the biharmonic interpolation over the
+        reach (Botsch & Sorkine 2008) equal on the curve's own vertices (the body vertex
+        nearest each curve sample) to the spline basis at their closest parameter, 0 on
+        every landmark vertex (the landmark field alone moves those) and 0 with zero slope
+        at the reach's edge, averaged at the eye and mouth corners (``smoothing``). A right
+        curve's field mirrors its left twin's."""
+        from scipy.spatial import cKDTree
+
+        body = self.proto.groups["body"]
+        where = np.full(len(self.V0), -1)
+        where[body] = np.arange(len(body))
+        Q = bilaplacian(self.V0[body], self.proto.body_faces)
+        pinned = np.unique(where[self.proto.landmarks["vertex"].to_numpy()])
+        mirror = self.proto.mirror
+        done: dict[str, tuple] = {}
+        for c, (verts, d, uk) in zip(self.harness.curves, reach):
+            if c.side == "r" and c.twin in done:
+                twin_verts, twin_d, G, _ = done[c.twin]
+                done[c.name] = (mirror[twin_verts], twin_d, G, c.cp)
+                continue
+            local = where[verts]                              # ascending (``_binding``)
+            _, nearest = cKDTree(self.V0[verts]).query(c.evaluate(np.unique(uk)))
+            on_curve = np.setdiff1d(local[np.unique(nearest)], pinned)
+            handles = np.r_[on_curve, pinned]
+            values = np.zeros((len(handles), len(c.cp)))
+            values[:len(on_curve)] = c.basis(uk[np.searchsorted(local, on_curve)]).toarray()
+            free = np.setdiff1d(local, handles)
+            G_full = np.zeros((len(body), len(c.cp)))
+            G_full[handles] = values
+            G_full[free] = interpolation(Q, free, handles, values)
+            done[c.name] = (verts, d, (smoothing @ G_full)[local], c.cp)
+        return [done[c.name] for c in self.harness.curves]
+
+    def _corner_smoothing(self) -> sp.csr_matrix:
+        """(n_body, n_body) R, row-stochastic: a body displacement field d (n_body, k) becomes
+        R·d. The identity, but within CORNER_RADIUS_MM of the CORNERS' vertices (where the
+        lids and the lips meet in sub-millimetre triangles that a small difference of motion
+        turns over) a vertex's displacement is blended, by b = 1 within two thirds of the
+        radius falling smoothly to 0 at it, with the Gaussian average (σ = CORNER_KERNEL_MM,
+        cut at 3σ) of its neighbours' in space. Landmark vertices keep their own (b = 0). The
+        right corners mirror the left ones. Linear, so it is baked into F, F_x and W."""
+        from scipy.spatial import cKDTree
+
+        body = self.proto.groups["body"]
+        V = self.V0[body]
+        landmark = np.zeros(len(body), bool)
+        landmark[self.proto.landmarks["vertex"].to_numpy()] = True
+        rows, cols, vals = [np.arange(len(body))], [np.arange(len(body))], [np.ones(len(body))]
+        kept = np.ones(len(body))
+        tree = cKDTree(V)
+        for name in CORNERS:
+            if side_of(name) == "r":
+                continue
+            centre = V[self.proto.landmarks.loc[name, "vertex"]]
+            near = np.array(tree.query_ball_point(centre, CORNER_RADIUS_MM), int)
+            r = np.linalg.norm(V[near] - centre, axis=1)
+            b = np.where(landmark[near], 0.0, smootherstep(3 * (1 - r / CORNER_RADIUS_MM)))
+            near, b = near[b > 0], b[b > 0]
+            pairs = tree.query_ball_point(V[near], 3 * CORNER_KERNEL_MM)
+            for i, bi, js in zip(near, b, pairs):
+                js = np.array(js, int)
+                k = np.exp(-((V[js] - V[i]) ** 2).sum(1) / (2 * CORNER_KERNEL_MM ** 2))
+                for row, col in ((i, js), (self.proto.mirror[i], self.proto.mirror[js])):
+                    rows.append(np.full(len(js), row)), cols.append(col)
+                    vals.append(bi * k / k.sum())
+                kept[[i, self.proto.mirror[i]]] = 1 - bi
+        vals[0] = kept
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                      np.concatenate(cols))),
+                             shape=(len(body), len(body)))
 
     def _binding(self, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(verts, d, u): the body vertices within curve ``c``'s dropoff (its reach), their
@@ -315,11 +400,14 @@ class Deformer:
         return out
 
     def _landmarks_on(self, cp: np.ndarray) -> np.ndarray:
-        """Indices of the landmarks bound to the curves owning control points ``cp``."""
+        """Indices of the landmarks bound to the curves owning control points ``cp``, and of
+        those on the same vertex (stomion inferius with stomion), which move as one."""
         owned = set(cp.tolist())
         names = {m for c in self.harness.curves if owned & set(c.cp.tolist())
                  for m in c.landmarks}
-        return np.array(sorted(self.index[m] for m in names), int)
+        vertex = self.proto.landmarks["vertex"].to_numpy()
+        on = np.isin(vertex, vertex[[self.index[m] for m in names]])
+        return np.flatnonzero(on)
 
     def _sphere_now(self, s: Sphere, L: np.ndarray, eye_scale: np.ndarray):
         centre, radius = s.centre, s.radius
