@@ -226,28 +226,26 @@ class Deformer:
 
     def _wire_matrix(self, reach: list, smoothing: sp.csr_matrix) -> sp.csr_matrix:
         """(N, n_cp) sparse W: how the body follows what moves a curve beyond the landmark
-        field (stroke offsets D, sculpt pushes). Each curve's own field G_c (``_curve_field``)
-        holds the mesh to the curve; the curves' fields are blended by inverse distance,
-        w_c = g_c / (d_c + EPS_MM) with g_c = Σ_j G_c[:, j] clipped to [0, 1], under the
-        envelope 1 − Π(1 − g_c), so crossing curves share a vertex rather than move it
-        twice. Body vertices only; the eyelashes ride on their lid curves."""
+        field (stroke offsets D, sculpt pushes). Each curve's own field G_c (``_curve_fields``)
+        holds the mesh to the curve; where reaches overlap the fields are blended,
+        W = Σ_c α_c G_c, by inverse distance under the wire falloff, α_c ∝ f_c / (d_c +
+        EPS_MM) with f_c = (1 − (d_c/r_c)²)² (Σ_c α_c = 1), so crossing curves share a vertex
+        rather than move it twice. Body vertices only; the eyelashes ride on their lid
+        curves."""
         n = len(self.V0)
-        rows, cols, vals = [], [], []
+        fields = self._curve_fields(reach, smoothing)
+        weight = [wire_falloff(d, c.dropoff) / (d + EPS_MM) ** IDW_POWER
+                  for c, (_, d, _, _) in zip(self.harness.curves, fields)]
         sum_w = np.zeros(n)
-        keep_prob = np.ones(n)  # Π(1 − g): the envelope is 1 − this
-        for verts, d, G, cp in self._curve_fields(reach, smoothing):
-            g = np.clip(G.sum(axis=1), 0.0, 1.0)
-            inverse = 1.0 / (d + EPS_MM) ** IDW_POWER
-            r, j = np.nonzero(np.abs(G) >= FIELD_CUTOFF)
-            rows.append(verts[r])
-            cols.append(cp[j])
-            vals.append(inverse[r] * G[r, j])
-            np.add.at(sum_w, verts, g * inverse)
-            np.multiply.at(keep_prob, verts, 1 - g)
-        rows, cols, vals = map(np.concatenate, (rows, cols, vals))
-        envelope = 1 - keep_prob
-        scale = np.divide(envelope, sum_w, out=np.zeros(n), where=sum_w > 0)
-        W = sp.csr_matrix((vals * scale[rows], (rows, cols)), shape=(n, len(self.C0)))
+        for (verts, _, _, _), w in zip(fields, weight):
+            np.add.at(sum_w, verts, w)
+        rows, cols, vals = [], [], []
+        for (verts, _, G, cp), w in zip(fields, weight):
+            alpha = np.divide(w, sum_w[verts], out=np.zeros(len(w)), where=sum_w[verts] > 0)
+            r, j = np.nonzero(np.abs(alpha[:, None] * G) >= FIELD_CUTOFF)
+            rows.append(verts[r]), cols.append(cp[j]), vals.append(alpha[r] * G[r, j])
+        W = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(n, len(self.C0)))
         W.sum_duplicates()
         return W + self._lash_matrix()
 
