@@ -161,18 +161,21 @@ def test_every_landmark_move_is_clean(model):
 
 def test_folded_faces_are_the_triangles_an_edit_turns_over(model):
     proto = model.prototype
-    f = proto.faces
+    f = proto.body_faces      # the first faces; the rigid eyes, teeth and tongue never turn
     rest = np.cross(proto.vertices[f[:, 1]] - proto.vertices[f[:, 0]],
                     proto.vertices[f[:, 2]] - proto.vertices[f[:, 0]])
     assert model.folded_faces().size == 0
     far = {"op": "move_landmark", "name": "sn",                 # far too far: it folds
            "xyz": model.landmark_position("sn") + [0, -15, 0]}
+    edit = model.edit_for(far)
+    breach = model.breach(edit)
     with pytest.warns(msk.FoldWarning, match="triangle"):
-        model.apply(model.edit_for(far), folds="warn")           # kept, with a warning
+        model.apply(edit, folds="warn")                          # kept, with a warning
     v = model.vertices
     now = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     expected = np.flatnonzero((now * rest).sum(axis=1) < 0)
     assert expected.size > 0 and np.array_equal(model.folded_faces(), expected)
+    assert np.array_equal(breach.folded, expected)   # the guard counts the same faces
     model.undo()
     assert model.folded_faces().size == 0
 

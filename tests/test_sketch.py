@@ -61,6 +61,17 @@ def test_highlight_adds_in_between_landmarks(model):
     assert tool.phase == "sketch"
 
 
+def test_each_ear_is_picked_in_the_view_from_its_own_side(model):
+    """A {s} row's right curve is drawn in the mirrored view (the right ear from the right),
+    so a stroke through its landmarks there selects them, as the left ear's does."""
+    for side, view in (("l", "left"), ("r", "right")):
+        assert model.harness[f"ear_{side}"].view == view
+        tool = SketchTool(model, view)
+        names = [f"sa_{side}", f"pa_{side}", f"sba_{side}"]
+        sel = tool.highlight(through(model, names, view))
+        assert tool.curve == f"ear_{side}" and set(names) <= set(sel), sel
+
+
 def test_highlight_designates_the_curve_of_this_view(model):
     """Two landmarks on two shared curves: the one drawn in the tool's view plane wins."""
     h = model.harness

@@ -253,6 +253,11 @@ class Guards:
                 + (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2]) * r[:, 1]
                 + (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]) * r[:, 2]) < 0
 
+    def turned(self, V: np.ndarray) -> np.ndarray:
+        """(k,) indices of the body faces turned over in vertices ``V`` (N, 3) mm."""
+        every = np.arange(len(self.faces))
+        return every[self._turned(V, every)]
+
     def breach(self, V_base: np.ndarray, V_new: np.ndarray, L_new: np.ndarray):
         """The Breach of going from vertices ``V_base`` to ``V_new`` ((N, 3) mm; landmarks
         ``L_new`` (n_lm, 3) name the region), or None: body triangles turned over that were

@@ -28,6 +28,7 @@ from .views import VIEWS
 DEGREE = 3
 FEATURES = ("eye", "brow", "nose", "lips", "face", "ear", "body", "joint")
 COLUMNS = ("name", "feature", "view", "closed", "dropoff", "n_control", "path")
+MIRRORED_VIEW = {"left": "right", "right": "left"}   # a {s} row's right curve is seen so
 
 
 @dataclass(frozen=True)
@@ -241,7 +242,8 @@ def build_harness(proto, table: Path | None = None) -> Harness:
             cp = np.arange(start, start + n)
             start += n
             twin = row["name"].replace("{s}", {"l": "r", "r": "l"}.get(side, "m"))
-            curves.append(Curve(name, row["feature"], row["view"], row["closed"],
+            view = MIRRORED_VIEW.get(row["view"], row["view"]) if side == "r" else row["view"]
+            curves.append(Curve(name, row["feature"], view, row["closed"],
                                 row["dropoff"], control, cp, marks, np.asarray(marks_u),
                                 side, twin))
             controls.append(control)

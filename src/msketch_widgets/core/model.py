@@ -35,7 +35,6 @@ from .deform import Deformer
 from .edits import Edit, EditRules, State
 from .constraints import Breach, safe_fraction
 from .errors import EditError, FoldWarning, MeasurementError, MSketchError, SessionError
-from .geometry import face_normals
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
@@ -98,7 +97,6 @@ class Model:
         self._operations: list[dict] = []
         self._cursor = 0
         self._derived = StateCache()
-        self._rest_normals = face_normals(prototype.vertices, prototype.faces)  # (F, 3)
         self._listeners: list = []
         self._param_records: dict = {}      # ParameterSet -> its session record (text kept)
         for pset in self._reporter.sets:
@@ -155,14 +153,15 @@ class Model:
 
     @_serialised
     def folded_faces(self) -> np.ndarray:
-        """Indices (k,) into ``prototype.faces`` of the triangles the edits have turned over:
-        normal more than 90° from the prototype's (a modeller's flipped faces). Empty for a
-        fold-free shape (read-only; computed once per State)."""
+        """Indices (k,) into ``prototype.faces`` of the body triangles the edits have turned
+        over: normal more than 90° from the prototype's (a modeller's flipped faces; the
+        rigid eyes, teeth and tongue never turn). The guard every edit passes counts the
+        same faces (``constraints.Guards.turned``). Empty for a fold-free shape (read-only;
+        computed once per State)."""
         state = self.state
 
         def compute():
-            now = face_normals(self.vertices_of(state), self.prototype.faces)
-            turned = np.flatnonzero(np.einsum("ij,ij->i", now, self._rest_normals) < 0)
+            turned = self._rules.guards.turned(self.vertices_of(state))
             turned.setflags(write=False)
             return turned
         return self._derived.get(state, "folded_faces", compute)
