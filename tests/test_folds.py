@@ -105,8 +105,9 @@ def test_absurd_targets_are_refused(model, xyz):
 def test_a_folding_sketch_gets_its_fold_free_part_with_a_warning(model, tmp_path):
     tool = msk.SketchTool(model, view="front")
     tool.highlight(through(model, ["ch_l", "ls"], "front"))
-    # the upper lip bulged 10 mm: far enough to fold it
-    stroke = V.unproject(displaced_section(model, "front", "lip_upper_l", "ch_l", "ls", 10.0),
+    # the upper lip bulged 50 mm: far enough to fold it even with the folds relaxed (30 mm
+    # no longer does)
+    stroke = V.unproject(displaced_section(model, "front", "lip_upper_l", "ch_l", "ls", 50.0),
                          "front", 0.0)
     state = model.state
     with pytest.warns(msk.FoldWarning, match=r"\d+% of it was applied"):

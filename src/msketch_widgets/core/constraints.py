@@ -227,6 +227,7 @@ class Guards:
         self.faces = proto.body_faces                        # (F, 3), the first F faces
         self.n_body = len(proto.groups["body"])              # the first n_body vertices
         self.rest = face_normals(proto.vertices, self.faces)  # (F, 3) unnormalised
+        self.V0 = proto.vertices[:self.n_body]
         self.floor = floor
         # the faces of each body vertex, CSR-like: faces _vf[_vf_start[v]:_vf_start[v + 1]]
         corners = self.faces.ravel()
@@ -254,9 +255,12 @@ class Guards:
                 + (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]) * r[:, 2]) < 0
 
     def turned(self, V: np.ndarray) -> np.ndarray:
-        """(k,) indices of the body faces turned over in vertices ``V`` (N, 3) mm."""
-        every = np.arange(len(self.faces))
-        return every[self._turned(V, every)]
+        """(k,) sorted indices of the body faces turned over in vertices ``V`` (N, 3) mm
+        (only triangles with a vertex off its rest position can be)."""
+        v = V[:self.n_body]
+        differs = v != self.V0
+        touched = self._faces_of(np.flatnonzero(differs[:, 0] | differs[:, 1] | differs[:, 2]))
+        return touched[self._turned(V, touched)]
 
     def breach(self, V_base: np.ndarray, V_new: np.ndarray, L_new: np.ndarray):
         """The Breach of going from vertices ``V_base`` to ``V_new`` ((N, 3) mm; landmarks

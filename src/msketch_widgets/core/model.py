@@ -34,6 +34,7 @@ from .checks import real_number
 from .deform import Deformer
 from .edits import Edit, EditRules, State
 from .constraints import Breach, safe_fraction
+from .relax import FoldRelaxation
 from .errors import EditError, FoldWarning, MeasurementError, MSketchError, SessionError
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
@@ -90,6 +91,7 @@ class Model:
         self.harness = self.deformer.harness
         self.landmark_names = list(self.deformer.names)
         self._rules = EditRules(self.deformer, prototype)
+        self._relaxation = FoldRelaxation(prototype, self._rules.guards)
         self._params_spec = params
         self._reporter = Reporter(params, self.landmark_names)
         self._k = self._check_k(k)
@@ -122,9 +124,11 @@ class Model:
 
     @_serialised
     def vertices_of(self, state: State) -> np.ndarray:
-        """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State)."""
+        """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State): the
+        deformation, with the few triangles it would turn over relaxed (``core/relax.py``)."""
         def compute():
-            v = self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale)
+            v = self._relaxation.relaxed(
+                self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale))
             v.setflags(write=False)
             return v
         return self._derived.get(state, "vertices", compute)
