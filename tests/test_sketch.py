@@ -277,6 +277,22 @@ def test_single_landmark_moves_to_the_stroke_centre(model):
     assert np.allclose(model.landmark_position("en_r")[:2], p[:2] * [-1, 1])  # symmetric
 
 
+def test_a_single_landmark_is_not_sent_beyond_the_reach(model):
+    """One landmark selected and a long stroke drawn far from it (a curve meant): refused,
+    nothing changed; the same stroke drawn near it moves it."""
+    tool = SketchTool(model, "front")
+    tool.highlight(through(model, ["en_l"], "front")[[0, 0]] + [[0, 0, 0], [0.5, 0.5, 0]])
+    state = model.state
+    start = V.project(model.landmark_position("en_l"), "front")
+    line = start + np.c_[np.linspace(0, 120, 60), np.zeros(60)]   # centre 60 mm away
+    with pytest.raises(msk.SketchError, match="within 25 mm"):
+        tool.sketch(V.unproject(line, "front", 0.0))
+    assert model.state is state
+    tool.sketch(V.unproject(start + (line - start) * 0.2, "front", 0.0))   # centre 12 mm
+    assert model.state is not state
+    model.undo()
+
+
 def test_jitter_is_not_taken_for_extrema(model):
     view, curve, a, b = "left", "profile", "se", "sn"
     tool = SketchTool(model, view)

@@ -3,7 +3,7 @@
 Thesis §6.3.1-6.3.2 and §7.2. Anchor rule: the stroke starts at whichever end landmark of
 the selection is nearer the pen, and is moved so that it starts exactly there (the anchor
 stays put); with a single landmark there is no curve fit and the landmark moves to the
-stroke's centre (arc-length centroid). The selected landmarks are mapped one-to-one and in
+stroke's centre (arc-length centroid), which must lie within the tool's reach of it. The selected landmarks are mapped one-to-one and in
 order onto the stroke's identifiable points (ends to ends, ``strokes.analyse``) minimising a
 weighted error: normalised distance (most weight), relative position along the curve,
 extremum type and axis; the optimal order-preserving assignment is found by dynamic
@@ -69,8 +69,9 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
           reach: float):
     """The fit of the selection (``selected`` names along ``curve_name``) to the plane stroke
     ``uv`` (n, 2) on the model as it is now, without editing it: (SketchResult, offsets
-    (n_cp, 3) mm, or None for a single landmark). SketchError when the stroke starts more
-    than ``reach`` mm from the selection or has too few identifiable points."""
+    (n_cp, 3) mm, or None for a single landmark). SketchError when the stroke starts (for a
+    single landmark: centres) more than ``reach`` mm from the selection or has too few
+    identifiable points."""
     state = model.state
     idx = {n: i for i, n in enumerate(model.landmark_names)}
     L_now = state.landmarks
@@ -80,6 +81,11 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
         seg = np.linalg.norm(np.diff(smooth, axis=0), axis=1)
         mid = 0.5 * (smooth[1:] + smooth[:-1])
         centre = (mid * seg[:, None]).sum(axis=0) / seg.sum()  # the arc-length centroid
+        far = float(np.linalg.norm(centre - V.project(L_now[idx[name]], view)))
+        if far > reach:
+            raise SketchError(f"the sketch stroke's centre is {far:.0f} mm from {name!r}, "
+                              f"the one landmark selected, which moves there; draw it within "
+                              f"{reach:g} mm (or highlight the landmarks along a curve)")
         target = V.with_plane(L_now[idx[name]], centre, view)
         return SketchResult(view, None, (name,), None, np.zeros(2), uv, smooth,
                             {name: centre}, {name: target}, tuple(feats)), None
