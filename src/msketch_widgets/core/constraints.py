@@ -262,21 +262,19 @@ class Guards:
         touched = self._faces_of(np.flatnonzero(differs[:, 0] | differs[:, 1] | differs[:, 2]))
         return touched[self._turned(V, touched)]
 
-    def breach(self, V_base: np.ndarray, V_new: np.ndarray, L_new: np.ndarray):
+    def breach(self, V_base: np.ndarray, V_new: np.ndarray, L_new: np.ndarray,
+               turned_base: np.ndarray, turned_new: np.ndarray):
         """The Breach of going from vertices ``V_base`` to ``V_new`` ((N, 3) mm; landmarks
-        ``L_new`` (n_lm, 3) name the region), or None: body triangles turned over that were
-        not already, body vertices moved down under the floor. Only the triangles with a
-        moved vertex are looked at."""
+        ``L_new`` (n_lm, 3) name the region), whose turned body faces are ``turned_base`` and
+        ``turned_new`` (sorted, as ``turned`` gives them), or None: body triangles turned
+        over that were not already, body vertices moved down under the floor."""
         vb, vn = V_base[:self.n_body], V_new[:self.n_body]
         differs = vb != vn
         moved = differs[:, 0] | differs[:, 1] | differs[:, 2]
         verts = np.flatnonzero(moved)
         if not verts.size:
             return None
-        touched = self._faces_of(verts)
-        folded = touched[self._turned(vn, touched)]
-        if folded.size:
-            folded = folded[~self._turned(vb, folded)]
+        folded = np.setdiff1d(turned_new, turned_base, assume_unique=True)
         under, depth, floor = verts[:0], 0.0, ""
         if self.floor is not None:
             axis, at = self.floor

@@ -126,12 +126,20 @@ class Model:
     def vertices_of(self, state: State) -> np.ndarray:
         """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State): the
         deformation, with the few triangles it would turn over relaxed (``core/relax.py``)."""
+        return self._geometry(state)[0]
+
+    def _geometry(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices (N, 3) mm, turned (k,) body faces), read-only, once per State."""
         def compute():
-            v = self._relaxation.relaxed(
-                self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale))
-            v.setflags(write=False)
-            return v
+            v, turned = self._relaxed(state)
+            v.setflags(write=False), turned.setflags(write=False)
+            return v, turned
         return self._derived.get(state, "vertices", compute)
+
+    def _relaxed(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """``FoldRelaxation.relaxed`` of ``state``'s deformation (not cached)."""
+        return self._relaxation.relaxed(
+            self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale))
 
     @property
     def control_points(self) -> np.ndarray:
@@ -161,14 +169,8 @@ class Model:
         over: normal more than 90° from the prototype's (a modeller's flipped faces; the
         rigid eyes, teeth and tongue never turn). The guard every edit passes counts the
         same faces (``constraints.Guards.turned``). Empty for a fold-free shape (read-only;
-        computed once per State)."""
-        state = self.state
-
-        def compute():
-            turned = self._rules.guards.turned(self.vertices_of(state))
-            turned.setflags(write=False)
-            return turned
-        return self._derived.get(state, "folded_faces", compute)
+        computed once per State, with the vertices)."""
+        return self._geometry(self.state)[1]
 
     @property
     def landmarks(self) -> pd.DataFrame:
@@ -360,8 +362,8 @@ class Model:
     def breach(self, edit: Edit) -> Breach | None:
         """What ``edit`` would break on the mesh (``constraints.Breach``: body triangles it
         turns over that were not, body vertices it puts under the floor), or None."""
-        return self._rules.guards.breach(self.vertices_of(edit.base),
-                                         self.vertices_of(edit.state), edit.state.landmarks)
+        (V_base, turned_base), (V, turned) = self._geometry(edit.base), self._geometry(edit.state)
+        return self._rules.guards.breach(V_base, V, edit.state.landmarks, turned_base, turned)
 
     def partial(self, edit: Edit, t: float) -> Edit:
         """The Edit doing the fraction ``t`` (0 … 1) of ``edit`` from its base (landmark
@@ -371,15 +373,16 @@ class Model:
     def safe_fraction(self, edit: Edit) -> float:
         """The largest fraction t (0 … 1, to 1/256) of ``edit`` whose ``partial`` Edit
         breaks nothing on the mesh (1.0 when ``edit`` itself breaks nothing); by bisection,
-        the trial meshes computed outside the per-State cache."""
+        the trial meshes (relaxed as ``vertices_of``) computed outside the per-State cache."""
         if self.breach(edit) is None:
             return 1.0
-        d, guards, V_base = self.deformer, self._rules.guards, self.vertices_of(edit.base)
+        guards, (V_base, turned_base) = self._rules.guards, self._geometry(edit.base)
 
         def breaks(t):
             s = self._rules.partial(edit, t).state
-            V = d.vertices(s.landmarks, s.offsets, s.eye_scale)
-            return not np.isfinite(V).all() or guards.breach(V_base, V, s.landmarks) is not None
+            V, turned = self._relaxed(s)
+            return not np.isfinite(V).all() or guards.breach(V_base, V, s.landmarks,
+                                                             turned_base, turned) is not None
         return safe_fraction(breaks)
 
     def _safe_part(self, edit: Edit) -> str:

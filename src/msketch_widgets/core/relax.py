@@ -30,7 +30,8 @@ MAX_RINGS = 6
 
 
 class FoldRelaxation:
-    """``relaxed(V)``: (N, 3) vertices ``V`` with their turned body triangles relaxed away.
+    """``relaxed(V)``: (N, 3) vertices ``V`` with their turned body triangles relaxed away,
+    and the body triangles still turned.
 
     ``guards`` (``constraints.Guards``) says which triangles are turned over."""
 
@@ -55,12 +56,13 @@ class FoldRelaxation:
         return sp.csr_matrix((np.ones(rows.size), (rows, cols)),
                              shape=(self.n_body, self.n_body))
 
-    def relaxed(self, V: np.ndarray) -> np.ndarray:
-        """(N, 3) mm: ``V`` (N, 3) mm itself when no body triangle is turned over, else a
-        relaxed copy (module docstring)."""
+    def relaxed(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices (N, 3) mm, turned (k,)): ``V`` (N, 3) mm itself when no body triangle is
+        turned over, else a relaxed copy (module docstring); and the indices of the body
+        faces the result still turns over (``Guards.turned``: empty unless no ring cured)."""
         folded = self.guards.turned(V)
         if not folded.size:
-            return V
+            return V, folded
         X = V[:self.n_body] - self.V0
         movable = ~self.pinned & (X != 0).any(axis=1)
         grown = np.zeros(self.n_body, bool)
@@ -74,9 +76,10 @@ class FoldRelaxation:
                 break
             out = V.copy()
             out[free] = self.V0[free] + self._harmonic(X, free)
-            if not self.guards.turned(out).size:
-                return out
-        return V
+            still = self.guards.turned(out)
+            if not still.size:
+                return out, still
+        return V, folded
 
     def _harmonic(self, X: np.ndarray, free: np.ndarray) -> np.ndarray:
         """(len(free), 3) mm: the harmonic displacement of ``free`` vertices with every
