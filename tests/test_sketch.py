@@ -61,6 +61,17 @@ def test_highlight_adds_in_between_landmarks(model):
     assert tool.phase == "sketch"
 
 
+def test_each_ear_is_picked_in_the_view_from_its_own_side(model):
+    """A {s} row's right curve is drawn in the mirrored view (the right ear from the right),
+    so a stroke through its landmarks there selects them, as the left ear's does."""
+    for side, view in (("l", "left"), ("r", "right")):
+        assert model.harness[f"ear_{side}"].view == view
+        tool = SketchTool(model, view)
+        names = [f"sa_{side}", f"pa_{side}", f"sba_{side}"]
+        sel = tool.highlight(through(model, names, view))
+        assert tool.curve == f"ear_{side}" and set(names) <= set(sel), sel
+
+
 def test_highlight_designates_the_curve_of_this_view(model):
     """Two landmarks on two shared curves: the one drawn in the tool's view plane wins."""
     h = model.harness
@@ -264,6 +275,22 @@ def test_single_landmark_moves_to_the_stroke_centre(model):
     p = model.landmark_position("en_l")
     assert np.allclose(V.project(p, "front"), c, atol=0.05) and p[2] == z0
     assert np.allclose(model.landmark_position("en_r")[:2], p[:2] * [-1, 1])  # symmetric
+
+
+def test_a_single_landmark_is_not_sent_beyond_the_reach(model):
+    """One landmark selected and a long stroke drawn far from it (a curve meant): refused,
+    nothing changed; the same stroke drawn near it moves it."""
+    tool = SketchTool(model, "front")
+    tool.highlight(through(model, ["en_l"], "front")[[0, 0]] + [[0, 0, 0], [0.5, 0.5, 0]])
+    state = model.state
+    start = V.project(model.landmark_position("en_l"), "front")
+    line = start + np.c_[np.linspace(0, 120, 60), np.zeros(60)]   # centre 60 mm away
+    with pytest.raises(msk.SketchError, match="within 25 mm"):
+        tool.sketch(V.unproject(line, "front", 0.0))
+    assert model.state is state
+    tool.sketch(V.unproject(start + (line - start) * 0.2, "front", 0.0))   # centre 12 mm
+    assert model.state is not state
+    model.undo()
 
 
 def test_jitter_is_not_taken_for_extrema(model):

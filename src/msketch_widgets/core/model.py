@@ -34,8 +34,8 @@ from .checks import real_number
 from .deform import Deformer
 from .edits import Edit, EditRules, State
 from .constraints import Breach, safe_fraction
+from .relax import FoldRelaxation
 from .errors import EditError, FoldWarning, MeasurementError, MSketchError, SessionError
-from .geometry import face_normals
 from .prototype import Prototype, load_prototype
 from .report import Reporter, style_report
 from .report import violations as _violations
@@ -91,6 +91,7 @@ class Model:
         self.harness = self.deformer.harness
         self.landmark_names = list(self.deformer.names)
         self._rules = EditRules(self.deformer, prototype)
+        self._relaxation = FoldRelaxation(prototype, self._rules.guards)
         self._params_spec = params
         self._reporter = Reporter(params, self.landmark_names)
         self._k = self._check_k(k)
@@ -98,7 +99,6 @@ class Model:
         self._operations: list[dict] = []
         self._cursor = 0
         self._derived = StateCache()
-        self._rest_normals = face_normals(prototype.vertices, prototype.faces)  # (F, 3)
         self._listeners: list = []
         self._param_records: dict = {}      # ParameterSet -> its session record (text kept)
         for pset in self._reporter.sets:
@@ -124,12 +124,22 @@ class Model:
 
     @_serialised
     def vertices_of(self, state: State) -> np.ndarray:
-        """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State)."""
+        """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State): the
+        deformation, with the few triangles it would turn over relaxed (``core/relax.py``)."""
+        return self._geometry(state)[0]
+
+    def _geometry(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices (N, 3) mm, turned (k,) body faces), read-only, once per State."""
         def compute():
-            v = self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale)
-            v.setflags(write=False)
-            return v
+            v, turned = self._relaxed(state)
+            v.setflags(write=False), turned.setflags(write=False)
+            return v, turned
         return self._derived.get(state, "vertices", compute)
+
+    def _relaxed(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """``FoldRelaxation.relaxed`` of ``state``'s deformation (not cached)."""
+        return self._relaxation.relaxed(
+            self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale))
 
     @property
     def control_points(self) -> np.ndarray:
@@ -155,17 +165,12 @@ class Model:
 
     @_serialised
     def folded_faces(self) -> np.ndarray:
-        """Indices (k,) into ``prototype.faces`` of the triangles the edits have turned over:
-        normal more than 90° from the prototype's (a modeller's flipped faces). Empty for a
-        fold-free shape (read-only; computed once per State)."""
-        state = self.state
-
-        def compute():
-            now = face_normals(self.vertices_of(state), self.prototype.faces)
-            turned = np.flatnonzero(np.einsum("ij,ij->i", now, self._rest_normals) < 0)
-            turned.setflags(write=False)
-            return turned
-        return self._derived.get(state, "folded_faces", compute)
+        """Indices (k,) into ``prototype.faces`` of the body triangles the edits have turned
+        over: normal more than 90° from the prototype's (a modeller's flipped faces; the
+        rigid eyes, teeth and tongue never turn). The guard every edit passes counts the
+        same faces (``constraints.Guards.turned``). Empty for a fold-free shape (read-only;
+        computed once per State, with the vertices)."""
+        return self._geometry(self.state)[1]
 
     @property
     def landmarks(self) -> pd.DataFrame:
@@ -357,8 +362,8 @@ class Model:
     def breach(self, edit: Edit) -> Breach | None:
         """What ``edit`` would break on the mesh (``constraints.Breach``: body triangles it
         turns over that were not, body vertices it puts under the floor), or None."""
-        return self._rules.guards.breach(self.vertices_of(edit.base),
-                                         self.vertices_of(edit.state), edit.state.landmarks)
+        (V_base, turned_base), (V, turned) = self._geometry(edit.base), self._geometry(edit.state)
+        return self._rules.guards.breach(V_base, V, edit.state.landmarks, turned_base, turned)
 
     def partial(self, edit: Edit, t: float) -> Edit:
         """The Edit doing the fraction ``t`` (0 … 1) of ``edit`` from its base (landmark
@@ -368,15 +373,16 @@ class Model:
     def safe_fraction(self, edit: Edit) -> float:
         """The largest fraction t (0 … 1, to 1/256) of ``edit`` whose ``partial`` Edit
         breaks nothing on the mesh (1.0 when ``edit`` itself breaks nothing); by bisection,
-        the trial meshes computed outside the per-State cache."""
+        the trial meshes (relaxed as ``vertices_of``) computed outside the per-State cache."""
         if self.breach(edit) is None:
             return 1.0
-        d, guards, V_base = self.deformer, self._rules.guards, self.vertices_of(edit.base)
+        guards, (V_base, turned_base) = self._rules.guards, self._geometry(edit.base)
 
         def breaks(t):
             s = self._rules.partial(edit, t).state
-            V = d.vertices(s.landmarks, s.offsets, s.eye_scale)
-            return not np.isfinite(V).all() or guards.breach(V_base, V, s.landmarks) is not None
+            V, turned = self._relaxed(s)
+            return not np.isfinite(V).all() or guards.breach(V_base, V, s.landmarks,
+                                                             turned_base, turned) is not None
         return safe_fraction(breaks)
 
     def _safe_part(self, edit: Edit) -> str:
