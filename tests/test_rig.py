@@ -63,7 +63,8 @@ def test_joints_follow_a_lengthened_forearm_and_stay_inside(model):
     assert sk is not rest
     wrist = _xyz(sk, "wrist.L") - _xyz(rest, "wrist.L")
     # the wrist joint moves with the mesh as its joint loop (harness) does: the loop's centre
-    # (about 15 mm: the field moves the whole wrist less than the stylion vertex)
+    # (about 15 mm: the field moves the whole wrist less than the stylion vertex; the joint
+    # rule lands about 1 mm from it)
     loop = _loop_centre(model, "wrist_l") - loop0
     assert loop @ d > 10.0
     assert np.linalg.norm(wrist - loop) < 5.0
@@ -80,25 +81,27 @@ def test_joints_follow_a_lengthened_forearm_and_stay_inside(model):
                                                      rest[["x", "y", "z"]])
 
 
-def test_loops_drive_their_joints_and_the_arm_joints_follow_a_longer_upper_arm(model):
-    assert {"wrist.L", "upperarm01.L", "lowerleg01.R", "foot.L"} <= set(model.rig.loops)
-    assert "lowerarm01.L" not in model.rig.loops    # its loop is 60 mm down the forearm
+def test_the_arm_joints_follow_a_longer_upper_arm(model):
     rest = model.skeleton
     a, b = model.landmark_position("acromion_l"), model.landmark_position("radiale_l")
     d = (b - a) / np.linalg.norm(b - a)
     v0 = model.vertices
     model.move_landmarks({n: model.landmark_position(n) + 20.0 * d
                           for n in ("radiale_l", "stylion_l", "dactylion_l")})
-    # each arm joint moves as the body round it (within 40 mm at rest) does; the deformation
-    # moves the elbow region little (about 1.5 mm) and the wrist more (about 10 mm)
+    # the elbow and wrist joints move as the body round them (within 40 mm at rest) does; the
+    # deformation moves the elbow region little (about 1.5 mm) and the wrist more (about 10 mm)
     moved = []
-    for joint in ("lowerarm01.L", "lowerarm02.L", "wrist.L"):
+    for joint in ("lowerarm01.L", "wrist.L"):
         shift = _xyz(model.skeleton, joint) - _xyz(rest, joint)
         near = np.linalg.norm(v0[:13380] - _xyz(rest, joint), axis=1) < 40.0
         around = (model.vertices[:13380] - v0[:13380])[near].mean(axis=0)
         assert np.linalg.norm(shift - around) < 3.0, joint
         moved.append(shift @ d)
-    assert 0.5 < moved[0] < moved[1] < moved[2]
+    assert 0.5 < moved[0] < moved[1]
+    # the forearm twist joint is MakeHuman's own rule: the mean of two body vertices, one
+    # above the elbow, one in the hand (rig.default.json), wherever the edit puts them
+    twist = _xyz(model.skeleton, "lowerarm02.L")
+    assert np.abs(twist - model.vertices[[8390, 9206]].mean(axis=0)).max() < 1e-9
 
 
 def test_identity_pose_is_the_current_mesh(model):

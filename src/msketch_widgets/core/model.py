@@ -650,7 +650,7 @@ class Model:
         """The joints of the current mesh (core/rig.py): joint, parent, x, y, z mm; once per
         State."""
         return self._derived.get(self.state, "skeleton", lambda: self.rig.skeleton(
-            self.vertices, self.control_points)).copy()
+            self.vertices)).copy()
 
     @property
     def rig(self):
@@ -658,7 +658,7 @@ class Model:
         use: scipy.spatial stays out of a cold start)."""
         from .rig import rig_for
 
-        return rig_for(self.prototype, self.harness)
+        return rig_for(self.prototype)
 
     @_serialised
     def posed_vertices(self, pose) -> np.ndarray:

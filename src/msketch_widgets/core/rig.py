@@ -1,23 +1,22 @@
 """The rig: joints that follow the edited mesh, and posing by linear blend skinning.
 
-Joints. MakeHuman places each joint at the mean of a vertex set (mostly a helper "joint
-cube" inside the body); the helpers are not kept in the assets, so each joint gets a vertex
-set on the body instead: the ``NEIGHBOURS`` body vertices nearest to the rest joint among
-those its bone or its parent's bone skins (all body vertices if none), more while one
-vertex would weigh over ``MAX_WEIGHT`` (a joint near the skin, as the spine). Its weights ``r`` are
-the affine combination closest to the plain mean that gives the rest joint exactly
-(``r·V0 = J0``, ``Σ r = 1``), so the joints of a mesh are one sparse product
+Joints. MakeHuman/MPFB2 place each joint at the mean of a vertex set of the full hm08 mesh,
+mostly a helper "joint cube" inside the body that their targets move with it; the
+prototypes keep the body only. ``prototype/joint_rule.npz`` (``tools/fit_joint_rule.py``,
+from the CC0 rig and the allowed targets) gives each joint affine weights over body
+vertices: MakeHuman's own set where it is all body vertices, otherwise the weights over
+the 100 nearest body vertices that best reproduce how MakeHuman's targets move the joint,
+exact at rest. The joints of a mesh are one sparse product
 
-    J = R · V        R : (n_joints, N) sparse, rows sum to 1; J = J0 at rest, exactly
+    J = R · V        R : (n_joints, N) sparse, rows sum to 1; J = J0 at rest
 
-and they translate, scale and bend with the vertices around them. A joint with a harness
-joint loop (feature "joint", a cross-section traced through it) whose rest centre lies within
-``LOOP_REACH`` of it follows that loop instead (thesis: the joint loops drive the rig):
-
-    J = J0 + C · (CP − C0)     C : (n_joints, n_cp) sparse, the loop's mean over ``LOOP_SAMPLES``
-
-(the elbow and neck loops are traced through radiale and cervicale, 60 mm and more from
-their joints, so those joints keep the vertex rule).
+so they translate, scale and bend with the body round them. On 24 mixes of held-back
+targets (``tests/data/joint_oracle.npz``) this is MakeHuman's joint within 1 mm for most
+joints (the table in ``tests/test_joint_oracle.py``); where MakeHuman moves a cube in a
+way the body does not show (``torso-trans-*`` shifts the torso and not its spine cubes)
+no rule from the body alone can follow. The harness joint loops (thesis: they drive the
+rig) are a check: after a 30 mm longer forearm the wrist lands within about 1 mm of where
+its loop's centre moves.
 
 Posing. A pose maps joint names to rotations about the current joints, in the parent's
 posed frame (rest axes are the world axes: x left→right of the figure, y up, z front).
@@ -37,23 +36,15 @@ import weakref
 import numpy as np
 import pandas as pd
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from .errors import PoseError
+from .errors import PoseError, PrototypeAssetError
+from .paths import prototype_table
 
-NEIGHBOURS = 24       # body vertices per joint's vertex set, doubled up to 4 times until
-MAX_WEIGHT = 0.25     # no vertex weighs more than this in its joint
-MIN_WEIGHT = 0.05     # a vertex belongs to a bone's region from this skin weight
+RULE_FILE = "joint_rule.npz"   # beside the prototype assets (tools/fit_joint_rule.py)
+REST_TOLERANCE = 1e-6  # mm: the rule gives the rest joints exactly
 EULER_ORDER = "xyz"   # scipy's extrinsic x, then y, then z; degrees
 RELAXED_DEG = 10.0    # "relaxed": the upper arm this far out from straight down
-LOOP_REACH = 30.0     # mm: a loop this close to its joint at rest drives it
-#: harness joint loop -> the joint it is traced through (prototype/harness.csv's paths)
-LOOP_JOINTS = {"neck_loop": "neck01",
-               **{f"{loop}_{s}": f"{joint}.{s.upper()}" for s in "lr" for loop, joint in
-                  (("shoulder", "upperarm01"), ("elbow", "lowerarm01"), ("wrist", "wrist"),
-                   ("knee", "lowerleg01"), ("ankle", "foot"))}}
-LOOP_SAMPLES = 64     # points round a loop for its centre
 POSE_PRESETS = ("A", "T", "relaxed")
 #: the presets turn these joints to point the arm (joint -> elbow) as they say
 ARMS = (("upperarm01.L", "lowerarm01.L"), ("upperarm01.R", "lowerarm01.R"))
@@ -65,14 +56,12 @@ class Rig:
     names : joint names (n_joints,), as ``prototype.joints.index``.
     parent : (n_joints,) int row of each joint's parent, −1 for a root.
     order : (n_joints,) int rows, every parent before its children.
-    R : (n_joints, N) sparse CSR joint-averaging matrix (module docstring), zero rows for
-        the joints their loop drives; C : (n_joints, n_cp) sparse CSR loop-centre matrix.
+    R : (n_joints, N) sparse CSR joint rule (module docstring).
     W : (N, n_joints) sparse CSR skin weights, rows sum to 1.
-    loops : joint name -> the harness loop that drives it; harness : the Harness.
     J0 : (n_joints, 3) rest joints, mm (``prototype.joints``).
     """
 
-    def __init__(self, proto, harness):
+    def __init__(self, proto):
         joints = proto.joints
         self.names = list(joints.index)
         row = {n: i for i, n in enumerate(self.names)}
@@ -80,26 +69,15 @@ class Rig:
         self.order = _topological(self.parent)
         self.W = sp.csr_matrix(proto.skin_weights)
         self.J0 = joints[["x", "y", "z"]].to_numpy(float)            # (n_joints, 3) mm
-        body = np.asarray(proto.groups["body"], dtype=np.int64)
-        R = _averaging_matrix(np.asarray(proto.vertices, float), body, self.J0, self.W,
-                              self.parent)
-        self.C, self.loops = _loop_matrix(harness, self.J0, row)
-        driven = np.zeros(len(self.names))
-        driven[[row[j] for j in self.loops]] = 1.0
-        self.R = sp.csr_matrix(sp.diags(1.0 - driven) @ R)
-        self.harness = harness
-        C0 = np.asarray(harness.control, float)                        # (n_cp, 3) rest, mm
-        self._offset = driven[:, None] * self.J0 - self.C @ C0          # (n_joints, 3)
+        self.R = joint_rule(proto)
 
-    def joints(self, vertices: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """(n_joints, 3) joints of a mesh: ``vertices`` (N, 3) and its harness ``control``
-        points (n_cp, 3), mm."""
-        return (self.R @ np.asarray(vertices, float) + self.C @ np.asarray(control, float)
-                + self._offset)
+    def joints(self, vertices: np.ndarray) -> np.ndarray:
+        """(n_joints, 3) joints of a mesh of the prototype's topology, ``vertices`` (N, 3) mm."""
+        return self.R @ np.asarray(vertices, float)
 
-    def skeleton(self, vertices: np.ndarray, control: np.ndarray) -> pd.DataFrame:
+    def skeleton(self, vertices: np.ndarray) -> pd.DataFrame:
         """The joints of a mesh as a DataFrame: joint, parent ('' for a root), x, y, z mm."""
-        j = self.joints(vertices, control)
+        j = self.joints(vertices)
         parents = ["" if p < 0 else self.names[p] for p in self.parent]
         return pd.DataFrame({"joint": self.names, "parent": parents,
                              "x": j[:, 0], "y": j[:, 1], "z": j[:, 2]})
@@ -193,71 +171,32 @@ def _topological(parent: np.ndarray) -> np.ndarray:
     return np.argsort(depth, kind="stable")
 
 
-def _averaging_matrix(V0: np.ndarray, body: np.ndarray, J0: np.ndarray, W, parent: np.ndarray
-                      ) -> sp.csr_matrix:
-    """(n_joints, N) sparse R with R·V0 = J0 and rows summing to 1 (module docstring).
-
-    V0 : (N, 3) rest vertices, mm; body : (Nb,) rows of the body vertices; J0 : (n_joints, 3)
-    rest joints, mm; W : (N, n_joints) skin weights; parent : (n_joints,) rows, −1 a root."""
-    Wc = sp.csc_matrix(W[body])
-    points = V0[body]
-    rows, cols, vals = [], [], []
-    for j in range(len(J0)):
-        bones = [j] + ([parent[j]] if parent[j] >= 0 else [])
-        region = np.unique(np.concatenate([Wc[:, b].indices[Wc[:, b].data >= MIN_WEIGHT]
-                                           for b in bones]))
-        pool = region if len(region) >= NEIGHBOURS else np.arange(len(points))
-        tree = cKDTree(points[pool])
-        for k in NEIGHBOURS * 2 ** np.arange(5):     # grow the set until no weight dominates
-            _, near = tree.query(J0[j], min(int(k), len(pool)))
-            members = pool[near]
-            r = _closest_affine_weights(points[members], J0[j])
-            if np.abs(r).max() <= MAX_WEIGHT or len(members) == len(pool):
-                break
-        rows.append(np.full(len(members), j))
-        cols.append(body[members])
-        vals.append(r)
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(len(J0), len(V0)))
-
-
-def _closest_affine_weights(points: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """(k,) weights r closest to the mean (1/k each) with r·points = target and Σ r = 1.
-
-    points : (k, 3) mm; target : (3,) mm. Minimum-norm correction of the uniform weights
-    (least squares on the 4 × k constraint system)."""
-    k = len(points)
-    A = np.vstack([points.T, np.ones(k)])                       # (4, k)
-    u = np.full(k, 1.0 / k)
-    correction = np.linalg.lstsq(A, np.append(target, 1.0) - A @ u, rcond=None)[0]
-    return u + correction
-
-
-def _loop_matrix(harness, J0: np.ndarray, row: dict) -> tuple[sp.csr_matrix, dict]:
-    """(n_joints, n_cp) C averaging each driving loop's samples, and joint -> loop name.
-
-    A loop drives its joint (``LOOP_JOINTS``) if its rest centre is within LOOP_REACH."""
-    u = np.linspace(0.0, 1.0, LOOP_SAMPLES, endpoint=False)
-    C = sp.lil_matrix((len(J0), len(harness.control)))
-    loops = {}
-    for name, joint in LOOP_JOINTS.items():
-        if name not in harness.by_name or joint not in row:
-            continue
-        curve = harness[name]
-        mean = np.asarray(curve.basis(u).mean(axis=0)).ravel()         # (n_control,)
-        centre = mean @ np.asarray(harness.control, float)[curve.cp]
-        if np.linalg.norm(J0[row[joint]] - centre) <= LOOP_REACH:
-            C[row[joint], curve.cp] = mean
-            loops[joint] = name
-    return sp.csr_matrix(C), loops
+def joint_rule(proto) -> sp.csr_matrix:
+    """(n_joints, N) sparse R of ``proto`` from ``joint_rule.npz``; PrototypeAssetError when
+    the file does not fit the prototype (joints, size, or R · V0 ≠ J0 at rest)."""
+    path = prototype_table(RULE_FILE)
+    with np.load(path, allow_pickle=False) as f:
+        names = [str(n) for n in f["joints"]]
+        keys = [f"{proto.name}_{k}" for k in ("data", "indices", "indptr")]
+        if names != list(proto.joints.index) or not set(keys) <= set(f.files):
+            raise PrototypeAssetError(f"{path}: no joint rule for {proto.name!r}'s "
+                                      f"{len(proto.joints)} joints; run tools/fit_joint_rule.py")
+        R = sp.csr_matrix(tuple(f[k] for k in keys),
+                          shape=(len(names), proto.n_vertices))
+    J0 = proto.joints[["x", "y", "z"]].to_numpy(float)
+    off = np.abs(R @ np.asarray(proto.vertices, float) - J0).max()
+    if off > REST_TOLERANCE:
+        raise PrototypeAssetError(f"{path}: the rule puts {proto.name!r}'s rest joints {off:.3g} "
+                                  f"mm off; rebuilt prototype? run tools/fit_joint_rule.py")
+    return R
 
 
 _RIGS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # prototype -> Rig
 
 
-def rig_for(proto, harness) -> Rig:
-    """The rig of a prototype and its harness (built once per pair, about 0.15 s)."""
+def rig_for(proto) -> Rig:
+    """The rig of a prototype (built once)."""
     rig = _RIGS.get(proto)
-    if rig is None or rig.harness is not harness:
-        rig = _RIGS[proto] = Rig(proto, harness)
+    if rig is None:
+        rig = _RIGS[proto] = Rig(proto)
     return rig
