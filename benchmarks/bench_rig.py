@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_rig.py [--repeat 50]``. Prints:
 
-* the joints of a mesh (``Rig.joints``: two sparse products) in ms;
+* the joints of a mesh (``Rig.joints``: one sparse product) in ms;
 * posing the whole figure (``Model.posed_vertices`` with a 60° elbow bend: transforms of
   163 joints, then the (N, n_joints) × (n_joints, 12) skinning product) against the bare
   weights × transforms product alone (goal: ≤ 5 ms);
@@ -87,16 +87,15 @@ def main() -> None:
     model = msk.Model("female")
     rig = model.rig
     v = model.vertices
-    cp = model.control_points
     pose = {"lowerarm01.L": (0.0, 0.0, 60.0)}
-    J = rig.joints(v, cp)
+    J = rig.joints(v)
     m = rig.transforms(pose, J).reshape(len(J), 12)
 
     def bare():
         blend = (rig.W @ m).reshape(-1, 3, 4)
         return np.einsum("nij,nj->ni", blend[:, :, :3], v) + blend[:, :, 3]
 
-    t_joints = median_ms(lambda: rig.joints(v, cp), args.repeat)
+    t_joints = median_ms(lambda: rig.joints(v), args.repeat)
     t_bare = median_ms(bare, args.repeat)
     t_pose = median_ms(lambda: rig.posed(v, J, pose), args.repeat)
     t_model = median_ms(lambda: model.posed_vertices(pose), args.repeat)
