@@ -182,3 +182,55 @@ def test_the_T_preset_on_an_edited_figure_turns_no_face_over(model):
     assert flipped.sum() == 0
     assert len(model.operations) == 1                # posing is a view: no history entry
     assert np.abs(model.vertices - v).max() == 0.0
+
+
+# ---- the pose as part of the model's view ------------------------------------------------
+def test_pose_is_a_view_stored_in_sessions_not_in_the_history(model, tmp_path):
+    _lengthen_forearm(model, 20.0)
+    v, report, heard = model.vertices, model.report(), []
+    model.observe(heard.append)
+    assert model.current_pose == "A"
+    model.pose("T")
+    assert model.current_pose == "T" and heard == [model]
+    assert np.array_equal(model.posed_vertices(), model.posed_vertices("T"))
+    assert np.abs(model.vertices - v).max() == 0.0 and model.report().equals(report)
+    model.undo()                                       # undo/redo leave the pose alone
+    assert model.current_pose == "T" and not model.can_undo
+    model.redo()
+    bend = {"lowerarm01.L": (0.0, 0.0, 60.0), "head": np.eye(3)}
+    model.pose(bend)
+    assert model.current_pose == {"lowerarm01.L": [0.0, 0.0, 60.0], "head": [0.0, 0.0, 0.0]}
+    with pytest.raises(PoseError, match="unknown joint"):
+        model.pose({"nope": (0, 0, 0)})
+    assert model.current_pose["lowerarm01.L"] == [0.0, 0.0, 60.0]      # nothing changed
+    path = model.save_session(tmp_path / "s.json")
+    again = msk.Model.load_session(path)
+    assert again.current_pose == model.current_pose
+    assert np.array_equal(again.posed_vertices(), model.posed_vertices())
+    assert again.operations == model.operations
+
+
+def test_sessions_without_a_pose_load_at_rest_and_a_bad_pose_is_refused(model, tmp_path):
+    import json
+
+    _lengthen_forearm(model, 10.0)
+    data = model.session()
+    del data["pose"]                                   # a session from before poses
+    (tmp_path / "old.json").write_text(json.dumps(data))
+    old = msk.Model.load_session(tmp_path / "old.json")
+    assert old.current_pose == "A" and np.array_equal(old.vertices, model.vertices)
+    for pose, words in (({"head": [0, 0]}, "'pose' must be"), ("X", "unknown pose preset"),
+                        ({"nope": [0, 0, 0]}, "unknown joint")):
+        data["pose"] = pose
+        (tmp_path / "bad.json").write_text(json.dumps(data))
+        with pytest.raises(msk.SessionError, match=words):
+            msk.Model.load_session(tmp_path / "bad.json")
+
+
+def test_a_journal_brings_the_pose_back(tmp_path):
+    m = msk.Model("female", journal=tmp_path / "j.jsonl")
+    m.pose("relaxed")
+    _lengthen_forearm(m, 10.0)
+    back = msk.Model.recover(tmp_path / "j.jsonl")
+    assert back.current_pose == "relaxed" and np.array_equal(back.vertices, m.vertices)
+    m.close_journal()

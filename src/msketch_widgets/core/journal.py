@@ -7,6 +7,7 @@ File (JSON Lines, UTF-8), ``JOURNAL_FORMAT`` version ``JOURNAL_VERSION``::
     {"op": "move_landmark", …}        # an operation committed (core/edits.py record)
     {"history": "undo"}               # or "redo"
     {"k": 2.0}                        # k set
+    {"pose": "T"}                     # the pose shown (a view: not in the history)
     {"params": [<parameter records>]} # the parameter sets replaced
     {"saved": "/path/s.json"}         # saved as a session: nothing before it is unsaved
     {"closed": "restored"}            # or "discarded": restored elsewhere or thrown away
@@ -200,8 +201,8 @@ def mark(path, record: dict) -> None:
 
 # ---------------------------------------------------------------------------- replay
 def replay(model, records: list, where: str, *, journal: bool = True, first: int = 1) -> None:
-    """Apply ``records`` to ``model`` in order: a journal's (operations, undo/redo, k, params;
-    marks skipped), or with ``journal=False`` a session's operations only. A record that
+    """Apply ``records`` to ``model`` in order: a journal's (operations, undo/redo, k, params,
+    pose; marks skipped), or with ``journal=False`` a session's operations only. A record that
     fails raises SessionError naming ``where`` and its number (``first`` for the first)."""
     what = "record" if journal else "operation"
     for i, rec in enumerate(records, start=first):
@@ -219,6 +220,8 @@ def replay(model, records: list, where: str, *, journal: bool = True, first: int
                 model.k = rec["k"]
             elif "params" in rec:
                 model.params = parameter_spec_of(rec["params"], where)
+            elif "pose" in rec:
+                model.pose(rec["pose"])
             elif not any(m in rec for m in MARKS):
                 raise SessionError(f"unknown record {rec!r:.60}")
         except SessionError as exc:

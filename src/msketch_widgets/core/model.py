@@ -107,7 +107,8 @@ class Model:
             except SessionError:
                 pass                        # a set without a file: refused when saved
         self._journal: Journal | None = None
-        self._journaled = (None, self._k, self._reporter.sets)   # last op, k, sets written
+        self._pose = "A"                    # the current pose: a view, never in the history
+        self._journaled = (None, self._k, self._reporter.sets, self._pose)  # as last written
         self._saved = None                  # the _status() last saved as a session
         if journal is not None:
             self.keep_journal(journal)
@@ -516,7 +517,7 @@ class Model:
         self.close_journal()
         kwargs = {} if rotate_bytes is None else {"rotate_bytes": rotate_bytes}
         self._journal = Journal(path, self._journal_snapshot, **kwargs)
-        self._journaled = (self._last_op(), self._k, self._reporter.sets)
+        self._journaled = (self._last_op(), self._k, self._reporter.sets, self._pose)
         return self._journal.path
 
     @_serialised
@@ -531,20 +532,23 @@ class Model:
 
     def _status(self) -> tuple:
         """What a session or journal records: (last operation, cursor, history length, k,
-        parameter sets)."""
-        return (self._last_op(), self._cursor, len(self._history), self._k, self._reporter.sets)
+        parameter sets, pose)."""
+        return (self._last_op(), self._cursor, len(self._history), self._k, self._reporter.sets,
+                self._pose)
 
     def _is_saved(self) -> bool:
         if self._saved is None:
             return False
-        (op, cursor, n, k, sets), (op0, cursor0, n0, k0, sets0) = self._status(), self._saved
-        return op is op0 and sets is sets0 and (cursor, n, k) == (cursor0, n0, k0)
+        (op, cursor, n, k, sets, pose), (op0, cursor0, n0, k0, sets0, pose0) = \
+            self._status(), self._saved
+        return op is op0 and sets is sets0 and (cursor, n, k, pose) == (cursor0, n0, k0, pose0)
 
     def _header(self) -> dict:
         """The session header of the model now (parameter texts as read when first used)."""
         self._param_records = {s: self._param_records.get(s) or parameter_record(s)
                                for s in self._reporter.sets}
-        return session_header(self.prototype, list(self._param_records.values()), self.k)
+        return session_header(self.prototype, list(self._param_records.values()), self.k,
+                              self._pose)
 
     def _journal_snapshot(self) -> tuple[dict, list]:
         """(header, records) that rebuild this model's history: every operation, then an
@@ -555,7 +559,7 @@ class Model:
 
     def _write_journal(self, change: str | None) -> list[str]:
         """Append the change to the journal; [] or the problem (autosave then off)."""
-        last_op, k, sets = self._journaled
+        last_op, k, sets, pose = self._journaled
         if change is not None:
             record = {"history": change}
         elif self._last_op() is not last_op and self._cursor:
@@ -564,9 +568,11 @@ class Model:
             record = {"params": self._header()["params"]}
         elif self._k != k:
             record = {"k": self._k}
+        elif self._pose != pose:
+            record = {"pose": self._pose}
         else:
             return []
-        self._journaled = (self._last_op(), self._k, self._reporter.sets)
+        self._journaled = (self._last_op(), self._k, self._reporter.sets, self._pose)
         try:
             self._journal.append(record)
         except (OSError, MSketchError, TypeError, ValueError) as exc:  # e.g. disk full
@@ -608,8 +614,11 @@ class Model:
             raise SessionError(f"{where}: bad session header: {exc}") from None
         check_prototype(data, prototype, str(where))
         try:
-            return cls(prototype, params=parameter_spec(data, Path(where)), k=data["k"],
-                       journal=journal)
+            model = cls(prototype, params=parameter_spec(data, Path(where)), k=data["k"],
+                        journal=journal)
+            if data.get("pose", "A") != "A":
+                model.pose(data["pose"])
+            return model
         except SessionError:
             raise
         except (MSketchError, TypeError, ValueError, OSError) as exc:
@@ -660,13 +669,31 @@ class Model:
 
         return rig_for(self.prototype)
 
+    @property
+    def current_pose(self):
+        """The pose the figure is shown in: a preset name ("A" = rest) or {joint: [3 Euler
+        degrees]} (core/rig.py). A view of the shape: edits and measurements use the rest."""
+        return self._pose if isinstance(self._pose, str) else \
+            {name: list(angles) for name, angles in self._pose.items()}
+
     @_serialised
-    def posed_vertices(self, pose) -> np.ndarray:
+    def pose(self, pose) -> None:
+        """Show the figure in ``pose``: a preset ("A", "T", "relaxed") or a mapping joint ->
+        rotation (Euler degrees or a 3×3 matrix, core/rig.py). Not an edit: the history, the
+        measurements and the vertices stay on the rest pose; saved in sessions. Observers
+        hear it; PoseError, nothing changed, for a bad pose."""
+        record = self.rig.pose_record(pose)
+        if record != self._pose:
+            self._pose = record
+            self._notify()
+
+    @_serialised
+    def posed_vertices(self, pose=None) -> np.ndarray:
         """(N, 3) current vertices (mm) posed by linear blend skinning about the current joints;
-        ``pose`` a preset ("A", "T", "relaxed") or a mapping joint -> rotation (core/rig.py).
-        A view: the model's State, measurements and edits stay on the rest pose."""
+        ``pose`` a preset ("A", "T", "relaxed") or a mapping joint -> rotation (core/rig.py),
+        None the current pose. A view: the State, measurements and edits stay at rest."""
         joints = self.skeleton[["x", "y", "z"]].to_numpy(float)
-        return self.rig.posed(self.vertices, joints, pose)
+        return self.rig.posed(self.vertices, joints, self._pose if pose is None else pose)
 
     # ---- inverse edits: measurements drive the shape (core/inverse.py) ---------------------
     @_serialised

@@ -101,6 +101,20 @@ class Rig:
             local[row[name]] = _rotation_matrix(name, rotation)
         return local
 
+    def pose_record(self, pose):
+        """The JSON-able form of a checked ``pose``: a preset name, or {joint: [3 Euler
+        degrees]} (order ``EULER_ORDER``; a matrix becomes its angles). PoseError if bad."""
+        if isinstance(pose, str):
+            self.rotations(pose, self.J0)                    # an unknown preset is refused
+            return pose
+        local = self.rotations(pose, self.J0)
+        row = {n: i for i, n in enumerate(self.names)}
+        return {name: [float(a) for a in (np.asarray(rotation, float)
+                                          if np.shape(rotation) == (3,) else
+                                          Rotation.from_matrix(local[row[name]]).as_euler(
+                                              EULER_ORDER, degrees=True))]
+                for name, rotation in pose.items()}
+
     def transforms(self, pose, joints: np.ndarray) -> np.ndarray:
         """(n_joints, 3, 4) posed transforms M_j (rest -> posed, mm) about ``joints``."""
         local = self.rotations(pose, joints)

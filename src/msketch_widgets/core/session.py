@@ -11,6 +11,8 @@ Schema (version 2; ``SESSION_VERSION``)::
                  "sha256": "<sha256 of text>",      # checked against the text
                  "text": "<the CSV file, verbatim>"}, ...],
      "k": 1.0,                             # a number > 0
+     "pose": "A",                          # optional (older files: "A", the rest pose): a
+                                           # preset or {joint: [3 Euler degrees]} (core/rig.py)
      "operations": [{"op": ...}, ...]}     # core/edits.py records, oldest first
 
 Each parameter set travels with its text, so a session reloads in any folder and on any
@@ -68,13 +70,13 @@ def parameter_record(pset) -> dict:
     return {"name": Path(pset.path).stem, "sha256": _sha256(text), "text": text}
 
 
-def session_header(prototype, param_records: list, k: float) -> dict:
+def session_header(prototype, param_records: list, k: float, pose="A") -> dict:
     """The JSON-able header of a session (all of it but the operations): ``prototype`` a
-    Prototype, ``param_records`` from ``parameter_record``."""
+    Prototype, ``param_records`` from ``parameter_record``, ``pose`` a ``Rig.pose_record``."""
     return {"format": SESSION_FORMAT, "version": SESSION_VERSION,
             "package_version": package_version(),
             "prototype": {"name": prototype.name, "checksum": prototype.checksum},
-            "params": list(param_records), "k": k}
+            "params": list(param_records), "k": k, "pose": pose}
 
 
 def session_dict(header: dict, operations: list) -> dict:
@@ -202,6 +204,12 @@ def check_header(data: dict, where: str) -> None:
     k = data.get("k")
     if not _positive_number(k):
         raise SessionError(f"{where}: 'k' must be a number above 0, not {k!r:.40}")
+    pose = data.get("pose", "A")
+    if not (isinstance(pose, str) or isinstance(pose, dict) and all(
+            isinstance(a, list) and len(a) == 3 and all(_real(x) for x in a)
+            for a in pose.values())):
+        raise SessionError(f"{where}: 'pose' must be a preset name or {{joint: [3 Euler "
+                           f"degrees]}}, not {pose!r:.80}")
     params = data.get("params")
     if version == 1:
         items = params if isinstance(params, list) else [params]
@@ -222,14 +230,19 @@ def check_header(data: dict, where: str) -> None:
                                    "not match its sha256 (edited or damaged)")
 
 
-def _positive_number(value) -> bool:
-    """Whether ``value`` is a finite JSON number above 0 (not a boolean, not a huge integer)."""
+def _real(value) -> bool:
+    """Whether ``value`` is a finite JSON number (not a boolean, not a huge integer)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return False
     try:
-        return math.isfinite(float(value)) and value > 0
+        return math.isfinite(float(value))
     except OverflowError:
         return False
+
+
+def _positive_number(value) -> bool:
+    """Whether ``value`` is a finite JSON number above 0 (not a boolean, not a huge integer)."""
+    return _real(value) and value > 0
 
 
 def check_operation(op, where: str) -> None:
