@@ -22,7 +22,7 @@ from .core.report import (LandmarkMesh, Reporter, landmark_limits, parameter_lim
 from .core.model import Model
 from .core.edits import Edit, State
 from .core.harness import Harness
-from .core.export import export_glb, export_obj, export_report_csv, save_session
+from .core.export import export_glb, export_obj, export_ply, export_report_csv, save_session
 from .core.batch import measure, measure_meshes, read_measurements, write_measurements
 
 __version__ = "0.1.0"
@@ -40,7 +40,7 @@ _LAZY = {
 __all__ = ["MSketchError", "EditError", "ExportError", "FoldWarning", "HarnessTableError",
            "MeasurementError", "ParameterFileError", "PrototypeAssetError", "SessionError",
            "SketchError", "TargetFileError", "ViewError", "PoseError", "MeshFileError",
-           "export_glb", "export_obj", "export_report_csv", "save_session",
+           "export_glb", "export_obj", "export_ply", "export_report_csv", "save_session",
            "PROTOTYPE_NAMES", "Prototype", "load_prototype",
            "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",
            "load_parameter_set", "load_parameter_sets", "SurfaceGeodesic", "LandmarkMesh",

@@ -1,4 +1,5 @@
-"""Exports of a Model: the mesh (OBJ, GLB via trimesh), the report (CSV), the session (JSON).
+"""Exports of a Model: the mesh (OBJ, PLY and GLB via trimesh), the report (CSV), the session
+(JSON).
 
 Plain trimesh / pandas; no widget library. Each function writes one file and returns its path.
 Problems (a folder that does not exist, no permission) raise ``ExportError`` with the path.
@@ -33,20 +34,35 @@ def _parts(model):
 
 
 def export_obj(model, path) -> Path:
-    """The current mesh as Wavefront OBJ (mm): shared vertices with normals, a group per part."""
+    """The current mesh as Wavefront OBJ (mm): shared vertices in the model's order with
+    normals, hm08's texture coordinates per face corner (``vt``), a group per part."""
     v = np.asarray(model.vertices, dtype=float)
     faces, groups = _parts(model)
     n = vertex_normals(v, faces)
+    uv, uv_faces = np.asarray(model.prototype.uv, float), np.asarray(model.prototype.uv_faces)
     lines = [f"# msketch_widgets export: {model.prototype.name}, mm, +Y up, +Z front\n"]
     lines.append("".join(f"v {a:.4f} {b:.4f} {c:.4f}\n" for a, b, c in v.tolist()))
+    lines.append("".join(f"vt {a:.6f} {b:.6f}\n" for a, b in uv.tolist()))
     lines.append("".join(f"vn {a:.4f} {b:.4f} {c:.4f}\n" for a, b, c in n.tolist()))
     for name, rows in groups.items():
         if len(rows):
             lines.append(f"g {name}\n")
-            f1 = faces[rows] + 1
-            lines.append("".join(f"f {a}//{a} {b}//{b} {c}//{c}\n" for a, b, c in f1.tolist()))
+            corners = np.stack([faces[rows] + 1, uv_faces[rows] + 1], axis=2)  # (f, 3, 2)
+            lines.append("".join(f"f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}\n"
+                                 for (a, ta), (b, tb), (c, tc) in corners.tolist()))
     text = "".join(lines)
     return atomic_write(path, text)
+
+
+def export_ply(model, path) -> Path:
+    """The current mesh as binary PLY (trimesh; mm): the model's vertices in its order with
+    normals, every part's triangles (PLY has no per-corner UVs: use OBJ or GLB for those)."""
+    import trimesh
+
+    v = np.asarray(model.vertices, dtype=float)
+    faces = np.asarray(model.prototype.faces)
+    mesh = trimesh.Trimesh(v, faces, vertex_normals=vertex_normals(v, faces), process=False)
+    return atomic_write(path, mesh.export(file_type="ply", include_attributes=False))
 
 
 def export_glb(model, path, body_color=None, *, rigged: bool = False, pose=None) -> Path:
