@@ -26,8 +26,10 @@ def shared_model():
 
 @pytest.fixture
 def model(shared_model):
-    """The shared model back at its prototype state (undo is exact), default k."""
+    """The shared model back at its prototype state (undo is exact), default k, at rest."""
     while shared_model.undo():
         pass
     shared_model.k = 1.0
+    if shared_model.current_pose != "A":
+        shared_model.pose("A")
     return shared_model

@@ -234,3 +234,21 @@ def test_a_journal_brings_the_pose_back(tmp_path):
     back = msk.Model.recover(tmp_path / "j.jsonl")
     assert back.current_pose == "relaxed" and np.array_equal(back.vertices, m.vertices)
     m.close_journal()
+
+
+def test_pose_rotations_expand_a_preset_and_take_one_more_joint(model):
+    model.pose("T")
+    rotations = model.pose_rotations()
+    assert set(rotations) == {"upperarm01.L", "upperarm01.R"}
+    model.pose({**rotations, "lowerarm01.L": [0.0, 0.0, 45.0]})
+    assert np.abs(model.posed_vertices("T") - model.posed_vertices(rotations)).max() < 1e-6
+    J = model.skeleton[["x", "y", "z"]].to_numpy()
+    moved = model.rig.posed_joints(model.current_pose, J)
+    i = model.rig.names
+    # the elbow's child turned 45° about it; the T-raised upper arm carried the elbow
+    e, w = moved[i.index("lowerarm01.L")], moved[i.index("wrist.L")]
+    assert np.linalg.norm(w - e) == pytest.approx(
+        np.linalg.norm(J[i.index("wrist.L")] - J[i.index("lowerarm01.L")]), abs=1e-9)
+    assert abs(e[1] - J[i.index("upperarm01.L"), 1]) < 15.0          # the elbow at shoulder height
+    model.pose("A")
+    assert model.pose_rotations() == {}

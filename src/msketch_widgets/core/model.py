@@ -688,6 +688,12 @@ class Model:
             self._notify()
 
     @_serialised
+    def pose_rotations(self) -> dict:
+        """The current pose as {joint: [3 Euler degrees]} (presets worked out on the current
+        joints; core/rig.py), e.g. to turn one more joint: ``model.pose({**r, j: angles})``."""
+        return self.rig.angles(self._pose, self.skeleton[["x", "y", "z"]].to_numpy(float))
+
+    @_serialised
     def posed_vertices(self, pose=None) -> np.ndarray:
         """(N, 3) current vertices (mm) posed by linear blend skinning about the current joints;
         ``pose`` a preset ("A", "T", "relaxed") or a mapping joint -> rotation (core/rig.py),

@@ -115,6 +115,19 @@ class Rig:
                                               EULER_ORDER, degrees=True))]
                 for name, rotation in pose.items()}
 
+    def angles(self, pose, joints: np.ndarray) -> dict:
+        """{joint: [3 Euler degrees]} of every joint ``pose`` turns (presets worked out on
+        the skeleton ``joints`` (n_joints, 3) mm), order ``EULER_ORDER``."""
+        local = self.rotations(pose, joints)
+        turned = np.flatnonzero(np.abs(local - np.eye(3)).max(axis=(1, 2)) > 1e-12)
+        return {self.names[j]: [float(a) for a in Rotation.from_matrix(local[j]).as_euler(
+                    EULER_ORDER, degrees=True)] for j in turned}
+
+    def posed_joints(self, pose, joints: np.ndarray) -> np.ndarray:
+        """(n_joints, 3) the skeleton ``joints`` (mm) moved by ``pose``."""
+        m = self.transforms(pose, joints)
+        return np.einsum("nij,nj->ni", m[:, :, :3], joints) + m[:, :, 3]
+
     def transforms(self, pose, joints: np.ndarray) -> np.ndarray:
         """(n_joints, 3, 4) posed transforms M_j (rest -> posed, mm) about ``joints``."""
         local = self.rotations(pose, joints)
