@@ -274,8 +274,11 @@ def test_exports_next_to_the_notebook(widget, tmp_path):
         assert (tmp_path / name).stat().st_size > 100, kind
         assert name in widget.status.value
     import trimesh
-    mesh = trimesh.load(tmp_path / "model-sketch.obj", force="mesh")
-    assert len(mesh.vertices) == widget.model.prototype.n_vertices
+    from msketch_widgets.core.mesh_io import read_vertices
+    obj = tmp_path / "model-sketch.obj"
+    assert len(read_vertices(obj, widget.model.prototype)) == widget.model.prototype.n_vertices
+    mesh = trimesh.load(obj, force="mesh")          # with UVs: split on the texture seams
+    assert len(mesh.vertices) >= widget.model.prototype.n_vertices
 
 
 def test_harness_toggle(widget):

@@ -51,12 +51,15 @@ from .guides import canon_holds
 from .labels import LandmarkNames
 from .limits import landmark_boxes, row_glyphs
 from .pen import PenLayer, pen_pixels
+from .pose_controls import PoseControls
 from .report_panel import ReportPanel
 from .sketch_view import SketchView, focus_points
 from .stage import check_view
 from .throttle import LatestWins
 
 PHASES = ("highlight", "sketch")
+POSE_MODE = ("Pose", "tap near a joint to pick it and turn it with the sliders; switch Posed "
+                     "off to sketch (strokes are drawn on the rest pose)")
 
 
 class Checked(traitlets.Any):
@@ -97,7 +100,8 @@ class ModelSketchWidget(W.VBox):
         self.last_stroke = self.last_error = self.last_export = None
         self._mesh_throttle = LatestWins(throttle, on_error=self._error)
         self._rest = LatestWins(throttle, on_error=self._error, leading=False)
-        self._drawn_state = m.state        # the State whose mesh the scene shows
+        self._drawn = (m.state, "A")       # the State and pose whose mesh the scene shows
+        self._syncing = False              # pose controls being set from the Model
         self._timing: dict | None = None   # the pen-up being timed
         self._sketched: str | None = None  # status of a sketch whose mesh is not yet checked
         self._seen_state = m.state         # the State the selection and status were made on
@@ -121,12 +125,14 @@ class ModelSketchWidget(W.VBox):
         stack.add_class("msk-stack")
         self.controls = c = Controls("front", focus, m.state.symmetric, list_parameter_sets(),
                                      self._current_sets(), m.k)
+        self.poses = PoseControls(m.prototype.joints.index)
         self.panel = ReportPanel(self.height, above=(c.sets, c.k_slider), guard=self._guard)
         self.mode = W.HTML()
         self.mode.add_class("msk-mode")
         self.status = W.HTML(value="")
         self.status.add_class("msk-status")
-        left = W.VBox([c.toolbar, self.mode, stack, self.hover, c.edits, c.exports],
+        left = W.VBox([c.toolbar, self.mode, stack, self.hover, c.edits, self.poses.row,
+                       c.exports],
                       layout=W.Layout(width=f"{self.width + 8}px",
                                       min_width=f"{self.width + 8}px", flex="0 0 auto"))
         body = W.HBox([left, self.panel], layout=W.Layout(align_items="flex-start",
@@ -276,6 +282,12 @@ class ModelSketchWidget(W.VBox):
         self.panel.observe(g(lambda ch: self._draw_limits()), "selected")
         self.restore_button.on_click(g(lambda b: self.restore_journal()))
         self.discard_button.on_click(g(lambda b: self.discard_journal()))
+        p = self.poses
+        p.posed.observe(g(self._on_posed), "value")
+        p.preset.observe(g(self._on_preset), "value")
+        p.joint.observe(g(lambda ch: self._sync_pose()), "value")
+        for slider in p.angles:
+            slider.observe(g(self._on_angle), "value")
 
     def _current_sets(self) -> list:
         """The model's parameter sets as the chooser lists them."""
@@ -365,9 +377,10 @@ class ModelSketchWidget(W.VBox):
         return run
 
     def _set_mode(self) -> None:
-        key = "orbit" if self.controls.orbit.value else self.phase
-        title, text = MODE_TEXT[key]
-        plane = f" · strokes in the {self.sketch_view} plane" if key != "orbit" else ""
+        key = ("orbit" if self.controls.orbit.value else "pose" if self.poses.posed.value
+               else self.phase)
+        title, text = MODE_TEXT.get(key, POSE_MODE)
+        plane = f" · strokes in the {self.sketch_view} plane" if key in PHASES else ""
         self.mode.value = (f"<div class='msk-mode msk-mode-{key}' data-mode='{key}'>"
                            f"<b>{title}</b>: {text}{plane}</div>")
 
@@ -398,6 +411,9 @@ class ModelSketchWidget(W.VBox):
     def _on_stroke(self, pixels: np.ndarray) -> None:
         """Pen-up: the stroke goes to the tool; a sketch edits the Model, whose observer
         sends the mesh now and schedules the rest of the redraw."""
+        if self.poses.posed.value:
+            self._pick_joint(pixels)
+            return
         t0 = time.perf_counter()
         self._timing = timing = {"points": len(pixels), "epoch_up": time.time()}
         try:
@@ -527,6 +543,50 @@ class ModelSketchWidget(W.VBox):
         self.last_export = path
 
     # ================================================================== redraw
+    # ================================================================== pose
+    def _on_posed(self, change) -> None:
+        """Posed on: the figure in the Model's pose, strokes pick joints; off: the rest pose
+        for sketching. The selection goes either way."""
+        self._drop_selection()
+        self.scene.markers.mesh.visible = not change["new"]
+        self._mesh_throttle.submit(self._draw_mesh)
+        self._info("Posed: tap near a joint to pick it." if change["new"] else
+                   "Rest pose: highlight the landmarks to edit.")
+
+    def _on_preset(self, change) -> None:
+        if not self._syncing and change["new"] != "custom":
+            self.model.pose(change["new"])
+            self.poses.posed.value = True
+
+    def _on_angle(self, change) -> None:
+        if not self._syncing:
+            angles = [float(s.value) for s in self.poses.angles]
+            self.model.pose({**self.model.pose_rotations(), self.poses.joint.value: angles})
+            self.poses.posed.value = True
+
+    def _sync_pose(self) -> None:
+        """The preset chooser and the picked joint's sliders as the Model's pose says."""
+        pose, p = self.model.current_pose, self.poses
+        self._syncing = True
+        try:
+            p.preset.value = pose if isinstance(pose, str) else "custom"
+            angles = self.model.pose_rotations().get(p.joint.value, [0.0, 0.0, 0.0])
+            for slider, a in zip(p.angles, angles):
+                slider.value = round(a, 6)
+        finally:
+            self._syncing = False
+
+    def _pick_joint(self, pixels) -> None:
+        """A stroke while posed: the joint nearest on screen to where it started is picked."""
+        self.pen.clear()
+        m = self.model
+        J = m.skeleton[["x", "y", "z"]].to_numpy(float)
+        px = self.scene.snapshot().to_canvas(m.rig.posed_joints(m.current_pose, J))
+        start = pen_pixels(pixels)[0]
+        joint = m.rig.names[int(np.argmin(np.linalg.norm(px - start, axis=1)))]
+        self.poses.joint.value = joint
+        self._info(f"Picked joint {joint}: turn it with the x, y, z sliders.")
+
     def _on_model_change(self, model) -> None:
         if model.state is not self._seen_state:
             self._seen_state = model.state
@@ -536,6 +596,7 @@ class ModelSketchWidget(W.VBox):
         c = self.controls
         c.undo_button.disabled, c.redo_button.disabled = not model.can_undo, not model.can_redo
         c.symmetry.value = bool(model.state.symmetric)
+        self._sync_pose()
         self._mesh_throttle.submit(self._draw_mesh)
 
     def _model_stepped(self) -> None:
@@ -546,11 +607,14 @@ class ModelSketchWidget(W.VBox):
         self._info("The model changed: highlight the landmarks to edit.")
 
     def _draw_mesh(self) -> None:
-        """The new shape, if the State changed; the rest of the redraw one interval later."""
-        t0, state = time.perf_counter(), self.model.state
-        if state is not self._drawn_state:
-            self.scene.mesh.set_vertices(self.model.vertices, recolour=False)
-            self._drawn_state = state
+        """The new shape, if the State or the pose shown changed (posed: the Model's pose,
+        else the rest); the rest of the redraw one interval later."""
+        t0, m = time.perf_counter(), self.model
+        shown = (m.state, m.current_pose if self.poses.posed.value else "A")
+        if shown[0] is not self._drawn[0] or shown[1] != self._drawn[1]:
+            self.scene.mesh.set_vertices(m.vertices if shown[1] == "A" else
+                                         m.posed_vertices(), recolour=False)
+            self._drawn = shown
             if self._timing is not None and "epoch_mesh_sent" not in self._timing:
                 self._timing["epoch_mesh_sent"] = time.time()
                 self._timing["mesh_ms"] = 1e3 * (time.perf_counter() - t0)
