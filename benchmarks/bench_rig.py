@@ -6,6 +6,11 @@ Run: ``python benchmarks/bench_rig.py [--repeat 50]``. Prints:
 * posing the whole figure (``Model.posed_vertices`` with a 60° elbow bend: transforms of
   163 joints, then the (N, n_joints) × (n_joints, 12) skinning product) against the bare
   weights × transforms product alone (goal: ≤ 5 ms);
+* the crease volume change per joint (shoulder, elbow, wrist, left): the volume of the
+  joint's blend zone (body faces whose vertices the joint's limb and the rest share, skin
+  weight of the limb between 0.05 and 0.95) as a cone from the joint, posed against rest,
+  LBS and DQS, for the T preset and a 90° elbow bend on the edited figure;
+* every joint inside the body (trimesh's ray test, ``contains``) at rest and after the edit;
 * linear blend skinning's whole-body volume change and flipped body faces for an elbow bend
   of 60° and 90° and for the T and relaxed presets, at rest and after a 30 mm longer forearm,
   against dual-quaternion skinning (Kavan et al. 2008; written here as a measure only, on the
@@ -80,6 +85,55 @@ def crease_table(model, label: str) -> None:
                   f"   flipped faces {flipped}")
 
 
+CREASES = ("upperarm01.L", "lowerarm01.L", "wrist.L")
+
+
+def subtree(rig, j: int) -> np.ndarray:
+    """(n_joints,) bool: joint ``j`` and everything below it."""
+    inside = np.zeros(len(rig.names), bool)
+    for k in rig.order:                  # parents first
+        inside[k] = k == j or (rig.parent[k] >= 0 and inside[rig.parent[k]])
+    return inside
+
+
+def cone_volume(v: np.ndarray, faces: np.ndarray, apex: np.ndarray) -> float:
+    """Signed volume (mm³) of the cone from ``apex`` (3,) over the triangles ``faces``."""
+    a, b, c = (v[faces[:, i]] - apex for i in range(3))
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def crease_table_per_joint(model) -> None:
+    rig, proto = model.rig, model.prototype
+    faces = proto.faces[proto.face_groups["body"]]
+    v = model.vertices
+    J = model.skeleton[["x", "y", "z"]].to_numpy(float)
+    joints, weights = top_weights(proto.skin_weights)
+    joints, weights = joints.astype(np.int64), weights.astype(float)
+    for pose_name, pose in (("T", "T"), ("elbow 90°", {"lowerarm01.L": (0.0, 0.0, 90.0)})):
+        m = rig.transforms(pose, J)
+        posed_joints = rig.posed_joints(pose, J)
+        for method, p in (("LBS", model.posed_vertices(pose)),
+                          ("DQS top-4", skinned(v, m, joints, weights, True))):
+            cells = []
+            for name in CREASES:
+                j = rig.names.index(name)
+                limb = np.asarray(rig.W[:, subtree(rig, j)].sum(axis=1)).ravel()
+                zone = (limb > 0.05) & (limb < 0.95)
+                tri = faces[zone[faces].all(axis=1)]
+                rest = cone_volume(v, tri, J[j])
+                change = (cone_volume(p, tri, posed_joints[j]) - rest) / abs(rest) * 100.0
+                cells.append(f"{name} {change:+6.1f} %")
+            print(f"  {pose_name:10s} {method:9s} crease volume: " + ",  ".join(cells))
+
+
+def joints_inside(model, label: str) -> None:
+    body = model.prototype.body_trimesh(model.vertices)
+    inside = body.contains(model.skeleton[["x", "y", "z"]].to_numpy(float))
+    outside = model.skeleton["joint"][~inside].tolist()
+    print(f"  {label:10s} joints inside the body (ray test): {inside.sum()} of {len(inside)}"
+          + (f"; outside: {', '.join(outside)}" if outside else ""))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=50)
@@ -106,11 +160,15 @@ def main() -> None:
           f"   (goal <= 5 ms)")
     print("skinning, whole body (LBS: the shipped weights; top-4: the GLB's):")
     crease_table(model, "rest shape")
+    joints_inside(model, "rest shape")
     a, b = model.landmark_position("radiale_l"), model.landmark_position("stylion_l")
     d = (b - a) / np.linalg.norm(b - a)
     model.move_landmarks({"stylion_l": b + 30.0 * d,
                           "dactylion_l": model.landmark_position("dactylion_l") + 30.0 * d})
     crease_table(model, "edited")
+    joints_inside(model, "edited")
+    print("creases of the edited figure (forearm 30 mm longer):")
+    crease_table_per_joint(model)
 
 
 if __name__ == "__main__":
