@@ -13,8 +13,8 @@ Run: ``python benchmarks/bench_rig.py [--repeat 50]``. Prints:
 * every joint inside the body (trimesh's ray test, ``contains``) at rest and after the edit;
 * linear blend skinning's whole-body volume change and flipped body faces for an elbow bend
   of 60° and 90° and for the T and relaxed presets, at rest and after a 30 mm longer forearm,
-  against dual-quaternion skinning (Kavan et al. 2008; written here as a measure only, on the
-  same top-4 weights as the GLB) and LBS on those top-4 weights.
+  against dual-quaternion skinning (Kavan et al. 2008; ``posed_vertices(skinning="dqs")``)
+  and LBS on the GLB's top-4 weights.
 """
 from __future__ import annotations
 
@@ -32,7 +32,6 @@ from timing import median_ms  # noqa: E402
 import msketch_widgets as msk  # noqa: E402
 from msketch_widgets.core.export import top_weights  # noqa: E402
 from msketch_widgets.core.geometry import face_normals  # noqa: E402
-from scipy.spatial.transform import Rotation  # noqa: E402
 
 
 def volume(vertices: np.ndarray, faces: np.ndarray) -> float:
@@ -41,27 +40,12 @@ def volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def skinned(v: np.ndarray, m: np.ndarray, joints: np.ndarray, weights: np.ndarray,
-            dual: bool) -> np.ndarray:
-    """(N, 3) ``v`` skinned by transforms ``m`` (n_joints, 3, 4) on (N, 4) joints/weights:
-    linear blend, or dual quaternions (rotations sign-aligned to each vertex's first joint)."""
-    if not dual:
-        blend = np.einsum("nk,nkij->nij", weights, m[joints])
-        return np.einsum("nij,nj->ni", blend[:, :, :3], v) + blend[:, :, 3]
-    xyzw = Rotation.from_matrix(m[:, :, :3]).as_quat()
-    q = np.column_stack([xyzw[:, 3], xyzw[:, :3]])                  # (J, 4) w x y z
-    t = m[:, :, 3]
-    d = 0.5 * np.column_stack([-(t * q[:, 1:]).sum(1),               # (0, t) q
-                               q[:, :1] * t + np.cross(t, q[:, 1:])])
-    qk, dk = q[joints], d[joints]                                    # (N, 4, 4)
-    sign = np.sign(np.einsum("nki,ni->nk", qk, qk[:, 0]))
-    b0 = np.einsum("nk,nki->ni", weights * sign, qk)
-    be = np.einsum("nk,nki->ni", weights * sign, dk)
-    norm = np.linalg.norm(b0, axis=1, keepdims=True)
-    b0, be = b0 / norm, be / norm
-    w0, r, we, e = b0[:, :1], b0[:, 1:], be[:, :1], be[:, 1:]
-    return (v + 2.0 * np.cross(r, np.cross(r, v) + w0 * v)
-            + 2.0 * (w0 * e - we * r + np.cross(r, e)))
+def top4_lbs(v: np.ndarray, m: np.ndarray, joints: np.ndarray, weights: np.ndarray
+             ) -> np.ndarray:
+    """(N, 3) ``v`` skinned by transforms ``m`` (n_joints, 3, 4) on the GLB's (N, 4) joints and
+    weights, by linear blend (what a glTF viewer draws)."""
+    blend = np.einsum("nk,nkij->nij", weights, m[joints])
+    return np.einsum("nij,nj->ni", blend[:, :, :3], v) + blend[:, :, 3]
 
 
 def crease_table(model, label: str) -> None:
@@ -77,8 +61,8 @@ def crease_table(model, label: str) -> None:
     for name, pose in poses.items():
         m = model.rig.transforms(pose, J)
         for method, p in (("LBS", model.posed_vertices(pose)),
-                          ("LBS top-4", skinned(v, m, joints, weights, False)),
-                          ("DQS top-4", skinned(v, m, joints, weights, True))):
+                          ("LBS top-4", top4_lbs(v, m, joints, weights)),
+                          ("DQS", model.posed_vertices(pose, skinning="dqs"))):
             flipped = int(((face_normals(p, faces) * n0).sum(axis=1) < 0).sum())
             change = (volume(p, faces) - v0) / v0 * 100.0
             print(f"  {label:10s} {name:10s} {method:9s} volume {change:+7.3f} %"
@@ -107,13 +91,10 @@ def crease_table_per_joint(model) -> None:
     faces = proto.faces[proto.face_groups["body"]]
     v = model.vertices
     J = model.skeleton[["x", "y", "z"]].to_numpy(float)
-    joints, weights = top_weights(proto.skin_weights)
-    joints, weights = joints.astype(np.int64), weights.astype(float)
     for pose_name, pose in (("T", "T"), ("elbow 90°", {"lowerarm01.L": (0.0, 0.0, 90.0)})):
-        m = rig.transforms(pose, J)
         posed_joints = rig.posed_joints(pose, J)
         for method, p in (("LBS", model.posed_vertices(pose)),
-                          ("DQS top-4", skinned(v, m, joints, weights, True))):
+                          ("DQS", model.posed_vertices(pose, skinning="dqs"))):
             cells = []
             for name in CREASES:
                 j = rig.names.index(name)
@@ -153,11 +134,13 @@ def main() -> None:
     t_bare = median_ms(bare, args.repeat)
     t_pose = median_ms(lambda: rig.posed(v, J, pose), args.repeat)
     t_model = median_ms(lambda: model.posed_vertices(pose), args.repeat)
+    t_dqs = median_ms(lambda: model.posed_vertices(pose, skinning="dqs"), args.repeat)
     print(f"joints of a mesh            {t_joints:7.3f} ms")
     print(f"bare weights x transforms   {t_bare:7.3f} ms")
     print(f"Rig.posed (transforms+skin) {t_pose:7.3f} ms   ratio {t_pose / t_bare:5.2f}")
     print(f"Model.posed_vertices        {t_model:7.3f} ms   ratio {t_model / t_bare:5.2f}"
           f"   (goal <= 5 ms)")
+    print(f"Model.posed_vertices, DQS   {t_dqs:7.3f} ms   ratio {t_dqs / t_bare:5.2f}")
     print("skinning, whole body (LBS: the shipped weights; top-4: the GLB's):")
     crease_table(model, "rest shape")
     joints_inside(model, "rest shape")

@@ -40,12 +40,12 @@ def test_rest_skeleton_is_the_prototype_joints(model):
     assert list(sk["parent"]) == list(joints["parent"])
     assert np.abs(sk[["x", "y", "z"]].to_numpy() - joints[["x", "y", "z"]].to_numpy()).max() < 1e-6
     calls = []
-    rig_skeleton = model.rig.skeleton
-    model.rig.skeleton = lambda *a: calls.append(1) or rig_skeleton(*a)
+    rig_skeleton = model.rig.skeleton_of
+    model.rig.skeleton_of = lambda *a: calls.append(1) or rig_skeleton(*a)
     try:
         again = model.skeleton                       # cached per State: not recomputed,
     finally:
-        del model.rig.skeleton
+        del model.rig.skeleton_of
     assert calls == [] and again.equals(sk)
     again.loc[0, "x"] = 1e6                          # and a copy: editing it changes nothing
     assert model.skeleton.loc[0, "x"] == sk.loc[0, "x"]
@@ -252,3 +252,33 @@ def test_pose_rotations_expand_a_preset_and_take_one_more_joint(model):
     assert abs(e[1] - J[i.index("upperarm01.L"), 1]) < 15.0          # the elbow at shoulder height
     model.pose("A")
     assert model.pose_rotations() == {}
+
+
+def test_dual_quaternion_skinning_keeps_the_elbow_crease(model):
+    _lengthen_forearm(model, 30.0)
+    rig, v = model.rig, model.vertices
+    for pose in ({}, "A", {"head": np.eye(3)}):
+        assert np.abs(model.posed_vertices(pose, skinning="dqs") - v).max() < 1e-9
+    bend = {"lowerarm01.L": (0.0, 0.0, 90.0)}
+    lbs, dqs = model.posed_vertices(bend), model.posed_vertices(bend, skinning="dqs")
+    # a vertex of one influence moves rigidly: the same by either
+    single = np.flatnonzero(np.diff(rig.W.indptr) == 1)
+    assert np.abs(lbs[single] - dqs[single]).max() < 1e-6
+    # the crease: the elbow's blend zone as a cone from the joint loses less volume
+    elbow = rig.names.index("lowerarm01.L")
+    below = np.zeros(len(rig.names), bool)
+    for k in rig.order:
+        below[k] = k == elbow or (rig.parent[k] >= 0 and below[rig.parent[k]])
+    limb = np.asarray(rig.W[:, below].sum(axis=1)).ravel()
+    faces = model.prototype.faces[model.prototype.face_groups["body"]]
+    zone = faces[((limb > 0.05) & (limb < 0.95))[faces].all(axis=1)]
+    J = model.skeleton[["x", "y", "z"]].to_numpy()[elbow]
+
+    def cone(p):
+        a, b, c = (p[zone[:, i]] - J for i in range(3))
+        return np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
+
+    loss_lbs, loss_dqs = 1 - cone(lbs) / cone(v), 1 - cone(dqs) / cone(v)
+    assert loss_lbs > 0.2 and abs(loss_dqs) < 0.5 * loss_lbs      # measured: 33 % vs 6 %
+    with pytest.raises(PoseError, match="'lbs' or 'dqs'"):
+        model.posed_vertices(bend, skinning="x")

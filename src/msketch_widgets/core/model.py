@@ -658,8 +658,16 @@ class Model:
     def skeleton(self) -> pd.DataFrame:
         """The joints of the current mesh (core/rig.py): joint, parent, x, y, z mm; once per
         State."""
-        return self._derived.get(self.state, "skeleton", lambda: self.rig.skeleton(
-            self.vertices)).copy()
+        return self._derived.get(self.state, "skeleton", lambda: self.rig.skeleton_of(
+            self._joints())).copy()
+
+    def _joints(self) -> np.ndarray:
+        """(n_joints, 3) current joints, mm (read-only, once per State)."""
+        def compute():
+            j = self.rig.joints(self.vertices)
+            j.setflags(write=False)
+            return j
+        return self._derived.get(self.state, "joints", compute)
 
     @property
     def rig(self):
@@ -691,15 +699,16 @@ class Model:
     def pose_rotations(self) -> dict:
         """The current pose as {joint: [3 Euler degrees]} (presets worked out on the current
         joints; core/rig.py), e.g. to turn one more joint: ``model.pose({**r, j: angles})``."""
-        return self.rig.angles(self._pose, self.skeleton[["x", "y", "z"]].to_numpy(float))
+        return self.rig.angles(self._pose, self._joints())
 
     @_serialised
-    def posed_vertices(self, pose=None) -> np.ndarray:
-        """(N, 3) current vertices (mm) posed by linear blend skinning about the current joints;
-        ``pose`` a preset ("A", "T", "relaxed") or a mapping joint -> rotation (core/rig.py),
-        None the current pose. A view: the State, measurements and edits stay at rest."""
-        joints = self.skeleton[["x", "y", "z"]].to_numpy(float)
-        return self.rig.posed(self.vertices, joints, self._pose if pose is None else pose)
+    def posed_vertices(self, pose=None, *, skinning: str = "lbs") -> np.ndarray:
+        """(N, 3) current vertices (mm) posed about the current joints; ``pose`` a preset ("A",
+        "T", "relaxed") or a mapping joint -> rotation (core/rig.py), None the current pose;
+        ``skinning`` "lbs" (linear blend, as glTF) or "dqs" (dual quaternions: keeps the
+        creases' volume). A view: the State, measurements and edits stay at rest."""
+        return self.rig.posed(self.vertices, self._joints(),
+                              self._pose if pose is None else pose, skinning)
 
     # ---- inverse edits: measurements drive the shape (core/inverse.py) ---------------------
     @_serialised

@@ -26,6 +26,11 @@ T(J_j) · R_j · T(−J_j)`` and a vertex moves by the skin weights ``w`` (rows 
 
     v' = Σ_j w_ij M_j v        (one sparse (N, n_joints) × (n_joints, 12) product)
 
+Dual-quaternion skinning (Kavan et al. 2008; ``skinning="dqs"``) blends the same transforms
+as rigid motions: a 90° elbow bend keeps its crease (blend-zone volume −6 % against LBS's
+−33 %, 7 flipped faces against 20; ``benchmarks/bench_rig.py``). glTF carries only LBS, so
+the exports and the widget pose by LBS.
+
 Presets: ``"A"`` is the rest pose (the prototype's), ``"T"`` the upper arms horizontal,
 ``"relaxed"`` the upper arms down at ``RELAXED_DEG`` from the body.
 """
@@ -68,6 +73,9 @@ class Rig:
         self.parent = np.array([row.get(p, -1) for p in joints["parent"]], dtype=np.int64)
         self.order = _topological(self.parent)
         self.W = sp.csr_matrix(proto.skin_weights)
+        rows = np.repeat(np.arange(self.W.shape[0]), np.diff(self.W.indptr))
+        first = np.lexsort((-self.W.data, rows))[np.r_[0, np.cumsum(np.diff(self.W.indptr))[:-1]]]
+        self._heaviest = self.W.indices[first][rows]    # (nnz,) each entry's row's top joint
         self.J0 = joints[["x", "y", "z"]].to_numpy(float)            # (n_joints, 3) mm
         self.R = joint_rule(proto)
 
@@ -77,7 +85,11 @@ class Rig:
 
     def skeleton(self, vertices: np.ndarray) -> pd.DataFrame:
         """The joints of a mesh as a DataFrame: joint, parent ('' for a root), x, y, z mm."""
-        j = self.joints(vertices)
+        return self.skeleton_of(self.joints(vertices))
+
+    def skeleton_of(self, j: np.ndarray) -> pd.DataFrame:
+        """The joints ``j`` (n_joints, 3) mm as a DataFrame: joint, parent ('' for a root),
+        x, y, z mm."""
         parents = ["" if p < 0 else self.names[p] for p in self.parent]
         return pd.DataFrame({"joint": self.names, "parent": parents,
                              "x": j[:, 0], "y": j[:, 1], "z": j[:, 2]})
@@ -142,13 +154,37 @@ class Rig:
                 out[j, :, 3] = out[p, :, :3] @ t + out[p, :, 3]
         return out
 
-    def posed(self, vertices: np.ndarray, joints: np.ndarray, pose) -> np.ndarray:
-        """(N, 3) ``vertices`` (mm) posed by linear blend skinning about their ``joints``
-        (n_joints, 3) mm."""
+    def posed(self, vertices: np.ndarray, joints: np.ndarray, pose, skinning: str = "lbs"
+              ) -> np.ndarray:
+        """(N, 3) ``vertices`` (mm) posed about their ``joints`` (n_joints, 3) mm, by linear
+        blend skinning (``"lbs"``, what glTF carries) or dual quaternions (``"dqs"``)."""
         v = np.asarray(vertices, float)
         m = self.transforms(pose, joints)
+        if skinning == "dqs":
+            return self._dual_quaternion(v, m)
+        if skinning != "lbs":
+            raise PoseError(f"skinning is 'lbs' or 'dqs', not {skinning!r:.40}")
         blend = (self.W @ m.reshape(len(m), 12)).reshape(-1, 3, 4)   # (N, 3, 4)
         return np.einsum("nij,nj->ni", blend[:, :, :3], v) + blend[:, :, 3]
+
+    def _dual_quaternion(self, v: np.ndarray, m: np.ndarray) -> np.ndarray:
+        """(N, 3) ``v`` skinned by the transforms ``m`` (n_joints, 3, 4) blended as dual
+        quaternions (Kavan et al. 2008), each joint's sign aligned with the vertex's heaviest
+        joint: rigid per vertex, so a bent elbow keeps its volume."""
+        xyzw = Rotation.from_matrix(m[:, :, :3]).as_quat()
+        q = np.column_stack([xyzw[:, 3], xyzw[:, :3]])                 # (J, 4) w x y z
+        t = m[:, :, 3]
+        d = 0.5 * np.column_stack([-(t * q[:, 1:]).sum(1),              # (0, t) q / 2
+                                   q[:, :1] * t + np.cross(t, q[:, 1:])])
+        W = self.W
+        sign = np.sign((q[W.indices] * q[self._heaviest]).sum(axis=1))
+        Ws = sp.csr_matrix((W.data * sign, W.indices, W.indptr), shape=W.shape)
+        b0, be = Ws @ q, Ws @ d                                          # (N, 4) each
+        norm = np.linalg.norm(b0, axis=1, keepdims=True)
+        b0, be = b0 / norm, be / norm
+        w0, r, we, e = b0[:, :1], b0[:, 1:], be[:, :1], be[:, 1:]
+        return (v + 2.0 * np.cross(r, np.cross(r, v) + w0 * v)
+                + 2.0 * (w0 * e - we * r + np.cross(r, e)))
 
     def _preset(self, name: str, joints: np.ndarray) -> dict:
         if name == "A":
