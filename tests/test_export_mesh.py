@@ -5,14 +5,7 @@ import trimesh
 import msketch_widgets as msk
 from msketch_widgets.core.geometry import vertex_normals
 from msketch_widgets.core.mesh_io import read_vertices
-
-
-def _edited(model):
-    a, b = model.landmark_position("radiale_l"), model.landmark_position("stylion_l")
-    d = (b - a) / np.linalg.norm(b - a)
-    model.move_landmarks({"stylion_l": b + 20.0 * d,
-                          "dactylion_l": model.landmark_position("dactylion_l") + 20.0 * d})
-    return model
+from test_export_rigged import _edited        # the forearm 20 mm longer
 
 
 def test_obj_carries_uvs_and_normals_per_corner(model, tmp_path):
