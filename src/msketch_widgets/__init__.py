@@ -9,8 +9,9 @@ from __future__ import annotations
 from importlib import import_module
 
 from .core.errors import (EditError, ExportError, FoldWarning, HarnessTableError,
-                          MeasurementError, MSketchError, ParameterFileError,
-                          MeshFileError, PoseError, PrototypeAssetError, SessionError,
+                          MeasurementError, MissingExtraError, MSketchError,
+                          ParameterFileError, MeshFileError, PoseError, PrototypeAssetError,
+                          SessionError,
                           SketchError, TargetFileError, ViewError)
 from .core.prototype import PROTOTYPE_NAMES, Prototype, load_prototype
 from .core.params import (LANDMARK_NAMES, ParameterSet,
@@ -24,6 +25,7 @@ from .core.edits import Edit, State
 from .core.harness import Harness
 from .core.export import export_glb, export_obj, export_report_csv, save_session
 from .core.batch import measure, measure_meshes, read_measurements, write_measurements
+from .core.profile import plot_profile, profile_table
 
 __version__ = "0.1.0"
 
@@ -40,6 +42,7 @@ _LAZY = {
 __all__ = ["MSketchError", "EditError", "ExportError", "FoldWarning", "HarnessTableError",
            "MeasurementError", "ParameterFileError", "PrototypeAssetError", "SessionError",
            "SketchError", "TargetFileError", "ViewError", "PoseError", "MeshFileError",
+           "MissingExtraError", "plot_profile", "profile_table",
            "export_glb", "export_obj", "export_report_csv", "save_session",
            "PROTOTYPE_NAMES", "Prototype", "load_prototype",
            "LANDMARK_NAMES", "ParameterSet", "list_parameter_sets",

@@ -87,3 +87,8 @@ class PoseError(MSketchError, ValueError):
 class ExportError(MSketchError, OSError):
     """A file could not be written; the message names the file and the reason. A file that
     was there before is left as it was."""
+
+
+class MissingExtraError(MSketchError, ImportError):
+    """A feature needs an optional dependency that is not installed; the message names the
+    extra to install (``pip install "msketch-widgets[plot]"``)."""

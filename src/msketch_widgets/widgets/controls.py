@@ -3,7 +3,9 @@ behaviour (the widget wires the controls to the Model and the scene).
 
 Rows: ``toolbar`` (view buttons; Orbit, Harness, Head/Body, Cancel stroke), ``edits`` (Undo,
 Redo, Reset, Symmetry; Skin, Iris, Guides, Names), ``exports`` (file name, OBJ, GLB, CSV, Session). The set
-chooser ``sets`` and the ``k_slider`` go above the report panel.
+chooser ``sets`` and the ``k_slider`` go above the report panel; below it ``row_edits`` (the
+selected row: Set to mean, a value box and Set to value, Set to limit) and ``shape_edits``
+(the Normalise ↔ Caricature slider and its scope, Sample and its seed).
 """
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ button.msk-group-feature { background: #f3f4f7 !important; margin-left: 4% !impo
 .msk-mode-sketch { background: #dde8ff; }
 .msk-mode-orbit { background: #e6e6e6; }
 .msk-status { font-size: 12px; min-height: 18px; }
+.msk-row-edits button, .msk-shape-edits button { padding: 0 4px !important; }
 .msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; overflow: hidden;
   text-overflow: ellipsis; padding: 0 6px; }
 """
@@ -124,3 +127,42 @@ class Controls:
                                       description="SD × k", continuous_update=False,
                                       readout_format=".1f", layout=W.Layout(width="98%"),
                                       style={"description_width": "54px"})
+
+        self.to_mean_button = _button("Set to mean", "The selected row to its population mean "
+                                      "(one undoable edit)", "92px")
+        self.row_value = W.FloatText(value=0.0, step=0.1, layout=W.Layout(width="76px"),
+                                     tooltip="The value for Set to value (the row's unit)")
+        self.to_value_button = _button("Set to value", "The selected row to the value in the "
+                                       "box beside (one undoable edit)", "92px")
+        self.to_limit_button = _button("Set to limit", "The selected row to its limit (mean ± "
+                                       "k·SD) on the side of its value (one undoable edit)",
+                                       "92px")
+        for b, name in ((self.to_mean_button, "mean"), (self.to_value_button, "value"),
+                        (self.to_limit_button, "limit")):
+            b.add_class(f"msk-to-{name}")
+        self.row_value.add_class("msk-row-value")
+        self.row_edits = W.HBox([self.to_mean_button, self.row_value, self.to_value_button,
+                                 self.to_limit_button])
+        self.row_edits.add_class("msk-row-edits")
+
+        self.caricature_slider = W.FloatSlider(
+            value=1.0, min=0.0, max=2.0, step=0.1, continuous_update=False,
+            readout_format=".1f", layout=W.Layout(width="200px"),
+            tooltip="0: the population mean, 1: as it is, 2: twice as distinctive")
+        self.caricature_slider.add_class("msk-caricature")
+        self.caricature_scope = W.ToggleButtons(
+            options=[("Feature", "feature"), ("Set", "set")], value="set",
+            tooltips=["The selected row's feature (its set's rows of that feature)",
+                      "The selected row's whole set (every set when no row is selected)"],
+            style=W.ToggleButtonsStyle(button_width="60px"))
+        self.sample_button = _button("Sample", "One plausible figure of the sets' populations "
+                                     "(msk.sample_models, by the seed beside; undoable)",
+                                     "70px")
+        self.sample_button.add_class("msk-sample")
+        self.sample_seed = W.BoundedIntText(value=0, min=0, max=2**31 - 1, description="seed",
+                                            layout=W.Layout(width="120px"),
+                                            style={"description_width": "32px"})
+        self.shape_edits = W.VBox([
+            W.HBox([W.Label("Normalise"), self.caricature_slider, W.Label("Caricature")]),
+            W.HBox([self.caricature_scope, self.sample_button, self.sample_seed])])
+        self.shape_edits.add_class("msk-shape-edits")

@@ -18,13 +18,12 @@ decimal, ratios three significant digits). CSS classes: ``msk-report`` (the pane
 from __future__ import annotations
 
 import html
-from functools import lru_cache
-
 import ipywidgets as W
 import numpy as np
 import traitlets
 
 from ..core.errors import MeasurementError
+from ..core.features import FEATURES, feature_of
 
 # numbers first, the name last: a narrow report (JupyterLab with its sidebar open) cuts the
 # name short (ellipsis; the tooltip has it whole), never the z-score
@@ -37,20 +36,6 @@ OK_COLOUR, BAD_COLOUR = "#ffffff", "#fbdada"
 ROW_COLUMNS = ("parameter", "set", "type", "unit", "ok", "value", "mean", "sd", "min", "max",
                "z", "percentile")
 LANDMARK_COLUMNS = ("landmark1", "landmark2", "landmark3", "landmark4")
-# feature -> words of a parameter's name, tried in this order (the first match wins);
-# a name matching none is "body"
-FEATURE_WORDS = (
-    ("face", ("ear_",)),
-    ("eyes", ("eye", "canth", "palpebr")),
-    ("lips", ("lip", "vermilion", "philtr", "labial", "mouth", "stomion")),
-    ("nose", ("nose", "nasal")),
-    ("body", ("stature", "tall", "nipple", "trochant", "crotch", "hand", "acromi", "radiale",
-              "stylion", "cervicale", "suprasternale", "chest", "waist", "iliocrist",
-              "tibiale")),
-    ("face", ("face", "facial", "head", "brow", "third", "ear", "mandib", "zygo", "frontal",
-              "menton", "tragion", "chin")),
-)
-FEATURES = ("eyes", "nose", "lips", "face", "body")
 
 
 def fmt(x, spec=".1f") -> str:
@@ -64,16 +49,6 @@ def fmt_value(x, unit: str, extra: int = 0) -> str:
     if unit == "ratio":
         return fmt(x, f".{3 + extra}g")
     return fmt(x, f".{1 + extra}f")
-
-
-@lru_cache(maxsize=4096)
-def feature_of(parameter: str) -> str:
-    """The feature group ("eyes", "nose", "lips", "face" or "body") of a parameter name."""
-    name = str(parameter).lower()
-    for feature, words in FEATURE_WORDS:
-        if any(w in name for w in words):
-            return feature
-    return "body"
 
 
 def _abs_z(report) -> np.ndarray:
@@ -104,13 +79,15 @@ def grouped_order(report, sets=None) -> list[tuple[str, str, np.ndarray]]:
 class ReportPanel(W.VBox):
     """The report as rows (``rows``: the row buttons shown, ``row_keys``: their (parameter,
     set)), a summary line and a ``filter`` box above them and the selected row's detail
-    below; ``above`` are widgets placed first (the widget's set chooser and k slider).
+    below; ``above`` are widgets placed first (the widget's set chooser and k slider),
+    ``below`` last (the row's edits). ``beside``: (title, widget) pairs shown as tabs next
+    to the table's (``tabs``, None without them: the live profile chart).
     ``collapsed``: the headers' keys, ("set", name) or ("feature", set, feature), closed."""
 
     selected = traitlets.Any(None, allow_none=True,
                              help="(parameter, set) of the selected row, or None")
 
-    def __init__(self, height: int, above=(), guard=None):
+    def __init__(self, height: int, above=(), guard=None, *, beside=(), below=()):
         self._guard = guard or (lambda fn: fn)
         self._buttons: dict[tuple, W.Button] = {}
         self._headers: dict[tuple, W.Button] = {}
@@ -131,8 +108,14 @@ class ReportPanel(W.VBox):
                                                flex="0 1 auto"))
         self.rows_box.add_class("msk-report-rows")
         self.detail = W.HTML()
-        super().__init__([*above, self.summary, self.filter, self.head, self.rows_box,
-                          self.detail],
+        table = [self.filter, self.head, self.rows_box]
+        self.tabs = None
+        if beside:
+            self.tabs = W.Tab([W.VBox(table), *(w for _, w in beside)],
+                              titles=("Table", *(t for t, _ in beside)))
+            self.tabs.add_class("msk-report-tabs")
+            table = [self.tabs]
+        super().__init__([*above, self.summary, *table, self.detail, *below],
                          layout=W.Layout(flex=f"1 1 {REPORT_WIDTH[0]}px",
                                          min_width=f"{REPORT_WIDTH[0]}px",
                                          max_width=f"{REPORT_WIDTH[1]}px"))

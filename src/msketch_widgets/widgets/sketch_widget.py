@@ -2,7 +2,8 @@
 
 A 3D scene of a Model (``scene``: ``SketchView``) with a transparent pen layer (``pen``:
 ``PenLayer``) stacked exactly over it, the controls (``controls``), the live report beside
-it (``panel``: ``ReportPanel``) and a status line. The widget holds a Model and the core
+it (``panel``: ``ReportPanel``, with the live z-score profile ``chart`` as a tab beside the
+table and the inverse edits below it: ``inverse``, ``InverseEdits``) and a status line. The widget holds a Model and the core
 ``SketchTool``; it redraws from the Model when the Model says it changed
 (``model.observe``) and owns no geometry logic.
 
@@ -48,9 +49,11 @@ from ..core.views import VIEWS
 from . import overlays as O
 from .controls import CSS, EXPORTS, MODE_TEXT, Controls
 from .guides import canon_holds
+from .inverse_edits import InverseEdits
 from .labels import LandmarkNames
 from .limits import landmark_boxes, row_glyphs
 from .pen import PenLayer, pen_pixels
+from .profile_chart import ProfileChart
 from .report_panel import ReportPanel
 from .sketch_view import SketchView, focus_points
 from .stage import check_view
@@ -121,7 +124,10 @@ class ModelSketchWidget(W.VBox):
         stack.add_class("msk-stack")
         self.controls = c = Controls("front", focus, m.state.symmetric, list_parameter_sets(),
                                      self._current_sets(), m.k)
-        self.panel = ReportPanel(self.height, above=(c.sets, c.k_slider), guard=self._guard)
+        self.chart = ProfileChart(self.height)
+        self.panel = ReportPanel(self.height, above=(c.sets, c.k_slider), guard=self._guard,
+                                 beside=(("Profile", self.chart),),
+                                 below=(c.row_edits, c.shape_edits))
         self.mode = W.HTML()
         self.mode.add_class("msk-mode")
         self.status = W.HTML(value="")
@@ -143,6 +149,7 @@ class ModelSketchWidget(W.VBox):
 
         self.tool = SketchTool(m, "front")
         self._wire_controls()
+        self.inverse = InverseEdits(m, self.panel, c, self._say, self._guard)
         self.k = m.k
         self.view = view
         m.observe(self._on_model_change)
@@ -273,7 +280,7 @@ class ModelSketchWidget(W.VBox):
             button.on_click(g(lambda _, kind=kind: self._export(kind)))
         c.sets.observe(g(self._on_sets), "value")
         c.k_slider.observe(g(lambda ch: setattr(self, "k", float(ch["new"]))), "value")
-        self.panel.observe(g(lambda ch: self._draw_limits()), "selected")
+        self.panel.observe(g(self._on_row_selected), "selected")
         self.restore_button.on_click(g(lambda b: self.restore_journal()))
         self.discard_button.on_click(g(lambda b: self.discard_journal()))
 
@@ -348,6 +355,9 @@ class ModelSketchWidget(W.VBox):
 
     def _warn(self, text: str) -> None:
         self.status.value = f"<span style='color:#8a4b00'>&#9888; {html.escape(text)}</span>"
+
+    def _say(self, text: str, warn: bool = False) -> None:
+        (self._warn if warn else self._info)(text)
 
     def _error(self, exc) -> None:
         name = type(exc).__name__
@@ -533,6 +543,7 @@ class ModelSketchWidget(W.VBox):
             if self._timing is None or "tool_ms" in self._timing:   # not by a sketch now
                 self._model_stepped()
         self.k = model.k
+        self.inverse.model_changed()
         c = self.controls
         c.undo_button.disabled, c.redo_button.disabled = not model.can_undo, not model.can_redo
         c.symmetry.value = bool(model.state.symmetric)
@@ -561,6 +572,7 @@ class ModelSketchWidget(W.VBox):
         t0 = time.perf_counter()
         rep = self.model.report()
         self.panel.update(rep, self.model.k)
+        self.chart.update(rep, self.panel.selected)
         self._draw_selection(rep)
         self._draw_harness()
         self._draw_guides()
@@ -612,6 +624,10 @@ class ModelSketchWidget(W.VBox):
     def _on_names(self, change) -> None:
         self.names.show_all = bool(change["new"])
         self.names.redraw()
+
+    def _on_row_selected(self, change) -> None:
+        self._draw_limits()
+        self.chart.update(self.model.report(), change["new"])
 
     def _draw_limits(self) -> None:
         """Boxes of the selected landmarks, and the exact region of the selected row."""

@@ -1,0 +1,88 @@
+"""The live z-score profile chart: ``core.profile``'s rows drawn as SVG in an HTML widget.
+
+The same chart as ``msk.plot_profile`` (rows, ±1/±2 SD bands, groups, rows out of limits in
+red), drawn as one SVG string because a matplotlib figure takes ~0.7 s to draw 59 rows here
+and the chart redraws with the report after every edit (``benchmarks/bench_profile.py``).
+Each row's marker is a ``<circle class="msk-profile-dot">`` carrying ``data-parameter``,
+``data-set`` and ``data-z`` (so a page, or a test, can read it back); the selected row's
+band is ``msk-profile-selected``. CSS class of the widget: ``msk-profile``.
+"""
+from __future__ import annotations
+
+import html
+
+import ipywidgets as W
+import numpy as np
+
+from ..core.profile import BANDS, IN_COLOUR, OUT_COLOUR, groups_of, half_width, profile_table
+
+ROW_PX = 16          # px per row slot
+LABEL_PX = 150       # px of the parameter names on the left
+PLOT_PX = 220        # px of the z axis
+AXIS_PX = 28         # px below the rows for the z ticks
+
+
+class ProfileChart(W.HTML):
+    """``update(report, selected)`` draws ``report`` (``Model.report()``'s columns) with the
+    row ``selected`` ((parameter, set) or None) marked; ``table`` is the last ``profile_table``
+    drawn."""
+
+    def __init__(self, height: int):
+        super().__init__(layout=W.Layout(max_height=f"{int(height)}px", overflow="hidden auto",
+                                         width="100%"))
+        self.add_class("msk-profile")
+        self.table = None
+
+    def update(self, report, selected=None) -> None:
+        self.table = table = profile_table(report)
+        text = svg(table, selected)
+        if self.value != text:
+            self.value = text
+
+
+def svg(table, selected=None) -> str:
+    """The chart of a ``profile_table`` as an SVG string (``selected``: (parameter, set))."""
+    w = half_width(table)
+    n_slots = int(table["y"].max()) + 1 if len(table) else 1
+    width, height = LABEL_PX + PLOT_PX + 8, n_slots * ROW_PX + AXIS_PX
+
+    def x(z):
+        return LABEL_PX + PLOT_PX * (np.clip(z, -w, w) + w) / (2 * w)
+
+    def y(slot):
+        return (slot + 0.5) * ROW_PX
+
+    out = [f"<svg xmlns='http://www.w3.org/2000/svg' width='{width}' height='{height}' "
+           f"font-family='monospace' font-size='10'>"]
+    bottom = n_slots * ROW_PX
+    for half, colour in BANDS:
+        out.append(f"<rect x='{x(-half):.1f}' y='0' width='{x(half) - x(-half):.1f}' "
+                   f"height='{bottom}' fill='{colour}'/>")
+    out.append(f"<line x1='{x(0):.1f}' y1='0' x2='{x(0):.1f}' y2='{bottom}' stroke='#555' "
+               "stroke-width='0.8'/>")
+    for tick in range(-int(w), int(w) + 1):
+        out.append(f"<text x='{x(tick):.1f}' y='{bottom + 12}' text-anchor='middle'>"
+                   f"{f'{tick:+d}' if tick else '0'}</text>")
+    out.append(f"<text x='{x(0):.1f}' y='{bottom + 24}' text-anchor='middle'>z (SD from the "
+               "population mean)</text>")
+    for s, f, header in groups_of(table):
+        out.append(f"<text x='2' y='{y(header) + 3:.1f}' font-weight='bold'>"
+                   f"{html.escape(f'{s} · {f}')}</text>")
+    for r in table.itertuples(index=False):
+        name, set_name = html.escape(str(r.parameter)), html.escape(str(r.set))
+        colour = IN_COLOUR if r.ok else OUT_COLOUR
+        if selected is not None and (r.parameter, r.set) == tuple(selected):
+            out.append(f"<rect class='msk-profile-selected' x='0' y='{r.y * ROW_PX}' "
+                       f"width='{width}' height='{ROW_PX}' fill='none' stroke='#f0b400' "
+                       "stroke-width='2'/>")
+        out.append(f"<text x='{LABEL_PX - 4}' y='{y(r.y) + 3:.1f}' text-anchor='end' "
+                   f"fill='{'#222' if r.ok else OUT_COLOUR}'>{name[:22]}</text>")
+        if np.isfinite(r.z):
+            out.append(f"<line x1='{x(0):.1f}' y1='{y(r.y):.1f}' x2='{x(r.z):.1f}' "
+                       f"y2='{y(r.y):.1f}' stroke='#8a8a8a'/>")
+            out.append(f"<circle class='msk-profile-dot' cx='{x(r.z):.1f}' cy='{y(r.y):.1f}' "
+                       f"r='3.5' fill='{colour}' data-parameter='{name}' data-set='{set_name}' "
+                       f"data-z='{r.z:.4f}'><title>{name} ({set_name}): z {r.z:+.2f}</title>"
+                       "</circle>")
+    out.append("</svg>")
+    return "".join(out)
