@@ -52,12 +52,13 @@ class InverseEdits:
         self._on_selected(None)
 
     # ---- the selected row -------------------------------------------------------------------
-    def _row(self):
-        """The current report's row (a Series) of the selected (parameter, set)."""
+    def _row(self, report=None):
+        """The row (a Series) of the selected (parameter, set) in ``report`` (default the
+        model's report now)."""
         if self.panel.selected is None:
             raise MeasurementError("Select a report row first (click it in the table).")
         parameter, set_name = self.panel.selected
-        rep = self.model.report()
+        rep = self.model.report() if report is None else report
         return rep[(rep["parameter"] == parameter) & (rep["set"] == set_name)].iloc[0]
 
     def set_row(self, how: str) -> None:
@@ -82,7 +83,7 @@ class InverseEdits:
         for b in (c.to_mean_button, c.to_value_button, c.to_limit_button):
             b.disabled = selected is None
         if selected is not None:
-            c.row_value.value = round(float(self._row()["value"]), 3)
+            c.row_value.value = round(float(self._row(self.panel.report)["value"]), 3)
             if c.caricature_scope.value == "feature":
                 self._release_slider()
 

@@ -627,7 +627,7 @@ class ModelSketchWidget(W.VBox):
 
     def _on_row_selected(self, change) -> None:
         self._draw_limits()
-        self.chart.update(self.model.report(), change["new"])
+        self.chart.update(self.panel.report, change["new"])
 
     def _draw_limits(self) -> None:
         """Boxes of the selected landmarks, and the exact region of the selected row."""
