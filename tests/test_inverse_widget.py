@@ -62,6 +62,7 @@ def test_set_to_mean_is_one_undoable_edit_shown_in_report_and_chart(widget):
     assert abs(shown(widget, "nasal_width")) < 0.05 / shown(widget, "nasal_width", "sd")
     assert abs(chart_z(widget, "nasal_width")) < 1e-3
     assert len(m.operations) == 1 and "set to its mean" in widget.status.value
+    assert c.row_value.value == pytest.approx(shown(widget, "nasal_width", "mean"), abs=1e-3)
     c.undo_button.click()
     assert m.state is before and abs(shown(widget, "nasal_width")) > 0.5
 

@@ -82,10 +82,14 @@ class InverseEdits:
         c, selected = self.controls, self.panel.selected
         for b in (c.to_mean_button, c.to_value_button, c.to_limit_button):
             b.disabled = selected is None
-        if selected is not None:
-            c.row_value.value = round(float(self._row(self.panel.report)["value"]), 3)
-            if c.caricature_scope.value == "feature":
-                self._release_slider()
+        self.show_row(self.panel.report)
+        if selected is not None and c.caricature_scope.value == "feature":
+            self._release_slider()
+
+    def show_row(self, report) -> None:
+        """The value box shows the selected row's value in ``report`` (the one drawn)."""
+        if self.panel.selected is not None:
+            self.controls.row_value.value = round(float(self._row(report)["value"]), 3)
 
     # ---- Normalise <-> Caricature -------------------------------------------------------------
     def scope(self) -> tuple:

@@ -17,7 +17,8 @@ import numpy as np
 from ..core.profile import BANDS, IN_COLOUR, OUT_COLOUR, groups_of, half_width, profile_table
 
 ROW_PX = 16          # px per row slot
-LABEL_PX = 150       # px of the parameter names on the left
+LABEL_PX = 168       # px of the parameter names on the left
+LABEL_CHARS = 27     # longer names are cut (the marker's tooltip has them whole)
 PLOT_PX = 220        # px of the z axis
 AXIS_PX = 28         # px below the rows for the z ticks
 
@@ -76,7 +77,7 @@ def svg(table, selected=None) -> str:
                        f"width='{width}' height='{ROW_PX}' fill='none' stroke='#f0b400' "
                        "stroke-width='2'/>")
         out.append(f"<text x='{LABEL_PX - 4}' y='{y(r.y) + 3:.1f}' text-anchor='end' "
-                   f"fill='{'#222' if r.ok else OUT_COLOUR}'>{name[:22]}</text>")
+                   f"fill='{'#222' if r.ok else OUT_COLOUR}'>{name[:LABEL_CHARS]}</text>")
         if np.isfinite(r.z):
             out.append(f"<line x1='{x(0):.1f}' y1='{y(r.y):.1f}' x2='{x(r.z):.1f}' "
                        f"y2='{y(r.y):.1f}' stroke='#8a8a8a'/>")

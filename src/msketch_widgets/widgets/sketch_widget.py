@@ -573,6 +573,7 @@ class ModelSketchWidget(W.VBox):
         rep = self.model.report()
         self.panel.update(rep, self.model.k)
         self.chart.update(rep, self.panel.selected)
+        self.inverse.show_row(rep)
         self._draw_selection(rep)
         self._draw_harness()
         self._draw_guides()
