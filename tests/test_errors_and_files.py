@@ -26,7 +26,9 @@ def test_every_error_class_derives_from_the_base_and_keeps_its_builtin_base():
     assert len(classes) >= 9
     for cls in classes:
         assert issubclass(cls, msk.MSketchError), cls
-        assert issubclass(cls, (ValueError, OSError, UserWarning)), cls   # FoldWarning
+        # FoldWarning a UserWarning; MissingExtraError an ImportError (what a missing
+        # optional library raises, so `except ImportError` around plot_profile still works)
+        assert issubclass(cls, (ValueError, OSError, UserWarning, ImportError)), cls
         assert getattr(msk, cls.__name__) is cls  # exported at top level
     assert issubclass(msk.ExportError, OSError)
 
