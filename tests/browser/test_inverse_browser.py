@@ -1,7 +1,7 @@
 """The widget's inverse edits in a real browser (JupyterLab): click a report row, press
 "Set to mean" and read the row's z back from the page; drag the Normalise <-> Caricature
 slider to Normalise and read the rows and the profile tab's markers from the page, each
-checked against the kernel's model. Screenshots go to test-artifacts/."""
+checked against the kernel's model; press Sample. Screenshots go to test-artifacts/."""
 from __future__ import annotations
 
 import re
@@ -102,4 +102,13 @@ def test_set_to_mean_and_normalise_in_jupyterlab(lab_server, page, artifacts):
              for d in dots.all()}
     assert all(abs(shown[p] - want[p]) < 1e-3 for p in want)
     page.locator(".msk-report").screenshot(path=str(artifacts / "lab_inverse_profile_tab.png"))
+
+    # Sample: one more edit, the seed box moves on, the chart redraws from the new figure
+    old_dots = page.evaluate("() => document.querySelector('.msk-profile').innerHTML")
+    page.locator(".msk-sample").click()
+    wait_kernel(page, "len(model.operations) == 3 and w.controls.sample_seed.value == 1",
+                timeout=60, what="a sampled figure")
+    wait_page(page, lambda: page.evaluate("() => document.querySelector('.msk-profile')"
+                                          ".innerHTML") != old_dots, what="the chart redrawn")
+    assert "Sampled a figure (seed 0)" in page.locator(".msk-status").inner_text()
     _assert_clean_console(page, "JupyterLab, inverse edits")

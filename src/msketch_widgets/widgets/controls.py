@@ -44,6 +44,7 @@ button.msk-group-feature { background: #f3f4f7 !important; margin-left: 4% !impo
 .msk-mode-orbit { background: #e6e6e6; }
 .msk-status { font-size: 12px; min-height: 18px; }
 .msk-row-edits button, .msk-shape-edits button { padding: 0 4px !important; }
+.msk-report-tabs .widget-tab-contents { padding: 4px 2px !important; }
 .msk-report-head { font-family: monospace; font-size: 12px; white-space: pre; overflow: hidden;
   text-overflow: ellipsis; padding: 0 6px; }
 """
@@ -151,10 +152,10 @@ class Controls:
             tooltip="0: the population mean, 1: as it is, 2: twice as distinctive")
         self.caricature_slider.add_class("msk-caricature")
         self.caricature_scope = W.ToggleButtons(
-            options=[("Feature", "feature"), ("Set", "set")], value="set",
+            options=[("Feature", "feature"), ("Whole set", "set")], value="set",
             tooltips=["The selected row's feature (its set's rows of that feature)",
                       "The selected row's whole set (every set when no row is selected)"],
-            style=W.ToggleButtonsStyle(button_width="60px"))
+            style=W.ToggleButtonsStyle(button_width="80px"))
         self.sample_button = _button("Sample", "One plausible figure of the sets' populations "
                                      "(msk.sample_models, by the seed beside; undoable)",
                                      "70px")
