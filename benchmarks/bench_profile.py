@@ -14,8 +14,8 @@ In the browser (JupyterLab, Debian's Chromium, as ``bench_widget.py``): a row se
 page clicks "Set to mean" and waits (in the page) until the row's text shows its z at 0;
 then the page clicks Undo and waits for the old z. Baselines in the same page: that Undo (the
 same redraw without the fit) and a bare ipywidgets Button whose handler sets an HTML
-widget's text, click -> text shown; and the same clicks with the live chart switched off. Also the kernel's
-``set_measurement`` alone on a Model nobody observes.
+widget's text, click -> text shown; and the same clicks with the live chart switched off.
+Also the kernel's ``set_measurement`` alone on a Model nobody observes.
 """
 from __future__ import annotations
 

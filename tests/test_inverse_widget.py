@@ -46,7 +46,8 @@ def test_row_edits_wait_for_a_selected_row(widget):
     state = widget.model.state
     c.caricature_scope.value = "feature"
     c.caricature_slider.value = 0.0
-    assert "MeasurementError" in widget.status.value and "Select a report row" in widget.status.value
+    assert "MeasurementError" in widget.status.value
+    assert "Select a report row" in widget.status.value
     assert c.caricature_slider.value == 1.0 and widget.model.state is state
     widget.select_row("nasal_height")
     assert not c.to_mean_button.disabled
@@ -78,6 +79,7 @@ def test_set_to_value_and_to_limit(widget):
     assert shown(widget, "nasal_height", "value") == pytest.approx(
         shown(widget, "nasal_height", "min"), abs=0.05)
     assert z < 0 and shown(widget, "nasal_height") == pytest.approx(-m.k, abs=0.02)
+    assert "set to its lower limit" in widget.status.value
     assert len(m.operations) == 2
 
 
@@ -128,7 +130,8 @@ def test_slider_on_the_selected_feature_only(widget):
     c.caricature_scope.value = "feature"
     lips = shown(widget, "philtral_width")
     c.caricature_slider.value = 0.0
-    assert abs(shown(widget, "nasal_width")) < 0.25 and abs(shown(widget, "nasal_protrusion")) < 0.25
+    assert abs(shown(widget, "nasal_width")) < 0.25
+    assert abs(shown(widget, "nasal_protrusion")) < 0.25
     assert shown(widget, "philtral_width") == pytest.approx(lips, abs=0.3)
     assert "nose rows" in widget.status.value
 

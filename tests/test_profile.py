@@ -75,6 +75,25 @@ def test_chart_reads_back_rows_and_markers(two_sets):
     bands = sorted(round(p.get_width() if hasattr(p, "get_width") else 0, 6)
                    for p in ax.patches)
     assert bands == [2.0, 4.0], bands   # ±1 and ±2 SD
+    limits = sorted(ln.get_xdata()[0] for ln in ax.lines if ln.get_gid() == "msk-profile-limit")
+    assert limits == pytest.approx([-two_sets.k, two_sets.k])
+
+
+def test_limit_lines_follow_k(two_sets):
+    two_sets.k = 2.0
+    try:
+        assert msk.core.profile.limit_z(two_sets) == pytest.approx(2.0)
+        ax = msk.plot_profile(two_sets)
+        limits = sorted(ln.get_xdata()[0] for ln in ax.lines
+                        if ln.get_gid() == "msk-profile-limit")
+        assert limits == pytest.approx([-2.0, 2.0])
+        table = msk.profile_table(two_sets)
+        assert (table["ok"] == (table["z"].abs() <= 2.0 + 1e-9)).all()
+        text = svg(table, None, 2.0)
+        xs = [float(v) for v in re.findall(r"class='msk-profile-limit' x1='([\d.]+)'", text)]
+        assert len(xs) == 2 and xs[0] < xs[1]
+    finally:
+        two_sets.k = 1.0
 
 
 def test_chart_follows_an_edit_and_one_set(two_sets):

@@ -73,6 +73,18 @@ def groups_of(table: pd.DataFrame) -> list[tuple[str, str, int]]:
         index=False)]
 
 
+def limit_z(model_or_report) -> float:
+    """k of the report's limits (mean ± k·SD): the median over rows of (max − mean) / sd, in
+    SDs; nan when the report has no min/max/mean/sd columns."""
+    report = _report_of(model_or_report)
+    if not {"max", "mean", "sd"} <= set(report.columns):
+        return float("nan")
+    mean = report["mean"].to_numpy(float)
+    k = (report["max"].to_numpy(float) - mean) / report["sd"].to_numpy(float)
+    k = k[np.isfinite(k)]
+    return float(np.median(k)) if len(k) else float("nan")
+
+
 def half_width(table: pd.DataFrame) -> float:
     """The z axis' half width: every finite z in view, at least ``MIN_HALF_WIDTH``."""
     z = np.abs(table["z"].to_numpy(float))
@@ -85,7 +97,8 @@ def plot_profile(model_or_report, ax=None, *, set=None):
 
     One row per parameter (y tick labels; those out of limits in red), a stem from 0 to its
     z and a marker at z (collections with gid ``msk-profile-in`` and ``msk-profile-out``),
-    the ±1 and ±2 SD bands, a bold header per set and feature. ``model_or_report``: a Model
+    the ±1 and ±2 SD bands, the limits ±k as dashed lines (gid ``msk-profile-limit``), a
+    bold header per set and feature. ``model_or_report``: a Model
     or a report DataFrame (``model.report()``); ``set`` as in ``profile_table``.
     MissingExtraError when matplotlib is not installed."""
     table = profile_table(model_or_report, set=set)
@@ -101,6 +114,11 @@ def plot_profile(model_or_report, ax=None, *, set=None):
     for half, colour in BANDS:
         ax.axvspan(-half, half, color=colour, zorder=0, lw=0)
     ax.axvline(0.0, color="#555555", lw=0.8, zorder=1)
+    k = limit_z(model_or_report)
+    if np.isfinite(k):
+        for side in (-k, k):
+            ax.axvline(side, color=OUT_COLOUR, lw=0.8, ls="--", zorder=1,
+                       gid="msk-profile-limit")
     z, y, ok = table["z"].to_numpy(), table["y"].to_numpy(), table["ok"].to_numpy()
     shown = np.isfinite(z)
     ax.hlines(y[shown], 0.0, z[shown], color="#8a8a8a", lw=1.0, zorder=2)
@@ -119,7 +137,8 @@ def plot_profile(model_or_report, ax=None, *, set=None):
     ax.set_xlim(-w, w)
     ax.set_ylim(n_slots - 0.5, -0.5)
     ax.set_xlabel("z (SD from the population mean)")
-    ax.set_title(f"z-score profile: {len(table)} rows, {int((~ok).sum())} out of limits",
-                 fontsize=9)
+    limits = f" (limits ±{k:.1f} SD)" if np.isfinite(k) else ""
+    ax.set_title(f"z-score profile: {len(table)} rows, {int((~ok).sum())} out of "
+                 f"limits{limits}", fontsize=9)
     ax.tick_params(axis="y", length=0)
     return ax

@@ -67,14 +67,17 @@ class InverseEdits:
         if how not in ROW_ACTIONS:
             raise MeasurementError(f"set_row: how must be one of {ROW_ACTIONS}, not {how!r}")
         r = self._row()
-        target = {"mean": r["mean"], "value": self.controls.row_value.value,
-                  "limit": r["max"] if r["value"] >= r["mean"] else r["min"]}[how]
+        upper = r["value"] >= r["mean"]
+        target, label = {"mean": (r["mean"], "its mean "),
+                         "value": (self.controls.row_value.value, ""),
+                         "limit": ((r["max"], "its upper limit ") if upper
+                                   else (r["min"], "its lower limit "))}[how]
         unit = str(r["unit"])
         result, notes = _run(lambda: self.model.set_measurement(
             r["parameter"], float(target), set=r["set"]))
         got = result.iloc[0]
         z = (got["value"] - r["mean"]) / r["sd"]
-        self._say(f"{r['parameter']} set to its {how} {fmt_value(target, unit, 1)} {unit}: "
+        self._say(f"{r['parameter']} set to {label}{fmt_value(target, unit, 1)} {unit}: "
                   f"now {fmt_value(got['value'], unit, 2)} (z {z:+.2f}); Undo reverts it"
                   + _notes(notes), bool(notes))
 

@@ -5,7 +5,8 @@ red), drawn as one SVG string because a matplotlib figure takes ~0.7 s to draw 5
 and the chart redraws with the report after every edit (``benchmarks/bench_profile.py``).
 Each row's marker is a ``<circle class="msk-profile-dot">`` carrying ``data-parameter``,
 ``data-set`` and ``data-z`` (so a page, or a test, can read it back); the selected row's
-band is ``msk-profile-selected``. CSS class of the widget: ``msk-profile``.
+band is ``msk-profile-selected``, the limits ±k SD are dashed ``msk-profile-limit`` lines.
+CSS class of the widget: ``msk-profile``.
 """
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ import html
 import ipywidgets as W
 import numpy as np
 
-from ..core.profile import BANDS, IN_COLOUR, OUT_COLOUR, groups_of, half_width, profile_table
+from ..core.profile import (BANDS, IN_COLOUR, OUT_COLOUR, groups_of, half_width, limit_z,
+                            profile_table)
 
 ROW_PX = 16          # px per row slot
 LABEL_PX = 168       # px of the parameter names on the left
@@ -36,13 +38,14 @@ class ProfileChart(W.HTML):
 
     def update(self, report, selected=None) -> None:
         self.table = table = profile_table(report)
-        text = svg(table, selected)
+        text = svg(table, selected, limit_z(report))
         if self.value != text:
             self.value = text
 
 
-def svg(table, selected=None) -> str:
-    """The chart of a ``profile_table`` as an SVG string (``selected``: (parameter, set))."""
+def svg(table, selected=None, k=float("nan")) -> str:
+    """The chart of a ``profile_table`` as an SVG string (``selected``: (parameter, set);
+    ``k``: the limits ±k SD drawn dashed, ``msk-profile-limit``, when finite)."""
     w = half_width(table)
     n_slots = int(table["y"].max()) + 1 if len(table) else 1
     width, height = LABEL_PX + PLOT_PX + 8, n_slots * ROW_PX + AXIS_PX
@@ -61,6 +64,11 @@ def svg(table, selected=None) -> str:
                    f"height='{bottom}' fill='{colour}'/>")
     out.append(f"<line x1='{x(0):.1f}' y1='0' x2='{x(0):.1f}' y2='{bottom}' stroke='#555' "
                "stroke-width='0.8'/>")
+    if np.isfinite(k):
+        for side in (-k, k):
+            out.append(f"<line class='msk-profile-limit' x1='{x(side):.1f}' y1='0' "
+                       f"x2='{x(side):.1f}' y2='{bottom}' stroke='{OUT_COLOUR}' "
+                       "stroke-width='0.8' stroke-dasharray='3 2'/>")
     for tick in range(-int(w), int(w) + 1):
         out.append(f"<text x='{x(tick):.1f}' y='{bottom + 12}' text-anchor='middle'>"
                    f"{f'{tick:+d}' if tick else '0'}</text>")
