@@ -77,21 +77,25 @@ def svg(table, selected=None, k=float("nan")) -> str:
     for s, f, header in groups_of(table):
         out.append(f"<text x='2' y='{y(header) + 3:.1f}' font-weight='bold'>"
                    f"{html.escape(f'{s} · {f}')}</text>")
-    for r in table.itertuples(index=False):
-        name, set_name = html.escape(str(r.parameter)), html.escape(str(r.set))
-        colour = IN_COLOUR if r.ok else OUT_COLOUR
-        if selected is not None and (r.parameter, r.set) == tuple(selected):
-            out.append(f"<rect class='msk-profile-selected' x='0' y='{r.y * ROW_PX}' "
+    x0, row_x = x(0.0), x(table["z"].to_numpy(float)).tolist()
+    key = None if selected is None else tuple(selected)
+    for parameter, set_name, z, ok, slot, xz in zip(
+            table["parameter"].tolist(), table["set"].tolist(), table["z"].tolist(),
+            table["ok"].tolist(), table["y"].tolist(), row_x):
+        name, where = html.escape(str(parameter)), html.escape(str(set_name))
+        yc = y(slot)
+        if (parameter, set_name) == key:
+            out.append(f"<rect class='msk-profile-selected' x='0' y='{slot * ROW_PX}' "
                        f"width='{width}' height='{ROW_PX}' fill='none' stroke='#f0b400' "
                        "stroke-width='2'/>")
-        out.append(f"<text x='{LABEL_PX - 4}' y='{y(r.y) + 3:.1f}' text-anchor='end' "
-                   f"fill='{'#222' if r.ok else OUT_COLOUR}'>{name[:LABEL_CHARS]}</text>")
-        if np.isfinite(r.z):
-            out.append(f"<line x1='{x(0):.1f}' y1='{y(r.y):.1f}' x2='{x(r.z):.1f}' "
-                       f"y2='{y(r.y):.1f}' stroke='#8a8a8a'/>")
-            out.append(f"<circle class='msk-profile-dot' cx='{x(r.z):.1f}' cy='{y(r.y):.1f}' "
-                       f"r='3.5' fill='{colour}' data-parameter='{name}' data-set='{set_name}' "
-                       f"data-z='{r.z:.4f}'><title>{name} ({set_name}): z {r.z:+.2f}</title>"
-                       "</circle>")
+        out.append(f"<text x='{LABEL_PX - 4}' y='{yc + 3:.1f}' text-anchor='end' "
+                   f"fill='{'#222' if ok else OUT_COLOUR}'>{name[:LABEL_CHARS]}</text>")
+        if z == z:                    # not NaN: a stem and a marker
+            out.append(f"<line x1='{x0:.1f}' y1='{yc:.1f}' x2='{xz:.1f}' y2='{yc:.1f}' "
+                       "stroke='#8a8a8a'/>")
+            out.append(f"<circle class='msk-profile-dot' cx='{xz:.1f}' cy='{yc:.1f}' r='3.5' "
+                       f"fill='{IN_COLOUR if ok else OUT_COLOUR}' data-parameter='{name}' "
+                       f"data-set='{where}' data-z='{z:.4f}'><title>{name} ({where}): z "
+                       f"{z:+.2f}</title></circle>")
     out.append("</svg>")
     return "".join(out)
