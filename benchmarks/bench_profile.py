@@ -107,7 +107,8 @@ def in_process(repeats: int) -> None:
 
     panel = ReportPanel(560)
     t_chart, t_bare = median_ms(chart, repeats), median_ms(bare, repeats)
-    t_svg = median_ms(lambda: svg(msk.profile_table(report)), repeats * 5)
+    t_svg = median_ms(lambda: svg(msk.profile_table(report), None,
+                                  msk.core.profile.limit_z(report)), repeats * 5)
     t_table = median_ms(lambda: panel.update(report, model.k), repeats * 5)
     print(f"Profile chart, {len(report)} rows ({' + '.join(SETS)}):")
     print(f"  msk.plot_profile drawn (Agg)   median {t_chart:7.1f} ms")
