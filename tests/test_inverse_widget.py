@@ -4,6 +4,7 @@ edit shown in the report, a refused one in the status line with the model unchan
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -94,11 +95,15 @@ def test_refused_value_shows_in_status_and_changes_nothing(widget):
     assert m.state is state and not m.operations
 
 
-def test_a_row_the_core_cannot_reach_warns_in_status(widget):
-    widget.select_row("palpebral_fissure_length_l")
-    widget.controls.row_value.value = 31.0
-    widget.controls.to_value_button.click()
-    assert "&#9888;" in widget.status.value and "reached" in widget.status.value
+def test_a_far_request_is_fitted_with_the_cores_warning_in_status(widget):
+    widget.select_row("nasal_height")
+    mean, sd = shown(widget, "nasal_height", "mean"), shown(widget, "nasal_height", "sd")
+    widget.controls.row_value.value = mean + 4 * sd
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # the widget catches the core's warning
+        widget.controls.to_value_button.click()
+    assert "&#9888;" in widget.status.value and "more than 3 SD" in widget.status.value
+    assert shown(widget, "nasal_height") == pytest.approx(4.0, abs=0.02)
     assert widget.model.can_undo
 
 
@@ -155,6 +160,7 @@ def test_sample_is_seeded_and_undoable(widget, proto):
     c.sample_button.click()
     ref = msk.sample_models(1, params=m.params, seed=3, prototype=proto)[0]
     assert np.allclose(m.state.landmarks, ref.state.landmarks, atol=1e-9)
+    assert np.allclose(m.state.eye_scale, ref.state.eye_scale)
     assert c.sample_seed.value == 4 and "seed 3" in widget.status.value
     assert len(m.folded_faces()) == 0
     c.undo_button.click()

@@ -12,7 +12,8 @@
   history holds one caricature step; any other change of the model puts the slider back
   to 1;
 - **Sample**: one figure of ``msk.sample_models`` for the model's sets and the seed beside
-  (then seed + 1); its landmarks replace the model's in one ``move_landmarks`` edit.
+  (then seed + 1); its fitted ``move_landmarks`` edit (landmark positions and eye sizes)
+  replayed on the model, so the model takes the sampled figure's landmarks.
 
 Each is one undoable edit; its result (the reached value, or the rows fitted) goes to the
 status line with any warning the core gave (a FoldWarning, a row it could not reach). A
@@ -173,13 +174,12 @@ class InverseEdits:
     # ---- Sample ----------------------------------------------------------------------------
     def sample(self) -> None:
         """One figure drawn by ``sample_models`` for the model's sets and the seed box's seed;
-        its landmarks (those that differ) replace the model's in one edit; seed + 1."""
+        its fitted edit (``move_landmarks``: the landmarks it moves and the eye sizes, as
+        absolute values) replayed on the model as one edit; seed + 1."""
         m, seed = self.model, int(self.controls.sample_seed.value)
         figure, notes = _run(lambda: sample_models(1, params=m.params, seed=seed,
                                                    prototype=m.prototype)[0])
-        L, names = figure.state.landmarks, m.landmark_names
-        moved = np.flatnonzero(np.any(L != m.state.landmarks, axis=1))
-        _, more = _run(lambda: m.move_landmarks({names[i]: L[i] for i in moved}))
+        _, more = _run(lambda: m.apply(m.edit_for(figure.operations[-1])))
         self.controls.sample_seed.value = seed + 1
         out = int((~m.report()["ok"].to_numpy(bool)).sum())
         self._say(f"Sampled a figure (seed {seed}): {out} of {len(m.report())} rows out of "
