@@ -44,8 +44,11 @@ from msketch_widgets.core.symmetry import MIRROR  # noqa: E402
 RULE_FILE = ROOT / "prototype" / "joint_rule.npz"
 ORACLE_FILE = ROOT / "tests" / "data" / "joint_oracle.npz"
 N_BODY = 13380        # hm08 body vertices 0..13379 (the prototypes keep their numbering)
-NEAREST = 100         # body vertices per fitted joint
-DAMPING = 1.0         # weight of |r − mean|² against the responses' squared error (mm²)
+NEAREST = (25, 50, 100, 200)      # candidate body vertex counts per fitted joint
+NEIGHBOURS = ("near", "skinned")   # candidate neighbour sets (``_neighbours``)
+DAMPINGS = np.logspace(-3, 3, 13)  # candidate weights of |r − mean|² against the squared error (mm²)
+FOLDS = 5                          # cross-validation folds inside the training targets
+NEAR_BODY, STILL_MM, MOVED_MM = 50, 0.01, 5.0   # ``still_cubes``
 HELD_BACK = 0.25      # fraction of the targets kept out of the fit
 SEED = 15
 N_MIXES, MIX_SIZE, MIX_WEIGHTS = 24, 4, (0.2, 1.0)
@@ -79,34 +82,126 @@ def body_sets(rig: dict) -> dict[int, list[int]]:
     return out
 
 
-def fit_rule(proto, body: np.ndarray, joints: np.ndarray, rig: dict) -> sp.csr_matrix:
+def folds(names: list[str]) -> np.ndarray:
+    """(T,) fold of each target, 0..FOLDS-1, seeded: a left/right pair (``l-…``/``r-…``)
+    shares its fold, so no fold is tested on the mirror image of a target it was fitted on."""
+    key = [n.split("/")[0] + "/" + n.split("/")[1].removeprefix("l-").removeprefix("r-")
+           for n in names]
+    groups, group = np.unique(key, return_inverse=True)
+    return np.random.default_rng(SEED).permutation(len(groups))[group] % FOLDS
+
+
+def still_cubes(proto, body: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """(T, n_joints) bool: MakeHuman's joint stays (< ``STILL_MM``) while the body round it
+    (its ``NEAR_BODY`` nearest body vertices) moves by more than ``MOVED_MM`` on average."""
+    V0 = np.asarray(proto.vertices, float)[:N_BODY]
+    J0 = proto.joints[["x", "y", "z"]].to_numpy(float)
+    _, S = cKDTree(V0).query(J0, NEAR_BODY)
+    local = np.linalg.norm(body[:, S, :].mean(axis=2), axis=2)
+    return (np.linalg.norm(joints, axis=2) < STILL_MM) & (local > MOVED_MM)
+
+
+def still_families(names: list[str], still: np.ndarray) -> list[str]:
+    """Translation target families (``torso/torso-trans``) one of whose targets leaves a
+    MakeHuman joint behind the body (``still_cubes``)."""
+    return sorted({n.split("-trans-")[0] for n, s in zip(names, still.any(axis=1))
+                   if "-trans-" in n and s})
+
+
+def in_families(names, families: list[str]) -> np.ndarray:
+    """(len(names),) bool: the target is a translation of one of ``families``."""
+    return np.array(["-trans-" in n and n.split("-trans-")[0] in families for n in names])
+
+
+def _neighbours(V0: np.ndarray, W: sp.csc_matrix, parent: np.ndarray, j: int, J0j: np.ndarray,
+                kind: str, k: int) -> np.ndarray:
+    """(k,) body vertex ids round joint ``j``: the ``k`` nearest (``"near"``) or the ``k``
+    nearest of those its bone or its parent's bone skins (``"skinned"``)."""
+    pool = np.arange(N_BODY)
+    if kind == "skinned":
+        bones = [j] + ([parent[j]] if parent[j] >= 0 else [])
+        pool = np.unique(np.concatenate([W[:, b].indices for b in bones]))
+        pool = pool[pool < N_BODY]
+        if len(pool) < k:
+            return None
+    d = np.linalg.norm(V0[pool] - J0j, axis=1)
+    return pool[np.argsort(d, kind="stable")[:k]]
+
+
+def _ridge_form(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray):
+    """The constrained problem  min |A r − b|² + λ |r − 1/k|²  s.t.  C r = d  as a plain
+    ridge  min |M z − y|² + λ |z|²  with  r = r0 + N z  (N: C's null space, r0 − 1/k ⟂ N).
+    A (rows, k), C (4, k); returns M (rows, k − 4), y (rows,), r0 (k,), N (k, k − 4)."""
+    k = A.shape[1]
+    mean = np.full(k, 1.0 / k)
+    Q, Rc = np.linalg.qr(C.T, mode="complete")
+    r0 = mean + Q[:, :4] @ np.linalg.solve(Rc[:4].T, d - C @ mean)
+    N = Q[:, 4:]
+    return A @ N, b - A @ r0, r0, N
+
+
+def _cv_errors(M: np.ndarray, y: np.ndarray, fold: np.ndarray) -> np.ndarray:
+    """(T, len(DAMPINGS)) each target's held-out squared error (its 3 rows), mm², from the
+    fit on the other folds; one eigendecomposition of a fold's normal matrix serves every
+    damping."""
+    out = np.zeros((len(y), len(DAMPINGS)))
+    for f in range(FOLDS):
+        test = fold == f
+        e, Vec = np.linalg.eigh(M[~test].T @ M[~test])
+        Z = Vec @ ((Vec.T @ (M[~test].T @ y[~test]))[:, None] / (e[:, None] + DAMPINGS))
+        out[test] = (M[test] @ Z - y[test, None]) ** 2
+    return out.reshape(-1, 3, len(DAMPINGS)).sum(axis=1)
+
+
+def fit_rule(proto, body: np.ndarray, joints: np.ndarray, rig: dict, fold: np.ndarray
+             ) -> tuple[sp.csr_matrix, dict]:
     """(n_joints, N) R for ``proto`` from training responses ``body`` (T, N_BODY, 3) and
-    ``joints`` (T, n_joints, 3), mm (module docstring); mirror-symmetric rows."""
+    ``joints`` (T, n_joints, 3), mm, with each target's ``fold`` (T,) (module docstring);
+    mirror-symmetric rows. Also the choice per joint: name -> (neighbours, k, damping, CV
+    RMS mm) for the fitted joints."""
     V0 = np.asarray(proto.vertices, float)[:N_BODY]
     J0 = proto.joints[["x", "y", "z"]].to_numpy(float)
     names = list(proto.joints.index)
     twin = np.array([names.index(_twin(n)) for n in names])
+    parent = np.array([names.index(p) if p in names else -1 for p in proto.joints["parent"]])
+    W = sp.csc_matrix(proto.skin_weights)
     mirror = np.asarray(proto.mirror)[:N_BODY]
     body = np.concatenate([body, body[:, mirror] * MIRROR])          # each target's mirror
     joints = np.concatenate([joints, joints[:, twin] * MIRROR])
-    exact, tree = body_sets(rig), cKDTree(V0)
-    R = np.zeros((len(J0), N_BODY))
+    rows_fold = np.repeat(np.concatenate([fold, fold]), 3)           # a target's 3 rows
+    exact = body_sets(rig)
+    fitted = [j for j in range(len(J0)) if j not in exact]
+    candidates = [(kind, k) for kind in NEIGHBOURS for k in NEAREST]
+    cv = np.full((len(J0), len(candidates), len(DAMPINGS)), np.inf)
+    for j in fitted:
+        b = joints[:, j, :].ravel()
+        for c, (kind, k) in enumerate(candidates):
+            S = _neighbours(V0, W, parent, j, J0[j], kind, k)
+            if S is None:
+                continue
+            A = body[:, S, :].transpose(0, 2, 1).reshape(-1, k)       # (3T, k)
+            C = np.vstack([V0[S].T, np.ones(k)])                     # r·V0 = J0, Σ r = 1
+            M, y, _, _ = _ridge_form(A, b, C, np.append(J0[j], 1.0))
+            cv[j, c] = _cv_errors(M, y, rows_fold).sum(axis=0)
+    R, choice = np.zeros((len(J0), N_BODY)), {}
     for j in range(len(J0)):
         if j in exact:
             np.add.at(R[j], exact[j], 1.0 / len(exact[j]))
             continue
-        _, S = tree.query(J0[j], NEAREST)
-        A = body[:, S, :].transpose(0, 2, 1).reshape(-1, NEAREST)    # (3T, k)
-        b = joints[:, j, :].ravel()
-        C = np.vstack([V0[S].T, np.ones(NEAREST)])                   # r·V0 = J0, Σ r = 1
-        K = np.block([[A.T @ A + DAMPING * np.eye(NEAREST), C.T], [C, np.zeros((4, 4))]])
-        rhs = np.concatenate([A.T @ b + DAMPING / NEAREST, np.append(J0[j], 1.0)])
-        R[j, S] = np.linalg.solve(K, rhs)[:NEAREST]
+        c, l = np.unravel_index(np.argmin(cv[j] + cv[twin[j]]), cv[j].shape)  # twins alike
+        (kind, k), damping = candidates[c], DAMPINGS[l]
+        S = _neighbours(V0, W, parent, j, J0[j], kind, k)
+        A = body[:, S, :].transpose(0, 2, 1).reshape(-1, k)
+        C = np.vstack([V0[S].T, np.ones(k)])
+        M, y, r0, N = _ridge_form(A, joints[:, j, :].ravel(), C, np.append(J0[j], 1.0))
+        z = np.linalg.solve(M.T @ M + damping * np.eye(k - 4), M.T @ y)
+        R[j, S] = r0 + N @ z
+        choice[names[j]] = (kind, k, damping, np.sqrt(cv[j, c, l] / len(body)))
     mirrored = np.abs(J0[twin] * MIRROR - J0).max(axis=1) < 1e-9     # twins at rest
-    fitted = np.setdiff1d(np.flatnonzero(mirrored), list(exact))
-    R[fitted] = 0.5 * (R[fitted] + R[twin[fitted]][:, mirror])      # exactly mirror-symmetric
+    sym = np.intersect1d(np.flatnonzero(mirrored), fitted)
+    R[sym] = 0.5 * (R[sym] + R[twin[sym]][:, mirror])                # exactly mirror-symmetric
     out = sp.hstack([sp.csr_matrix(R), sp.csr_matrix((len(J0), proto.n_vertices - N_BODY))])
-    return out.tocsr()
+    return out.tocsr(), choice
 
 
 def _twin(name: str) -> str:
@@ -118,6 +213,29 @@ def mixes(rng, pool: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(N_MIXES, MIX_SIZE) target rows drawn from ``pool`` and their weights."""
     rows = np.array([rng.choice(pool, MIX_SIZE, replace=False) for _ in range(N_MIXES)])
     return rows, rng.uniform(*MIX_WEIGHTS, size=rows.shape)
+
+
+GROUPS = (("arm", ("upperarm", "lowerarm", "wrist")), ("leg", ("upperleg", "lowerleg")),
+          ("spine", ("spine", "root", "pelvis")), ("shoulder", ("shoulder", "clavicle")),
+          ("neck", ("neck",)), ("breast", ("breast",)), ("hand", ("finger", "metacarpal")),
+          ("foot", ("foot", "toe")))
+
+
+def group_of(joint: str) -> str:
+    """The joint group a report line counts ``joint`` in ("head/face" for the rest)."""
+    return next((g for g, prefixes in GROUPS if joint.startswith(prefixes)), "head/face")
+
+
+def report(names: list[str], errors: np.ndarray, title: str) -> None:
+    """Print the joints within 1 mm of MakeHuman's on every mix, per group, from ``errors``
+    (n_mixes, n_joints) mm."""
+    worst, group = errors.max(axis=0), np.array([group_of(n) for n in names])
+    print(f"{title}: {(worst <= 1.0).sum()} of {len(names)} joints within 1 mm on every "
+          f"mix, {100 * (errors <= 1.0).mean():.1f} % of (mix, joint) pairs")
+    for g in [g for g, _ in GROUPS] + ["head/face"]:
+        rows = group == g
+        print(f"    {g:10s} {rows.sum():3d} joints  {(worst[rows] <= 1.0).sum():3d} within 1 mm"
+              f"  worst {worst[rows].max():6.1f} mm ({names[np.flatnonzero(rows)[worst[rows].argmax()]]})")
 
 
 def main() -> None:
@@ -134,29 +252,47 @@ def main() -> None:
     order = rng.permutation(len(names))
     held = np.sort(order[:int(round(HELD_BACK * len(names)))])
     train = np.sort(order[len(held):])
-    rules = {}
+    train_names = [names[t] for t in train]
+    female = msk.load_prototype("female")
+    families = still_families(train_names, still_cubes(female, body[train], joints[train]))
+    print(f"translation families whose cubes MakeHuman leaves behind (training targets): "
+          f"{', '.join(families)}")
+    fold = folds(train_names)
+    rules, R_female = {}, None
     for proto_name in ("female", "male"):
         proto = msk.load_prototype(proto_name)
-        R = fit_rule(proto, body[train], joints[train], rig)
+        R, choice = fit_rule(proto, body[train], joints[train], rig, fold)
+        R_female = R if proto_name == "female" else R_female
         rules.update({f"{proto_name}_data": R.data, f"{proto_name}_indices": R.indices,
                       f"{proto_name}_indptr": R.indptr})
+        kinds = {}
+        for kind, k, damping, _ in choice.values():
+            kinds[(kind, k)] = kinds.get((kind, k), 0) + 1
+        print(f"{proto_name}: {len(choice)} fitted joints, chosen by {FOLDS}-fold CV:",
+              ", ".join(f"{n} × {kind} {k}" for (kind, k), n in sorted(kinds.items())))
     np.savez_compressed(RULE_FILE, joints=np.array(list(rig)), **rules)
 
-    proto = msk.load_prototype("female")
     rows, weights = mixes(rng, held)
-    J0 = proto.joints[["x", "y", "z"]].to_numpy(float)
+    J0 = female.joints[["x", "y", "z"]].to_numpy(float)
     used = np.unique(rows)
     mix_body = np.einsum("mk,mkvc->mvc", weights, body[rows])               # (M, N_BODY, 3)
+    expected = J0 + np.einsum("mk,mkjc->mjc", weights, joints[rows])
     moved = np.abs(mix_body).max(axis=(0, 2)) > 0
     np.savez_compressed(
         ORACLE_FILE, targets=np.array(names)[used], mix_targets=np.searchsorted(used, rows),
         mix_weights=weights, vertex=np.flatnonzero(moved).astype(np.int32),
-        offset=mix_body[:, moved].astype(np.float32),
-        joints=J0 + np.einsum("mk,mkjc->mjc", weights, joints[rows]),
-        base_joints=J0)
+        offset=mix_body[:, moved].astype(np.float32), joints=expected, base_joints=J0)
     print(f"{len(train)} training targets, {len(held)} held back; wrote {RULE_FILE} "
           f"({RULE_FILE.stat().st_size / 1024:.0f} kB), {ORACLE_FILE} "
           f"({ORACLE_FILE.stat().st_size / 1024:.0f} kB)")
+
+    V = np.array(female.vertices, float)
+    errors = np.array([np.linalg.norm(R_female @ np.vstack([V[:N_BODY] + b, V[N_BODY:]]) - e,
+                                      axis=1) for b, e in zip(mix_body, expected)])
+    joint_names = np.array(female.joints.index)
+    report(joint_names, errors, f"oracle, all {len(rows)} mixes")
+    clean = ~in_families(np.array(names)[rows].ravel(), families).reshape(rows.shape).any(axis=1)
+    report(joint_names, errors[clean], f"oracle, the {clean.sum()} mixes without those families")
 
 
 if __name__ == "__main__":
