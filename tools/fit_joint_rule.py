@@ -11,12 +11,24 @@ computed from body vertices (``core/rig.py``):
     J = R · V        R : (n_joints, N) sparse, rows sum to 1, R · V0 = J0 at rest
 
 - a joint whose MakeHuman set is all body vertices keeps that set (the rule itself, exact);
-- every other joint gets the affine weights over its ``NEAREST`` body vertices that best
+- every other joint gets the affine weights over body vertices round it that best
   reproduce how the targets move it: least squares over the TRAINING targets' responses
-  (each target and its mirror image), damped towards the plain mean (``DAMPING``), exact
-  at rest, and averaged with its twin's mirror image (a symmetric edit keeps the fitted
-  joints symmetric; MakeHuman's own sets, and joints not mirror twins at rest, stay as they are). A joint's response to a target is linear (a mean of the target's offsets), so
-  a mix of targets moves it by the weighted sum of the responses.
+  (each target and its mirror image), damped towards the plain mean, exact at rest. The
+  neighbour set (the nearest body vertices, or the nearest of those its bone or its
+  parent's skins), their count (``NEAREST``) and the damping (``DAMPINGS``) are chosen per
+  joint by ``FOLDS``-fold cross-validation inside the training targets (a left/right pair in
+  one fold; the least held-out squared error, twins alike). Each row is then averaged with
+  its twin's mirror image (a symmetric edit keeps the fitted joints symmetric; MakeHuman's
+  own sets, and joints not mirror twins at rest, stay as they are). A joint's response to a
+  target is linear (a mean of the target's offsets), so a mix of targets moves it by the
+  weighted sum of the responses.
+
+Some translation targets move the body and leave a joint cube behind (``still_cubes``:
+``torso-trans-*`` moves the torso, spine02 stays); no rule from the body alone follows them.
+Their families are found on the training targets and printed, and the oracle is reported
+with and without the mixes holding one (per joint group). Run with ``OMP_NUM_THREADS=1`` on
+a busy machine: the many small eigendecompositions thrash with threaded BLAS (~30 s single
+threaded).
 
 Only the allowed folders (``extract_targets.ALLOWED``) are read. A seeded quarter of their
 targets is held back from the fit; the oracle's mixes are drawn from the held-back ones,
@@ -45,7 +57,8 @@ RULE_FILE = ROOT / "prototype" / "joint_rule.npz"
 ORACLE_FILE = ROOT / "tests" / "data" / "joint_oracle.npz"
 N_BODY = 13380        # hm08 body vertices 0..13379 (the prototypes keep their numbering)
 NEAREST = (25, 50, 100, 200)      # candidate body vertex counts per fitted joint
-NEIGHBOURS = ("near", "skinned")   # candidate neighbour sets (``_neighbours``)
+NEIGHBOURS = ("near", "skinned", "ring")   # candidate neighbour sets (``_pools``)
+RING_MM = 15.0                     # half thickness of the "ring" slab across the bone
 DAMPINGS = np.logspace(-3, 3, 13)  # candidate weights of |r − mean|² against the squared error (mm²)
 FOLDS = 5                          # cross-validation folds inside the training targets
 NEAR_BODY, STILL_MM, MOVED_MM = 50, 0.01, 5.0   # ``still_cubes``
@@ -113,19 +126,25 @@ def in_families(names, families: list[str]) -> np.ndarray:
     return np.array(["-trans-" in n and n.split("-trans-")[0] in families for n in names])
 
 
-def _neighbours(V0: np.ndarray, W: sp.csc_matrix, parent: np.ndarray, j: int, J0j: np.ndarray,
-                kind: str, k: int) -> np.ndarray:
-    """(k,) body vertex ids round joint ``j``: the ``k`` nearest (``"near"``) or the ``k``
-    nearest of those its bone or its parent's bone skins (``"skinned"``)."""
-    pool = np.arange(N_BODY)
-    if kind == "skinned":
-        bones = [j] + ([parent[j]] if parent[j] >= 0 else [])
-        pool = np.unique(np.concatenate([W[:, b].indices for b in bones]))
-        pool = pool[pool < N_BODY]
-        if len(pool) < k:
-            return None
-    d = np.linalg.norm(V0[pool] - J0j, axis=1)
-    return pool[np.argsort(d, kind="stable")[:k]]
+def _pools(V0: np.ndarray, J0: np.ndarray, W: sp.csc_matrix, parent: np.ndarray, j: int
+           ) -> dict[str, np.ndarray]:
+    """Candidate body vertex ids round joint ``j`` per ``NEIGHBOURS`` kind: all (``"near"``),
+    those its bone or its parent's bone skins (``"skinned"``), those within ``RING_MM`` of the
+    plane through the joint across its bone (``"ring"``: the limb's cross-section)."""
+    bones = [j] + ([parent[j]] if parent[j] >= 0 else [])
+    skinned = np.unique(np.concatenate([W[:, b].indices for b in bones]))
+    children = np.flatnonzero(parent == j)
+    tip = J0[children[0]] if len(children) else 2 * J0[j] - J0[parent[j]]  # a leaf: its parent bone on
+    axis = (tip - J0[j]) / max(np.linalg.norm(tip - J0[j]), 1e-9)
+    return {"near": np.arange(N_BODY), "skinned": skinned[skinned < N_BODY],
+            "ring": np.flatnonzero(np.abs((V0 - J0[j]) @ axis) < RING_MM)}
+
+
+def _nearest(V0: np.ndarray, pool: np.ndarray, J0j: np.ndarray, k: int) -> np.ndarray | None:
+    """(k,) the ``k`` vertices of ``pool`` nearest to the joint ``J0j``, None if fewer."""
+    if len(pool) < k:
+        return None
+    return pool[np.argsort(np.linalg.norm(V0[pool] - J0j, axis=1), kind="stable")[:k]]
 
 
 def _ridge_form(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray):
@@ -174,9 +193,9 @@ def fit_rule(proto, body: np.ndarray, joints: np.ndarray, rig: dict, fold: np.nd
     candidates = [(kind, k) for kind in NEIGHBOURS for k in NEAREST]
     cv = np.full((len(J0), len(candidates), len(DAMPINGS)), np.inf)
     for j in fitted:
-        b = joints[:, j, :].ravel()
+        b, pools = joints[:, j, :].ravel(), _pools(V0, J0, W, parent, j)
         for c, (kind, k) in enumerate(candidates):
-            S = _neighbours(V0, W, parent, j, J0[j], kind, k)
+            S = _nearest(V0, pools[kind], J0[j], k)
             if S is None:
                 continue
             A = body[:, S, :].transpose(0, 2, 1).reshape(-1, k)       # (3T, k)
@@ -190,7 +209,7 @@ def fit_rule(proto, body: np.ndarray, joints: np.ndarray, rig: dict, fold: np.nd
             continue
         c, l = np.unravel_index(np.argmin(cv[j] + cv[twin[j]]), cv[j].shape)  # twins alike
         (kind, k), damping = candidates[c], DAMPINGS[l]
-        S = _neighbours(V0, W, parent, j, J0[j], kind, k)
+        S = _nearest(V0, _pools(V0, J0, W, parent, j)[kind], J0[j], k)
         A = body[:, S, :].transpose(0, 2, 1).reshape(-1, k)
         C = np.vstack([V0[S].T, np.ones(k)])
         M, y, r0, N = _ridge_form(A, joints[:, j, :].ravel(), C, np.append(J0[j], 1.0))

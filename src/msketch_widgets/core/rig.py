@@ -5,8 +5,9 @@ mostly a helper "joint cube" inside the body that their targets move with it; th
 prototypes keep the body only. ``prototype/joint_rule.npz`` (``tools/fit_joint_rule.py``,
 from the CC0 rig and the allowed targets) gives each joint affine weights over body
 vertices: MakeHuman's own set where it is all body vertices, otherwise the weights over
-the 100 nearest body vertices that best reproduce how MakeHuman's targets move the joint,
-exact at rest. The joints of a mesh are one sparse product
+nearby body vertices that best reproduce how MakeHuman's targets move the joint (set, count
+and damping cross-validated per joint), exact at rest. The joints of a mesh are one sparse
+product
 
     J = R · V        R : (n_joints, N) sparse, rows sum to 1; J = J0 at rest
 
