@@ -431,10 +431,10 @@ TABLES = [
                Reshape({"thelion_l": (10, 0)}, bump=(18, 0), at=0.75, width=0.2)),
         Stroke("front", ("trochanterion_l",), Move(14, 0)))),
     Variation("fig7.5", "feminine", M, (
-        Stroke("front", ("radiale_l", "acromion_l"), Reshape({"acromion_l": (-10, -3)})),
+        Stroke("front", ("stylion_l", "acromion_l"), Reshape({"acromion_l": (-10, -3)})),
         Stroke("front", ("trochanterion_l",), Move(12, 0)))),
     Variation("fig7.5", "masculine", F, (
-        Stroke("front", ("radiale_l", "acromion_l"), Reshape({"acromion_l": (12, 3)})),
+        Stroke("front", ("stylion_l", "acromion_l"), Reshape({"acromion_l": (12, 3)})),
         Stroke("front", ("trochanterion_l",), Move(-8, 0)))),
 ]
 
