@@ -30,20 +30,20 @@ FRAMES = {
     "7.3": ("Table 7.3: eye depth", "left", "en_l", 40),
     "7.4": ("Table 7.4: eye shapes", "front", "ps_l", 22),
     "7.5": ("Table 7.5: nose profiles (one stroke each)", "left", "prn", 30),
-    "7.6": ("Table 7.6: nose tip and nostrils (bottom view)", "bottom", "sn", 26),
+    "7.6": ("Table 7.6: nose tip and nostrils (bottom view)", "bottom", "sn", 23),
     "7.7": ("Table 7.7: lip traits", "left", "sto", 30),
-    "7.8": ("Table 7.8: face shapes (jawline + cheekbone-to-temple)", "front", "n", 95),
+    "7.8": ("Table 7.8: face shapes (jawline + cheekbone-to-temple)", "front", "n", 78),
     "fig7.5": ("Figure 7.5: body types", "front", "omphalion", 520),
     "new": ("Figures 7.8-7.15: new faces", "front", "n", 95),
     "fig7.7": ("Figures 7.6-7.7: caricatures (caricature() along the limit directions)",
                "front", "n", 95),
 }
-OFFSET = {"7.3": (10.0, 0.0), "7.5": (16.0, 8.0), "7.7": (14.0, 0.0), "7.8": (0.0, -40.0),
+OFFSET = {"7.3": (10.0, 0.0), "7.5": (16.0, 8.0), "7.7": (14.0, 0.0), "7.8": (0.0, -48.0), "7.6": (0.0, 3.0),
           "new": (0.0, -40.0), "fig7.7": (0.0, -40.0)}
 # the harness features drawn over a table's pictures (the rest would clutter them)
 FEATURES = {"7.1": ("eye", "brow", "nose"), "7.2": ("eye", "brow", "nose"),
             "7.3": ("eye", "brow", "face"), "7.4": ("eye", "brow"), "7.5": ("nose", "face"),
-            "7.6": ("nose",), "7.7": ("lips", "face"), "fig7.5": ("body", "joint")}
+            "7.6": ("nose",), "7.7": ("lips", "face"), "7.8": ("face",), "fig7.5": ("body",)}
 # the lowest landmark whose height the bottom view draws (the chin would hide the nose)
 FLOOR = {"7.6": "ls"}
 EXTRA_VIEW = {"7.7": ("front", (0.0, 0.0)), "new": ("left", (45.0, -40.0)),
@@ -112,31 +112,35 @@ def render_table(table, variations, plt, per_row: int = 4):
             draw(ax_b, proto.vertices, proto.faces[keep], vw, box=box)
             drawn = strokes_in(ops, vw)
             for h, p, single in drawn:
-                ax_b.plot(h[:, 0], h[:, 1], "--", lw=0.9, color="tab:green")
-                ax_b.plot(p[:, 0], p[:, 1], "-", lw=1.3, color="tab:purple")
+                ax_b.plot(h[:, 0], h[:, 1], "--", lw=1.3, color="tab:green")
+                ax_b.plot(p[:, 0], p[:, 1], "-", lw=1.7, color="tab:purple")
                 if single:   # one landmark: an arrow from it to the dash drawn at its new place
                     ax_b.annotate("", p.mean(axis=0), h.mean(axis=0),
-                                  arrowprops=dict(arrowstyle="->", lw=1.0, color="tab:purple"))
+                                  arrowprops=dict(arrowstyle="->", lw=1.3, color="tab:purple"))
             draw(ax_a, model.vertices, proto.faces[keep], vw, box=box)
-            for curves, style in ((before, dict(lw=0.6, color="0.45", ls=":")),
-                                  (after, dict(lw=0.7, color="tab:blue"))):
+            for curves, style in ((before, dict(lw=1.0, color="0.1", ls="--")),
+                                  (after, dict(lw=1.1, color="tab:blue"))):
                 for pts in curves.values():
                     p2 = project(pts, vw)[0]
                     ax_a.plot(p2[:, 0], p2[:, 1], **style)
             for ax in (ax_b, ax_a):
                 ax.set_xlim(*box[0]), ax.set_ylim(*box[1])
-            n = len(drawn)
-            ax_b.set_title(f"{v.name}: before, {n} stroke(s) · {vw}", fontsize=8)
+            where = "" if drawn else " (drawn in the other view)"
+            ax_b.set_title(f"{v.name}: before, {len(v.strokes)} stroke(s) · {vw}{where}",
+                           fontsize=8)
             ax_a.set_title(f"after · {v.prototype}", fontsize=8)
     fig.suptitle(title + "  (green dashed: highlight, purple: sketch; after: harness now "
-                 "blue, before grey)", fontsize=10)
+                 "blue, before black dashed)", fontsize=10)
     fig.tight_layout()
     out = OUT / f"{table}.png"
     buffer = io.BytesIO()
     fig.savefig(buffer, dpi=100)
     plt.close(fig)
-    from PIL import Image   # matplotlib's own dependency: a 128-colour PNG is a third the size
-    Image.open(buffer).convert("RGB").quantize(128).save(out, optimize=True)
+    from PIL import Image   # matplotlib's own dependency: a 256-colour PNG is a third the size
+    # octree keeps the few line colours (median cut spends the palette on skin shades and
+    # turns the green, purple and blue lines grey)
+    Image.open(buffer).convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE).save(
+        out, optimize=True)
     return out
 
 
