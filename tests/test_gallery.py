@@ -23,6 +23,7 @@ import make_gallery as G  # noqa: E402
 SESSIONS = sorted(G.GALLERY.glob("*.json"))
 DEFINITIONS = G.definitions()
 TABLE_KEYS = [v.key for v in G.TABLES]
+EXTRA_KEYS = [v.key for v in G.EXTRA]   # defined, but beyond the two-stroke goal
 JUDGES: dict = {}
 
 
@@ -39,8 +40,8 @@ def sketch_operations(model) -> int:
 
 def test_every_variation_has_a_session_and_a_definition():
     assert len(TABLE_KEYS) == 38 == len(set(TABLE_KEYS))
-    assert sorted(DEFINITIONS) == sorted(TABLE_KEYS)
-    for v in G.TABLES:   # the prototype written beside each definition is the recipe's
+    assert sorted(DEFINITIONS) == sorted(TABLE_KEYS + EXTRA_KEYS)
+    for v in G.TABLES + G.EXTRA:   # the prototype written beside each definition is the recipe's
         assert DEFINITIONS[v.key][0]["prototype"] == v.prototype, v.key
     assert sorted(p.stem for p in SESSIONS) == sorted(v.key for v in G.VARIATIONS)
     faces = G.NEW_FACES
@@ -67,7 +68,7 @@ def test_session_replays_exactly_fold_free_and_meets_its_definition(path):
     n_strokes = sketch_operations(first)
     assert n_strokes == record["strokes"]
     if path.stem in DEFINITIONS:
-        assert n_strokes <= 2
+        assert n_strokes <= (3 if path.stem in EXTRA_KEYS else 2)
         assert first.operations and not np.array_equal(first.vertices, proto.vertices)
         rows = judge(record["prototype"]).judge(DEFINITIONS[path.stem][1],
                                                 first.state.landmarks, first.vertices)
@@ -85,11 +86,11 @@ def test_session_replays_exactly_fold_free_and_meets_its_definition(path):
         assert 1 <= n_strokes <= 12
 
 
-@pytest.mark.parametrize("key", TABLE_KEYS)
+@pytest.mark.parametrize("key", TABLE_KEYS + EXTRA_KEYS)
 def test_recipe_still_reaches_its_class(key):
     """The recipe, drawn again through the sketch tool on today's code, is still its class
     (what the regenerated gallery would hold)."""
-    variation = next(v for v in G.TABLES if v.key == key)
+    variation = next(v for v in G.VARIATIONS if v.key == key)
     model = G.make(variation)
     assert len(model.folded_faces()) == 0
     rows = judge(variation.prototype).judge(DEFINITIONS[key][1], model.state.landmarks,

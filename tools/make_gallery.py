@@ -463,9 +463,17 @@ NEW_FACES = [
     face("h", M, "7.3-deep-set", "7.5-greek", "7.6-projecting-tip", "7.7-no-cupids-bow",
          "7.8-heart"),
 ]
+# beyond the two-stroke goal: heavy-set with its waist as well. On the female prototype
+# iliocristale sits on the flank behind the middle of the body's depth there, so it is picked
+# only from the back (or the side, where a stroke cannot widen); torso_side_l holds only it
+# and trochanterion, and a stroke's anchor end stays put, so chest, waist and hips are three
+# strokes.
+HEAVY = strokes_of("fig7.5-heavy-set")
+EXTRA = [Variation("fig7.5", "heavy-set-waist", F,
+                   (HEAVY[0], Stroke("back", ("iliocristale_l",), Move(-10, 0)), HEAVY[1]))]
 CARICATURES = [Variation("fig7.7", "caricature-female", F, (), caricature=1.5),
                Variation("fig7.7", "caricature-male", M, (), caricature=1.5)]
-VARIATIONS: list[Variation] = TABLES + NEW_FACES + CARICATURES
+VARIATIONS: list[Variation] = TABLES + EXTRA + NEW_FACES + CARICATURES
 
 
 def main(argv=None):

@@ -44,6 +44,10 @@ OFFSET = {"7.3": (10.0, 0.0), "7.5": (16.0, 8.0), "7.7": (14.0, 0.0), "7.8": (0.
 FEATURES = {"7.1": ("eye", "brow", "nose"), "7.2": ("eye", "brow", "nose"),
             "7.3": ("eye", "brow", "face"), "7.4": ("eye", "brow"), "7.5": ("nose", "face"),
             "7.6": ("nose",), "7.7": ("lips", "face"), "7.8": ("face",), "fig7.5": ("body",)}
+# a table's panels enlarged (a whole body in one panel would be too small to read), and
+# fewer variations a row
+PANEL_SCALE = {"fig7.5": 1.8}
+PER_ROW = {"fig7.5": 2}
 # the lowest landmark whose height the bottom view draws (the chin would hide the nose)
 FLOOR = {"7.6": "ls"}
 EXTRA_VIEW = {"7.7": ("front", (0.0, 0.0)), "new": ("left", (45.0, -40.0)),
@@ -76,8 +80,11 @@ def strokes_in(ops, view):
         if inputs.get("tool") != "sketch" or not V.same_plane(inputs["view"], view):
             continue
         h, p = (np.asarray(inputs[k], float) for k in ("highlight", "stroke"))
-        out.append((h if h.shape[1] == 2 else V.project(h, view),
-                    p if p.shape[1] == 2 else V.project(p, view), len(inputs["selected"]) == 1))
+        # plane points of the view drawn in, as ``view`` sees them (front and back mirror)
+        h, p = (V.project(q if q.shape[1] == 3 else V.unproject(q, inputs["view"],
+                                                                  np.zeros(len(q))), view)
+                for q in (h, p))
+        out.append((h, p, len(inputs["selected"]) == 1))
     return out
 
 
@@ -90,8 +97,9 @@ def render_table(table, variations, plt, per_row: int = 4):
         [EXTRA_VIEW[table]] if table in EXTRA_VIEW else [])
     cols = min(per_row, len(variations))
     rows = -(-len(variations) // cols) * len(views)
-    fig, axes = plt.subplots(rows, 2 * cols, figsize=(2.8 * 2 * cols, 3.0 * rows),
-                             squeeze=False)
+    scale = PANEL_SCALE.get(table, 1.0)
+    fig, axes = plt.subplots(rows, 2 * cols, squeeze=False,
+                             figsize=(2.8 * scale * 2 * cols, 3.0 * scale * rows))
     for ax in axes.flat:
         ax.set_axis_off()
     for i, v in enumerate(variations):
@@ -125,7 +133,7 @@ def render_table(table, variations, plt, per_row: int = 4):
                     ax_a.plot(p2[:, 0], p2[:, 1], **style)
             for ax in (ax_b, ax_a):
                 ax.set_xlim(*box[0]), ax.set_ylim(*box[1])
-            where = "" if drawn else " (drawn in the other view)"
+            where = "" if drawn or not v.strokes else " (drawn in the other view)"
             ax_b.set_title(f"{v.name}: before, {len(v.strokes)} stroke(s) · {vw}{where}",
                            fontsize=8)
             ax_a.set_title(f"after · {v.prototype}", fontsize=8)
@@ -156,7 +164,7 @@ def main():
     for table, variations in tables.items():
         if only and table not in only:
             continue
-        print("wrote", render_table(table, variations, plt))
+        print("wrote", render_table(table, variations, plt, PER_ROW.get(table, 4)))
 
 
 if __name__ == "__main__":
