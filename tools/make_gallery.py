@@ -370,8 +370,8 @@ TABLES = [
     eye("7.2", "low", "front", 0.0, -5.5),
     eye("7.3", "deep-set", "left", 5.5, 0.0),          # left view: screen right is backward
     eye("7.3", "protruding", "left", -5.5, 0.0),
-    Variation("7.4", "almond", F, lids(upper=Reshape({"ps_l": (0, -1.8), "ex_l": (1.5, 0.9)}),
-                                       lower=Reshape({"pi_l": (0, 1.8)}))),
+    Variation("7.4", "almond", F, lids(upper=Reshape({"ps_l": (0, -1.3), "ex_l": (0, 1.3)}),
+                                       lower=Reshape({"pi_l": (0, 1.3)}))),
     Variation("7.4", "round", F, lids(upper=Reshape({"ps_l": (0, 2.0)}),
                                       lower=Reshape({"pi_l": (0, -2.0)}))),
     Variation("7.4", "upturned", F, lids(upper=Reshape({"ex_l": (0, 3.0)}))),
