@@ -41,6 +41,9 @@ import msketch_widgets as msk  # noqa: E402
 from msketch_widgets.core import targets as T  # noqa: E402
 from msketch_widgets.core.errors import MSketchError  # noqa: E402
 
+# the (b) reference's region: the moved vertices grown by this much (the ring is RING_MM)
+STROKE_REFERENCE_MARGIN_MM = 25.0
+
 
 def restart(model) -> None:
     """Back to the prototype as built, by undoing every edit (the history stays short)."""
@@ -49,33 +52,77 @@ def restart(model) -> None:
 
 
 class Biharmonic:
-    """The same-run reference: body offsets minimising ∫|Δd|² (cotangent Laplacian L, lumped
-    mass M of the rest body, potpourri3d) with every landmark vertex fixed; factored once."""
+    """The same-run references: body offsets minimising ∫|Δd|² (cotangent Laplacian L, lumped
+    mass M of the rest body, potpourri3d) with some vertices fixed at the target. For (a)
+    every landmark vertex is a handle (factored once); for (b) the body vertices along the
+    stroked curves' sections are the handles and every vertex beyond the region (the moved
+    vertices grown by a margin) stays at rest (factored per target)."""
 
     def __init__(self, proto):
         import potpourri3d as pp3d
         import scipy.sparse as sp
-        from scipy.sparse.linalg import splu
+        from scipy.spatial import cKDTree
 
         body = proto.groups["body"]
         v, f = proto.vertices[body], proto.body_faces
         L = pp3d.cotan_laplacian(v, f)
         M = sp.diags(1.0 / np.maximum(pp3d.vertex_areas(v, f), 1e-12))
-        Q = (L @ M @ L).tocsr()
-        self.handles = np.unique(proto.landmarks["vertex"].to_numpy())
-        self.free = np.setdiff1d(np.arange(len(body)), self.handles)
-        self._lu = splu(Q[self.free][:, self.free].tocsc())
-        self._Qfh = Q[self.free][:, self.handles]
+        self.Q = (L @ M @ L).tocsr()
+        self.tree = cKDTree(v)
         self.n = len(body)
+        self.landmarks = np.unique(proto.landmarks["vertex"].to_numpy())
+        self._landmark_solve = self._factor(self.landmarks, np.setdiff1d(np.arange(self.n),
+                                                                          self.landmarks))
 
-    def vertices(self, proto, target) -> np.ndarray:
-        """(N, 3) mm: the prototype with the body moved by the biharmonic offsets."""
-        d = np.zeros((self.n, 3))
-        d[self.handles] = target.displacement(proto)[self.handles]
-        d[self.free] = self._lu.solve(-(self._Qfh @ d[self.handles]))
+    def _factor(self, handles: np.ndarray, free: np.ndarray):
+        """d (n, 3) with the handles' rows set -> the biharmonic d, 0 beyond handles ∪ free."""
+        from scipy.sparse.linalg import splu
+
+        lu = splu(self.Q[free][:, free].tocsc())
+        Qfh = self.Q[free][:, handles]
+
+        def solve(d):
+            d[free] = lu.solve(-(Qfh @ d[handles]))
+            return d
+        return solve
+
+    def _moved(self, proto, d: np.ndarray) -> np.ndarray:
         out = proto.vertices.copy()
         out[:self.n] += d
         return out
+
+    def vertices(self, proto, target) -> np.ndarray:
+        """(N, 3) mm: every landmark vertex at the target, the rest of the body biharmonic."""
+        d = np.zeros((self.n, 3))
+        d[self.landmarks] = target.displacement(proto)[self.landmarks]
+        return self._moved(proto, self._landmark_solve(d))
+
+    def stroke_vertices(self, model, target, steps, moved: np.ndarray,
+                        margin_mm: float) -> np.ndarray:
+        """(N, 3) mm: the body vertices nearest the stroked sections (``StrokeStep.u`` of each
+        drawn curve, mirrored with symmetry on) at the target, every body vertex further
+        than ``margin_mm`` from a moved one (``moved``, body ids) at rest, biharmonic
+        between."""
+        proto = model.prototype
+        ids = []
+        for s in steps:
+            if s.error is None:
+                _, k = self.tree.query(model.harness[s.curve].evaluate(s.u))
+                ids.append(k)
+        if not ids:
+            return proto.vertices.copy()
+        handles = np.unique(np.concatenate(ids))
+        if model.state.symmetric:
+            handles = np.union1d(handles, proto.mirror[handles])
+        near = np.zeros(self.n, bool)
+        if len(moved):
+            for js in self.tree.query_ball_point(proto.vertices[moved], margin_mm):
+                near[js] = True
+        near[moved] = True
+        free = np.setdiff1d(np.flatnonzero(near), handles)
+        d = np.zeros((self.n, 3))
+        d[handles] = target.displacement(proto)[handles]
+        return self._moved(proto, self._factor(handles, free)(d))
 
 
 def evaluate(model, target, reference) -> dict:
@@ -99,6 +146,10 @@ def evaluate(model, target, reference) -> dict:
     steps = T.reproduce_by_strokes(model, target)
     b = T.score(model, target, where, sum((s.warnings for s in steps), ()))
     row.update(b=b.recovered, b_spill=b.spill, b_folds=b.folded, b_warn=len(b.warnings))
+    for key, margin in (("ref_b0", 0.0), ("ref_b", STROKE_REFERENCE_MARGIN_MM)):
+        ref_b = reference.stroke_vertices(model, target, steps, where.moved, margin)
+        row[key] = T.recovered(ref_b, proto.vertices, target.positions(proto), where.moved)
+        row[key + "_spill"] = T.spill(ref_b, proto.vertices, where.ring)
     row["strokes"] = " ".join(s.curve + ("*" if s.picked == "names" else "")
                               + ("!" if s.error else f":{s.fit:.1f}") for s in steps) or "-"
     return row
@@ -108,16 +159,18 @@ def print_table(title: str, rows: list[dict]) -> None:
     print(f"\n## {title} ({len(rows)} targets)")
     print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} {'lm':>3s} | {'(a)':>5s} {'spill':>5s} "
           f"{'fold':>4s} {'warn':>4s} {'ref':>5s} {'a/ref':>5s} | {'(b)':>5s} {'spill':>5s} "
-          f"{'fold':>4s} {'warn':>4s}  strokes")
+          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s}  strokes")
     for r in rows:
         ratio = r["a"] / r["ref"] if r["ref"] > 0 else float("nan")
         print(f"{r['name']:40s} {'yes' if r['sym'] else 'no':>3s} {r['moved']:5d} "
               f"{r['ring']:5d} {r['lm']:3d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
               f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
-              f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d}  {r['strokes']}"
+              f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d} {r['ref_b0']:5.2f} "
+              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f}  {r['strokes']}"
               + (f"  ({r['a_note']})" if r["a_note"] else ""))
     col = {k: np.array([r[k] for r in rows], float) for k in
-           ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds")}
+           ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds", "ref_b0",
+                                 "ref_b", "ref_b_spill")}
     seen = np.array([r["lm"] > 0 for r in rows])
     print(f"targets that move no landmark: {int((~seen).sum())}; mean (a) over the others "
           f"{col['a'][seen].mean():.3f} (reference {col['ref'][seen].mean():.3f}), (b) "
@@ -130,6 +183,11 @@ def print_table(title: str, rows: list[dict]) -> None:
           f"(goal ≤ 1 worst) · folded faces: (a) {int(col['a_folds'].sum())} in "
           f"{int((col['a_folds'] > 0).sum())} targets, (b) {int(col['b_folds'].sum())} in "
           f"{int((col['b_folds'] > 0).sum())} targets (goal 0)")
+    print(f"(b) reference, biharmonic from the same stroked sections: region = moved vertices "
+          f"{col['ref_b0'].mean():.3f} (spill 0), moved + {STROKE_REFERENCE_MARGIN_MM:.0f} mm "
+          f"{col['ref_b'].mean():.3f} (spill mean {col['ref_b_spill'].mean():.2f} worst "
+          f"{col['ref_b_spill'].max():.2f} mm) · ratio (b) / reference "
+          f"{col['b'].mean() / col['ref_b'].mean():.2f}")
 
 
 def run(title: str, model, targets: dict, reference) -> None:
