@@ -98,9 +98,11 @@ class Biharmonic:
         return self._moved(proto, self._landmark_solve(d))
 
     def stroke_vertices(self, model, target, steps, moved: np.ndarray,
-                        margin_mm: float) -> np.ndarray:
+                        margin_mm: float, as_drawn: bool = False) -> np.ndarray:
         """(N, 3) mm: the body vertices nearest the stroked sections (``StrokeStep.u`` of each
-        drawn curve, mirrored with symmetry on) at the target, every body vertex further
+        drawn curve, mirrored with symmetry on) at the target (``as_drawn``: where the
+        model's edits put them, so only the spread from the curve is judged), every body
+        vertex further
         than ``margin_mm`` from a moved one (``moved``, body ids) at rest, biharmonic
         between."""
         proto = model.prototype
@@ -121,7 +123,8 @@ class Biharmonic:
         near[moved] = True
         free = np.setdiff1d(np.flatnonzero(near), handles)
         d = np.zeros((self.n, 3))
-        d[handles] = target.displacement(proto)[handles]
+        goal = np.asarray(model.vertices) if as_drawn else target.positions(proto)
+        d[handles] = (goal - proto.vertices)[handles]
         return self._moved(proto, self._factor(handles, free)(d))
 
 
@@ -146,8 +149,9 @@ def evaluate(model, target, reference) -> dict:
     steps = T.reproduce_by_strokes(model, target)
     b = T.score(model, target, where, sum((s.warnings for s in steps), ()))
     row.update(b=b.recovered, b_spill=b.spill, b_folds=b.folded, b_warn=len(b.warnings))
-    for key, margin in (("ref_b0", 0.0), ("ref_b", STROKE_REFERENCE_MARGIN_MM)):
-        ref_b = reference.stroke_vertices(model, target, steps, where.moved, margin)
+    for key, margin, drawn in (("ref_b0", 0.0, False), ("ref_b", STROKE_REFERENCE_MARGIN_MM, False),
+                               ("ref_bd", STROKE_REFERENCE_MARGIN_MM, True)):
+        ref_b = reference.stroke_vertices(model, target, steps, where.moved, margin, drawn)
         row[key] = T.recovered(ref_b, proto.vertices, target.positions(proto), where.moved)
         row[key + "_spill"] = T.spill(ref_b, proto.vertices, where.ring)
     row["strokes"] = " ".join(s.curve + ("*" if s.picked == "names" else "")
@@ -159,18 +163,18 @@ def print_table(title: str, rows: list[dict]) -> None:
     print(f"\n## {title} ({len(rows)} targets)")
     print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} {'lm':>3s} | {'(a)':>5s} {'spill':>5s} "
           f"{'fold':>4s} {'warn':>4s} {'ref':>5s} {'a/ref':>5s} | {'(b)':>5s} {'spill':>5s} "
-          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s}  strokes")
+          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s} {'rbd':>5s}  strokes")
     for r in rows:
         ratio = r["a"] / r["ref"] if r["ref"] > 0 else float("nan")
         print(f"{r['name']:40s} {'yes' if r['sym'] else 'no':>3s} {r['moved']:5d} "
               f"{r['ring']:5d} {r['lm']:3d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
               f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
               f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d} {r['ref_b0']:5.2f} "
-              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f}  {r['strokes']}"
+              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f} {r['ref_bd']:5.2f}  {r['strokes']}"
               + (f"  ({r['a_note']})" if r["a_note"] else ""))
     col = {k: np.array([r[k] for r in rows], float) for k in
            ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds", "ref_b0",
-                                 "ref_b", "ref_b_spill")}
+                                 "ref_b", "ref_b_spill", "ref_bd", "ref_bd_spill")}
     seen = np.array([r["lm"] > 0 for r in rows])
     print(f"targets that move no landmark: {int((~seen).sum())}; mean (a) over the others "
           f"{col['a'][seen].mean():.3f} (reference {col['ref'][seen].mean():.3f}), (b) "
@@ -188,6 +192,10 @@ def print_table(title: str, rows: list[dict]) -> None:
           f"{col['ref_b'].mean():.3f} (spill mean {col['ref_b_spill'].mean():.2f} worst "
           f"{col['ref_b_spill'].max():.2f} mm) · ratio (b) / reference "
           f"{col['b'].mean() / col['ref_b'].mean():.2f}")
+    print(f"(b) reference from the sections as the editor drew them (moved + "
+          f"{STROKE_REFERENCE_MARGIN_MM:.0f} mm): {col['ref_bd'].mean():.3f} (spill worst "
+          f"{col['ref_bd_spill'].max():.2f} mm) · ratio (b) / it "
+          f"{col['b'].mean() / col['ref_bd'].mean():.2f}")
 
 
 def run(title: str, model, targets: dict, reference) -> None:
