@@ -40,6 +40,7 @@ sys.path.insert(0, str(ROOT / "tools"))
 import msketch_widgets as msk  # noqa: E402
 from msketch_widgets.core import targets as T  # noqa: E402
 from msketch_widgets.core.errors import MSketchError  # noqa: E402
+from msketch_widgets.core.symmetry import MIRROR  # noqa: E402
 
 # the (b) reference's region: the moved vertices grown by this much (the ring is RING_MM)
 STROKE_REFERENCE_MARGIN_MM = 25.0
@@ -97,34 +98,42 @@ class Biharmonic:
         d[self.landmarks] = target.displacement(proto)[self.landmarks]
         return self._moved(proto, self._landmark_solve(d))
 
-    def stroke_vertices(self, model, target, steps, moved: np.ndarray,
-                        margin_mm: float, as_drawn: bool = False) -> np.ndarray:
+    def stroke_vertices(self, model, target, steps, moved: np.ndarray, margin_mm: float,
+                        handles_at: str = "target") -> np.ndarray:
         """(N, 3) mm: the body vertices nearest the stroked sections (``StrokeStep.u`` of each
-        drawn curve, mirrored with symmetry on) at the target (``as_drawn``: where the
-        model's edits put them, so only the spread from the curve is judged), every body
-        vertex further
-        than ``margin_mm`` from a moved one (``moved``, body ids) at rest, biharmonic
-        between."""
+        drawn curve, mirrored with symmetry on) moved as ``handles_at`` says — "target": by
+        the target's offset; "plane": by its part in the curve's view plane (what a stroke
+        can show); "drawn": as the model's edits moved them (only the spread from the curves
+        is judged) — every body vertex further than ``margin_mm`` from a moved one
+        (``moved``, body ids) at rest, biharmonic between."""
+        from msketch_widgets.core import views
+
         proto = model.prototype
-        ids = []
+        offset = {"drawn": np.asarray(model.vertices) - proto.vertices}.get(
+            handles_at, target.displacement(proto))[:self.n]
+        d = np.zeros((self.n, 3))
+        is_handle = np.zeros(self.n, bool)
         for s in steps:
-            if s.error is None:
-                _, k = self.tree.query(model.harness[s.curve].evaluate(s.u))
-                ids.append(k)
-        if not ids:
+            if s.error is not None:
+                continue
+            _, k = self.tree.query(model.harness[s.curve].evaluate(s.u))
+            k = np.unique(k)
+            d[k] = offset[k]
+            if handles_at == "plane":
+                d[k, views.depth_axis(s.view)] = 0.0
+            is_handle[k] = True
+            if model.state.symmetric:
+                d[proto.mirror[k]] = d[k] * MIRROR
+                is_handle[proto.mirror[k]] = True
+        handles = np.flatnonzero(is_handle)
+        if not len(handles):
             return proto.vertices.copy()
-        handles = np.unique(np.concatenate(ids))
-        if model.state.symmetric:
-            handles = np.union1d(handles, proto.mirror[handles])
         near = np.zeros(self.n, bool)
         if len(moved):
             for js in self.tree.query_ball_point(proto.vertices[moved], margin_mm):
                 near[js] = True
         near[moved] = True
         free = np.setdiff1d(np.flatnonzero(near), handles)
-        d = np.zeros((self.n, 3))
-        goal = np.asarray(model.vertices) if as_drawn else target.positions(proto)
-        d[handles] = (goal - proto.vertices)[handles]
         return self._moved(proto, self._factor(handles, free)(d))
 
 
@@ -149,9 +158,12 @@ def evaluate(model, target, reference) -> dict:
     steps = T.reproduce_by_strokes(model, target)
     b = T.score(model, target, where, sum((s.warnings for s in steps), ()))
     row.update(b=b.recovered, b_spill=b.spill, b_folds=b.folded, b_warn=len(b.warnings))
-    for key, margin, drawn in (("ref_b0", 0.0, False), ("ref_b", STROKE_REFERENCE_MARGIN_MM, False),
-                               ("ref_bd", STROKE_REFERENCE_MARGIN_MM, True)):
-        ref_b = reference.stroke_vertices(model, target, steps, where.moved, margin, drawn)
+    for key, margin, handles_at in (("ref_b0", 0.0, "target"),
+                                    ("ref_b", STROKE_REFERENCE_MARGIN_MM, "target"),
+                                    ("ref_bp", STROKE_REFERENCE_MARGIN_MM, "plane"),
+                                    ("ref_bd", STROKE_REFERENCE_MARGIN_MM, "drawn")):
+        ref_b = reference.stroke_vertices(model, target, steps, where.moved, margin,
+                                          handles_at)
         row[key] = T.recovered(ref_b, proto.vertices, target.positions(proto), where.moved)
         row[key + "_spill"] = T.spill(ref_b, proto.vertices, where.ring)
     row["strokes"] = " ".join(s.curve + ("*" if s.picked == "names" else "")
@@ -163,18 +175,20 @@ def print_table(title: str, rows: list[dict]) -> None:
     print(f"\n## {title} ({len(rows)} targets)")
     print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} {'lm':>3s} | {'(a)':>5s} {'spill':>5s} "
           f"{'fold':>4s} {'warn':>4s} {'ref':>5s} {'a/ref':>5s} | {'(b)':>5s} {'spill':>5s} "
-          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s} {'rbd':>5s}  strokes")
+          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s} {'rbp':>5s} {'rbd':>5s}  strokes")
     for r in rows:
         ratio = r["a"] / r["ref"] if r["ref"] > 0 else float("nan")
         print(f"{r['name']:40s} {'yes' if r['sym'] else 'no':>3s} {r['moved']:5d} "
               f"{r['ring']:5d} {r['lm']:3d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
               f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
               f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d} {r['ref_b0']:5.2f} "
-              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f} {r['ref_bd']:5.2f}  {r['strokes']}"
+              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f} {r['ref_bp']:5.2f} {r['ref_bd']:5.2f}  "
+              f"{r['strokes']}"
               + (f"  ({r['a_note']})" if r["a_note"] else ""))
     col = {k: np.array([r[k] for r in rows], float) for k in
            ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds", "ref_b0",
-                                 "ref_b", "ref_b_spill", "ref_bd", "ref_bd_spill")}
+                                 "ref_b", "ref_b_spill", "ref_bp", "ref_bp_spill", "ref_bd",
+                                 "ref_bd_spill")}
     seen = np.array([r["lm"] > 0 for r in rows])
     print(f"targets that move no landmark: {int((~seen).sum())}; mean (a) over the others "
           f"{col['a'][seen].mean():.3f} (reference {col['ref'][seen].mean():.3f}), (b) "
@@ -192,6 +206,9 @@ def print_table(title: str, rows: list[dict]) -> None:
           f"{col['ref_b'].mean():.3f} (spill mean {col['ref_b_spill'].mean():.2f} worst "
           f"{col['ref_b_spill'].max():.2f} mm) · ratio (b) / reference "
           f"{col['b'].mean() / col['ref_b'].mean():.2f}")
+    print(f"(b) reference from the target's offsets in each curve's view plane (depth 0; moved + "
+          f"{STROKE_REFERENCE_MARGIN_MM:.0f} mm): {col['ref_bp'].mean():.3f} (spill worst "
+          f"{col['ref_bp_spill'].max():.2f} mm)")
     print(f"(b) reference from the sections as the editor drew them (moved + "
           f"{STROKE_REFERENCE_MARGIN_MM:.0f} mm): {col['ref_bd'].mean():.3f} (spill worst "
           f"{col['ref_bd_spill'].max():.2f} mm) · ratio (b) / it "
