@@ -103,7 +103,8 @@ class Biharmonic:
         """(N, 3) mm: the body vertices nearest the stroked sections (``StrokeStep.u`` of each
         drawn curve, mirrored with symmetry on) moved as ``handles_at`` says — "target": by
         the target's offset; "plane": by its part in the curve's view plane (what a stroke
-        can show); "drawn": as the model's edits moved them (only the spread from the curves
+        can show); "normal": that part less its component along the curve (what a stroke
+        can show without sliding along the curve); "drawn": as the model's edits moved them (only the spread from the curves
         is judged) — every body vertex further than ``margin_mm`` from a moved one
         (``moved``, body ids) at rest, biharmonic between."""
         from msketch_widgets.core import views
@@ -116,11 +117,17 @@ class Biharmonic:
         for s in steps:
             if s.error is not None:
                 continue
-            _, k = self.tree.query(model.harness[s.curve].evaluate(s.u))
-            k = np.unique(k)
+            points = model.harness[s.curve].evaluate(s.u)
+            _, k = self.tree.query(points)
             d[k] = offset[k]
-            if handles_at == "plane":
+            if handles_at in ("plane", "normal"):
                 d[k, views.depth_axis(s.view)] = 0.0
+            if handles_at == "normal":
+                tangent = np.gradient(points, axis=0)
+                tangent[:, views.depth_axis(s.view)] = 0.0
+                tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+                d[k] -= (d[k] * tangent).sum(1, keepdims=True) * tangent
+            k = np.unique(k)
             is_handle[k] = True
             if model.state.symmetric:
                 d[proto.mirror[k]] = d[k] * MIRROR
@@ -161,6 +168,7 @@ def evaluate(model, target, reference) -> dict:
     for key, margin, handles_at in (("ref_b0", 0.0, "target"),
                                     ("ref_b", STROKE_REFERENCE_MARGIN_MM, "target"),
                                     ("ref_bp", STROKE_REFERENCE_MARGIN_MM, "plane"),
+                                    ("ref_bn", STROKE_REFERENCE_MARGIN_MM, "normal"),
                                     ("ref_bd", STROKE_REFERENCE_MARGIN_MM, "drawn")):
         ref_b = reference.stroke_vertices(model, target, steps, where.moved, margin,
                                           handles_at)
@@ -175,19 +183,20 @@ def print_table(title: str, rows: list[dict]) -> None:
     print(f"\n## {title} ({len(rows)} targets)")
     print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} {'lm':>3s} | {'(a)':>5s} {'spill':>5s} "
           f"{'fold':>4s} {'warn':>4s} {'ref':>5s} {'a/ref':>5s} | {'(b)':>5s} {'spill':>5s} "
-          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s} {'rbp':>5s} {'rbd':>5s}  strokes")
+          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s} {'rbp':>5s} {'rbn':>5s} {'rbd':>5s}  strokes")
     for r in rows:
         ratio = r["a"] / r["ref"] if r["ref"] > 0 else float("nan")
         print(f"{r['name']:40s} {'yes' if r['sym'] else 'no':>3s} {r['moved']:5d} "
               f"{r['ring']:5d} {r['lm']:3d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
               f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
               f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d} {r['ref_b0']:5.2f} "
-              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f} {r['ref_bp']:5.2f} {r['ref_bd']:5.2f}  "
+              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f} {r['ref_bp']:5.2f} {r['ref_bn']:5.2f} "
+              f"{r['ref_bd']:5.2f}  "
               f"{r['strokes']}"
               + (f"  ({r['a_note']})" if r["a_note"] else ""))
     col = {k: np.array([r[k] for r in rows], float) for k in
            ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds", "ref_b0",
-                                 "ref_b", "ref_b_spill", "ref_bp", "ref_bp_spill", "ref_bd",
+                                 "ref_b", "ref_b_spill", "ref_bp", "ref_bp_spill", "ref_bn", "ref_bd",
                                  "ref_bd_spill")}
     seen = np.array([r["lm"] > 0 for r in rows])
     print(f"targets that move no landmark: {int((~seen).sum())}; mean (a) over the others "
@@ -208,7 +217,8 @@ def print_table(title: str, rows: list[dict]) -> None:
           f"{col['b'].mean() / col['ref_b'].mean():.2f}")
     print(f"(b) reference from the target's offsets in each curve's view plane (depth 0; moved + "
           f"{STROKE_REFERENCE_MARGIN_MM:.0f} mm): {col['ref_bp'].mean():.3f} (spill worst "
-          f"{col['ref_bp_spill'].max():.2f} mm)")
+          f"{col['ref_bp_spill'].max():.2f} mm); less its part along the curve "
+          f"{col['ref_bn'].mean():.3f}")
     print(f"(b) reference from the sections as the editor drew them (moved + "
           f"{STROKE_REFERENCE_MARGIN_MM:.0f} mm): {col['ref_bd'].mean():.3f} (spill worst "
           f"{col['ref_bd_spill'].max():.2f} mm) · ratio (b) / it "
