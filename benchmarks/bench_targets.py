@@ -1,6 +1,7 @@
 """Benchmark: how much of a real MakeHuman shape change the editor reproduces (issue 11).
 
-Run: ``python benchmarks/bench_targets.py [--all] [--held-out] [--cache DIR]``. For each
+Run: ``python benchmarks/bench_targets.py [--all] [--held-out] [--reach-scale S[:F]]
+[--cache DIR]``. For each
 target (``msketch_widgets.core.targets``: definitions of every figure in its docstring) it
 prints, on the female prototype:
 
@@ -17,7 +18,17 @@ prints, on the female prototype:
   faces, and the strokes drawn (curve, ``*`` when selected by name, then ``!`` when refused
   or ``:`` and how far, rms mm, the drawn curve ended from its stroke).
 
+* the same-run references for (b), a biharmonic solve (as for (a)) whose handles are the body
+  vertices nearest the sections the strokes drew (mirrored with symmetry on), every body
+  vertex beyond the region at rest: rb0 (region: the moved vertices, handles at the target),
+  rb (region grown by ``STROKE_REFERENCE_MARGIN_MM``; its spill), rbp (the same with the
+  handles moved by the target's offset in the curve's view plane only: what a stroke can
+  show), rbn (that less its part along the curve: a stroke does not show sliding), rbd
+  (handles where the editor's strokes put them: judges only the spread from the curves).
+
 Goals (issue 11): mean (a) ≥ 0.65, mean (b) ≥ 0.65, worst spill ≤ 1 mm rms, no folds.
+``--reach-scale 1.5:body,joint`` runs it all with those curves' dropoffs scaled (the shipped
+table untouched).
 Targets: by default the test fixture (``tests/data/targets.npz``, allowed folders only);
 ``--all`` every target of the allowed folders; ``--held-out`` adds the held-out folders in a
 separate table (never used for tests or tuning). Both read the anny wheel through
@@ -144,6 +155,28 @@ class Biharmonic:
         return self._moved(proto, self._factor(handles, free)(d))
 
 
+def reach_scaled_model(scale: float, features: list[str], folder: Path):
+    """A Model whose deformer is built from a copy of the shipped harness table (written to
+    ``folder``) with the dropoff of every curve of ``features`` (all when empty) × ``scale``:
+    the reach experiments of issue 11, without touching the shipped table."""
+    from unittest import mock
+
+    from msketch_widgets.core import model as model_module
+    from msketch_widgets.core.cache import load_deformer
+    from msketch_widgets.core.harness import harness_table_path
+
+    lines = []
+    for line in harness_table_path().read_text().splitlines(keepends=True):
+        cells = line.split(",", 6)
+        if not line.startswith(("#", "name,")) and (not features or cells[1] in features):
+            cells[4] = f"{float(cells[4]) * scale:g}"
+        lines.append(",".join(cells))
+    table = folder / "harness.csv"
+    table.write_text("".join(lines))
+    with mock.patch.object(model_module, "deformer_for", lambda p: load_deformer(p, table)):
+        return msk.Model("female")
+
+
 def evaluate(model, target, reference) -> dict:
     """One target's figures (see the module docstring)."""
     proto = model.prototype
@@ -191,13 +224,11 @@ def print_table(title: str, rows: list[dict]) -> None:
               f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
               f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d} {r['ref_b0']:5.2f} "
               f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f} {r['ref_bp']:5.2f} {r['ref_bn']:5.2f} "
-              f"{r['ref_bd']:5.2f}  "
-              f"{r['strokes']}"
+              f"{r['ref_bd']:5.2f}  {r['strokes']}"
               + (f"  ({r['a_note']})" if r["a_note"] else ""))
     col = {k: np.array([r[k] for r in rows], float) for k in
-           ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds", "ref_b0",
-                                 "ref_b", "ref_b_spill", "ref_bp", "ref_bp_spill", "ref_bn", "ref_bd",
-                                 "ref_bd_spill")}
+           ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds", "ref_b0", "ref_b",
+            "ref_b_spill", "ref_bp", "ref_bp_spill", "ref_bn", "ref_bd", "ref_bd_spill")}
     seen = np.array([r["lm"] > 0 for r in rows])
     print(f"targets that move no landmark: {int((~seen).sum())}; mean (a) over the others "
           f"{col['a'][seen].mean():.3f} (reference {col['ref'][seen].mean():.3f}), (b) "
@@ -241,11 +272,20 @@ def main() -> None:
                     help="also the held-out folders (an honest check; never for tuning)")
     ap.add_argument("--cache", type=Path, default=X.default_cache(),
                     help="folder of the anny wheel (downloaded when missing)")
+    ap.add_argument("--reach-scale", metavar="SCALE[:FEATURES]",
+                    help="scale the dropoff (reach) of the curves of these harness features "
+                         "(comma-separated; all when left out), e.g. 1.5:body,joint")
     args = ap.parse_args()
-    model = msk.Model("female")
-    proto = model.prototype
-    reference = Biharmonic(proto)
     with tempfile.TemporaryDirectory() as tmp:
+        if args.reach_scale:
+            scale, _, features = args.reach_scale.partition(":")
+            model = reach_scaled_model(float(scale), [f for f in features.split(",") if f],
+                                       Path(tmp))
+            print(f"curve reaches × {float(scale):g} ({features or 'every feature'})")
+        else:
+            model = msk.Model("female")
+        proto = model.prototype
+        reference = Biharmonic(proto)
         if args.all:
             allowed = T.load_targets(X.extract_folders(X.ALLOWED, Path(tmp) / "allowed.npz",
                                                        args.cache, proto), proto)
