@@ -40,12 +40,12 @@ def test_rest_skeleton_is_the_prototype_joints(model):
     assert list(sk["parent"]) == list(joints["parent"])
     assert np.abs(sk[["x", "y", "z"]].to_numpy() - joints[["x", "y", "z"]].to_numpy()).max() < 1e-6
     calls = []
-    rig_skeleton = model.rig.skeleton
-    model.rig.skeleton = lambda *a: calls.append(1) or rig_skeleton(*a)
+    rig_skeleton = model.rig.skeleton_of
+    model.rig.skeleton_of = lambda *a: calls.append(1) or rig_skeleton(*a)
     try:
         again = model.skeleton                       # cached per State: not recomputed,
     finally:
-        del model.rig.skeleton
+        del model.rig.skeleton_of
     assert calls == [] and again.equals(sk)
     again.loc[0, "x"] = 1e6                          # and a copy: editing it changes nothing
     assert model.skeleton.loc[0, "x"] == sk.loc[0, "x"]
@@ -63,7 +63,8 @@ def test_joints_follow_a_lengthened_forearm_and_stay_inside(model):
     assert sk is not rest
     wrist = _xyz(sk, "wrist.L") - _xyz(rest, "wrist.L")
     # the wrist joint moves with the mesh as its joint loop (harness) does: the loop's centre
-    # (about 15 mm: the field moves the whole wrist less than the stylion vertex)
+    # (about 15 mm: the field moves the whole wrist less than the stylion vertex; the joint
+    # rule lands about 1 mm from it)
     loop = _loop_centre(model, "wrist_l") - loop0
     assert loop @ d > 10.0
     assert np.linalg.norm(wrist - loop) < 5.0
@@ -80,26 +81,27 @@ def test_joints_follow_a_lengthened_forearm_and_stay_inside(model):
                                                      rest[["x", "y", "z"]])
 
 
-def test_loops_drive_their_joints_and_the_arm_joints_follow_a_longer_upper_arm(model):
-    assert {"wrist.L", "lowerarm01.L", "upperarm01.L", "lowerleg01.R", "foot.L"} <= \
-        set(model.rig.loops)
+def test_the_arm_joints_follow_a_longer_upper_arm(model):
     rest = model.skeleton
     a, b = model.landmark_position("acromion_l"), model.landmark_position("radiale_l")
     d = (b - a) / np.linalg.norm(b - a)
     v0 = model.vertices
     model.move_landmarks({n: model.landmark_position(n) + 20.0 * d
                           for n in ("radiale_l", "stylion_l", "dactylion_l")})
-    # each arm joint moves as the body round it (within 40 mm at rest) does; the deformation
-    # moves the elbow loop (through radiale) about 8 mm, mid-forearm little (about 2 mm) and
-    # the wrist most (about 14 mm)
+    # the elbow and wrist joints move as the body round them (within 40 mm at rest) does; the
+    # deformation moves the elbow region little (about 1.5 mm) and the wrist more (about 10 mm)
     moved = []
-    for joint in ("lowerarm01.L", "lowerarm02.L", "wrist.L"):
+    for joint in ("lowerarm01.L", "wrist.L"):
         shift = _xyz(model.skeleton, joint) - _xyz(rest, joint)
         near = np.linalg.norm(v0[:13380] - _xyz(rest, joint), axis=1) < 40.0
         around = (model.vertices[:13380] - v0[:13380])[near].mean(axis=0)
         assert np.linalg.norm(shift - around) < 3.0, joint
         moved.append(shift @ d)
-    assert min(moved) > 0.5 and moved[2] == max(moved)
+    assert 0.5 < moved[0] < moved[1]
+    # the forearm twist joint is MakeHuman's own rule: the mean of two body vertices, one
+    # above the elbow, one in the hand (rig.default.json), wherever the edit puts them
+    twist = _xyz(model.skeleton, "lowerarm02.L")
+    assert np.abs(twist - model.vertices[[8390, 9206]].mean(axis=0)).max() < 1e-9
 
 
 def test_identity_pose_is_the_current_mesh(model):
@@ -180,3 +182,103 @@ def test_the_T_preset_on_an_edited_figure_turns_no_face_over(model):
     assert flipped.sum() == 0
     assert len(model.operations) == 1                # posing is a view: no history entry
     assert np.abs(model.vertices - v).max() == 0.0
+
+
+# ---- the pose as part of the model's view ------------------------------------------------
+def test_pose_is_a_view_stored_in_sessions_not_in_the_history(model, tmp_path):
+    _lengthen_forearm(model, 20.0)
+    v, report, heard = model.vertices, model.report(), []
+    model.observe(heard.append)
+    assert model.current_pose == "A"
+    model.pose("T")
+    assert model.current_pose == "T" and heard == [model]
+    assert np.array_equal(model.posed_vertices(), model.posed_vertices("T"))
+    assert np.abs(model.vertices - v).max() == 0.0 and model.report().equals(report)
+    model.undo()                                       # undo/redo leave the pose alone
+    assert model.current_pose == "T" and not model.can_undo
+    model.redo()
+    bend = {"lowerarm01.L": (0.0, 0.0, 60.0), "head": np.eye(3)}
+    model.pose(bend)
+    assert model.current_pose == {"lowerarm01.L": [0.0, 0.0, 60.0], "head": [0.0, 0.0, 0.0]}
+    with pytest.raises(PoseError, match="unknown joint"):
+        model.pose({"nope": (0, 0, 0)})
+    assert model.current_pose["lowerarm01.L"] == [0.0, 0.0, 60.0]      # nothing changed
+    path = model.save_session(tmp_path / "s.json")
+    again = msk.Model.load_session(path)
+    assert again.current_pose == model.current_pose
+    assert np.array_equal(again.posed_vertices(), model.posed_vertices())
+    assert again.operations == model.operations
+
+
+def test_sessions_without_a_pose_load_at_rest_and_a_bad_pose_is_refused(model, tmp_path):
+    import json
+
+    _lengthen_forearm(model, 10.0)
+    data = model.session()
+    del data["pose"]                                   # a session from before poses
+    (tmp_path / "old.json").write_text(json.dumps(data))
+    old = msk.Model.load_session(tmp_path / "old.json")
+    assert old.current_pose == "A" and np.array_equal(old.vertices, model.vertices)
+    for pose, words in (({"head": [0, 0]}, "'pose' must be"), ("X", "unknown pose preset"),
+                        ({"nope": [0, 0, 0]}, "unknown joint")):
+        data["pose"] = pose
+        (tmp_path / "bad.json").write_text(json.dumps(data))
+        with pytest.raises(msk.SessionError, match=words):
+            msk.Model.load_session(tmp_path / "bad.json")
+
+
+def test_a_journal_brings_the_pose_back(tmp_path):
+    m = msk.Model("female", journal=tmp_path / "j.jsonl")
+    m.pose("relaxed")
+    _lengthen_forearm(m, 10.0)
+    back = msk.Model.recover(tmp_path / "j.jsonl")
+    assert back.current_pose == "relaxed" and np.array_equal(back.vertices, m.vertices)
+    m.close_journal()
+
+
+def test_pose_rotations_expand_a_preset_and_take_one_more_joint(model):
+    model.pose("T")
+    rotations = model.pose_rotations()
+    assert set(rotations) == {"upperarm01.L", "upperarm01.R"}
+    model.pose({**rotations, "lowerarm01.L": [0.0, 0.0, 45.0]})
+    assert np.abs(model.posed_vertices("T") - model.posed_vertices(rotations)).max() < 1e-6
+    J = model.skeleton[["x", "y", "z"]].to_numpy()
+    moved = model.rig.posed_joints(model.current_pose, J)
+    i = model.rig.names
+    # the elbow's child turned 45° about it; the T-raised upper arm carried the elbow
+    e, w = moved[i.index("lowerarm01.L")], moved[i.index("wrist.L")]
+    assert np.linalg.norm(w - e) == pytest.approx(
+        np.linalg.norm(J[i.index("wrist.L")] - J[i.index("lowerarm01.L")]), abs=1e-9)
+    assert abs(e[1] - J[i.index("upperarm01.L"), 1]) < 15.0          # the elbow at shoulder height
+    model.pose("A")
+    assert model.pose_rotations() == {}
+
+
+def test_dual_quaternion_skinning_keeps_the_elbow_crease(model):
+    _lengthen_forearm(model, 30.0)
+    rig, v = model.rig, model.vertices
+    for pose in ({}, "A", {"head": np.eye(3)}):
+        assert np.abs(model.posed_vertices(pose, skinning="dqs") - v).max() < 1e-9
+    bend = {"lowerarm01.L": (0.0, 0.0, 90.0)}
+    lbs, dqs = model.posed_vertices(bend), model.posed_vertices(bend, skinning="dqs")
+    # a vertex of one influence moves rigidly: the same by either
+    single = np.flatnonzero(np.diff(rig.W.indptr) == 1)
+    assert np.abs(lbs[single] - dqs[single]).max() < 1e-6
+    # the crease: the elbow's blend zone as a cone from the joint loses less volume
+    elbow = rig.names.index("lowerarm01.L")
+    below = np.zeros(len(rig.names), bool)
+    for k in rig.order:
+        below[k] = k == elbow or (rig.parent[k] >= 0 and below[rig.parent[k]])
+    limb = np.asarray(rig.W[:, below].sum(axis=1)).ravel()
+    faces = model.prototype.faces[model.prototype.face_groups["body"]]
+    zone = faces[((limb > 0.05) & (limb < 0.95))[faces].all(axis=1)]
+    J = model.skeleton[["x", "y", "z"]].to_numpy()[elbow]
+
+    def cone(p):
+        a, b, c = (p[zone[:, i]] - J for i in range(3))
+        return np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
+
+    loss_lbs, loss_dqs = 1 - cone(lbs) / cone(v), 1 - cone(dqs) / cone(v)
+    assert loss_lbs > 0.2 and abs(loss_dqs) < 0.5 * loss_lbs      # measured: 33 % vs 6 %
+    with pytest.raises(PoseError, match="'lbs' or 'dqs'"):
+        model.posed_vertices(bend, skinning="x")
