@@ -32,11 +32,15 @@ Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 """
 from __future__ import annotations
 
+import functools
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from .edits import EYE_SCALES
 from .errors import EditError
@@ -51,6 +55,7 @@ SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmark
 ITERATIONS = 8
 TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
 STALL = 1e-6          # ... or when a step lowers the cost by less than this share of it
+FRACTION_HALVINGS = 4   # a step that folds: the longest fold-free fraction, to 1/16
 MIN_DAMPING, MAX_DAMPING = 1e-4, 1e4   # Levenberg–Marquardt damping (× diag of the normal
                                        # equations): first tried, given up beyond
 REACHED = 0.05        # set_measurement: reached within this (the row's unit)
@@ -140,7 +145,7 @@ def solve(model, targets: dict[int, float], *, what: str):
     used = np.abs(J0).reshape(len(v0), len(names), 3).sum(axis=(0, 2)) > 0
     reps = _representatives(model, base, np.ones(len(names), bool))
     eyes = _eye_variables(model, base, used)
-    D = _neighbour_differences(L0)                            # (n_edges, n_lm)
+    D = _neighbour_differences(surface_distances(model, base))  # (n_edges, n_lm)
     q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
     q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
@@ -152,6 +157,41 @@ def solve(model, targets: dict[int, float], *, what: str):
         return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
                                np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q - q0),
                                np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel()])
+
+    def evaluate(dq):
+        """(edit, x, q, v, cost) of the step ``dq`` from ``q``; None when an edit
+        refuses it."""
+        try:
+            trial = model.edit_for(_operation(model, base, reps, eyes, q + dq))
+        except EditError:           # a step past what an edit allows
+            return None
+        x_t = trial.state.landmarks
+        q_t = np.concatenate([x_t[reps].ravel(), EYE_RADIUS_MM * trial.state.eye_scale[eyes[0]]])
+        v_t = rep.finals(rep.measurements(x_t, model.measurement_mesh(trial.state)))[
+            rep.reported]
+        r_t = residual(x_t, v_t, q_t)
+        return trial, x_t, q_t, v_t, float(r_t @ r_t)
+
+    def try_step(dq):
+        """``evaluate(dq)`` if it lowers the cost and folds nothing; else the longest
+        fold-free fraction of it found by ``FRACTION_HALVINGS`` bisections, if that lowers
+        the cost; else None."""
+        full = evaluate(dq)
+        if full is not None and full[-1] < cost and model.breach(full[0]) is None:
+            return full
+        if full is None or full[-1] >= cost:
+            return None
+        best, lo, hi = None, 0.0, 1.0
+        for _ in range(FRACTION_HALVINGS):
+            t = 0.5 * (lo + hi)
+            part = evaluate(t * dq)
+            if part is not None and model.breach(part[0]) is None:
+                lo = t
+                if part[-1] < cost:
+                    best = part
+            else:
+                hi = t
+        return best
 
     x, state, edit, v, J = L0, base, None, v0, J0
     cost, damping = float(residual(x, v, q) @ residual(x, v, q)), 0.0
@@ -165,27 +205,19 @@ def solve(model, targets: dict[int, float], *, what: str):
         H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
         while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
             dq = np.linalg.solve(H + damping * np.diag(np.diag(H)), g)
-            try:
-                trial = model.edit_for(_operation(model, base, reps, eyes, q + dq))
-            except EditError:           # a step past what an edit allows: shorter
-                trial = None
+            trial = try_step(dq)
             if trial is not None:
-                x_t = trial.state.landmarks
-                q_t = np.concatenate([x_t[reps].ravel(),
-                                      EYE_RADIUS_MM * trial.state.eye_scale[eyes[0]]])
-                v_t, J_t = jacobian(rep, x_t, model.measurement_mesh(trial.state))
-                r_t = residual(x_t, v_t, q_t)
-                if r_t @ r_t < cost and model.breach(trial) is None:
-                    break       # lower and fold-free: taken
+                break
             if damping > MAX_DAMPING:
-                trial = None
                 break
             damping = max(10.0 * damping, MIN_DAMPING)
         if trial is None:
             break
-        improved = cost - float(r_t @ r_t)
-        edit, state, x, q, v, J = trial, trial.state, x_t, q_t, v_t, J_t
-        cost, damping = float(r_t @ r_t), damping / 10.0
+        edit, x, q, v, cost_t = trial
+        improved = cost - cost_t
+        state = edit.state
+        J = jacobian(rep, x, model.measurement_mesh(state))[1]
+        cost, damping = cost_t, damping / 10.0
         if improved < STALL * cost:
             break
     if edit is None:    # no step lowers the cost fold-free: the shape as it is
@@ -199,20 +231,44 @@ NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept 
 STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
 
 
-def _neighbour_differences(L: np.ndarray) -> np.ndarray:
-    """(n_edges, n_lm) rows (e_i − e_j)·STRAIN_MM / |L_i − L_j| for each landmark ``i`` and
-    its ``NEIGHBOURS`` nearest landmarks ``j`` in ``L`` (n_lm, 3) mm: the moves of near
+def _neighbour_differences(d: np.ndarray) -> np.ndarray:
+    """(n_edges, n_lm) rows (e_i − e_j)·STRAIN_MM / d_ij for each landmark ``i`` and its
+    ``NEIGHBOURS`` nearest landmarks ``j`` by ``d`` (n_lm, n_lm) mm: the moves of near
     landmarks are kept alike, the nearer the more (a difference per mm apart: a strain)."""
-    d = np.linalg.norm(L[:, None] - L[None], axis=2)
+    d = d.copy()
     np.fill_diagonal(d, np.inf)
     near = np.argsort(d, axis=1)[:, :NEIGHBOURS]
-    edges = {tuple(sorted((i, int(j)))) for i in range(len(L)) for j in near[i]
+    edges = {tuple(sorted((i, int(j)))) for i in range(len(d)) for j in near[i]
              if np.isfinite(d[i, j])}
-    D = np.zeros((len(edges), len(L)))
+    D = np.zeros((len(edges), len(d)))
     for k, (i, j) in enumerate(sorted(edges)):
         w = STRAIN_MM / max(d[i, j], 1e-6)
         D[k, i], D[k, j] = w, -w
     return D
+
+
+def surface_distances(model, state) -> np.ndarray:
+    """(n_lm, n_lm) mm: distances between the landmarks of ``state`` along the edges of the
+    prototype's body mesh at rest, each landmark at its nearest body vertex. Along the
+    surface, not through the air: in the A pose the elbow is a hand's breadth from the
+    waist, and neighbours by straight distance tied radiale to iliocristale and thelion
+    (the fit to ANSUR II women then held radiale back and folded the elbow)."""
+    proto = model.prototype
+    vertex = cKDTree(model.vertices_of(state)[proto.groups["body"]]).query(state.landmarks)[1]
+    return _edge_path_lengths(proto, tuple(int(v) for v in vertex))
+
+
+@functools.lru_cache(maxsize=4)
+def _edge_path_lengths(proto, vertices: tuple) -> np.ndarray:
+    """(k, k) mm shortest edge paths on ``proto``'s rest body mesh between ``vertices``
+    (k body vertex indices); once per prototype and landmark set (Dijkstra, ~0.4 s)."""
+    V = proto.vertices[proto.groups["body"]]
+    F = proto.body_faces
+    e = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    graph = coo_matrix((np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1), (e[:, 0], e[:, 1])),
+                       shape=(len(V), len(V))).tocsr()
+    at = np.array(vertices, dtype=np.intp)
+    return dijkstra(graph, directed=False, indices=at)[:, at]
 
 
 def _eye_variables(model, state, used: np.ndarray) -> tuple[np.ndarray, list[list[int]]]:
