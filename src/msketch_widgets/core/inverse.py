@@ -55,7 +55,7 @@ SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmark
 ITERATIONS = 8
 TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
 STALL = 1e-6          # ... or when a step lowers the cost by less than this share of it
-FRACTION_HALVINGS = 4   # a step that folds: the longest fold-free fraction, to 1/16
+FRACTION_HALVINGS = 3   # a step that folds: its longest fold-free fraction, to 1/8
 MIN_DAMPING, MAX_DAMPING = 1e-4, 1e4   # Levenberg–Marquardt damping (× diag of the normal
                                        # equations): first tried, given up beyond
 REACHED = 0.05        # set_measurement: reached within this (the row's unit)
@@ -172,23 +172,15 @@ def solve(model, targets: dict[int, float], *, what: str):
         r_t = residual(x_t, v_t, q_t)
         return trial, x_t, q_t, v_t, float(r_t @ r_t)
 
-    def try_step(dq):
-        """``evaluate(dq)`` if it lowers the cost and folds nothing; else the longest
-        fold-free fraction of it found by ``FRACTION_HALVINGS`` bisections, if that lowers
-        the cost; else None."""
-        full = evaluate(dq)
-        if full is not None and full[-1] < cost and model.breach(full[0]) is None:
-            return full
-        if full is None or full[-1] >= cost:
-            return None
+    def fold_free_part(dq):
+        """The longest fold-free fraction of step ``dq`` (which folds) found by ``FRACTION_HALVINGS`` bisections, if it lowers the cost; else None."""
         best, lo, hi = None, 0.0, 1.0
         for _ in range(FRACTION_HALVINGS):
             t = 0.5 * (lo + hi)
             part = evaluate(t * dq)
             if part is not None and model.breach(part[0]) is None:
                 lo = t
-                if part[-1] < cost:
-                    best = part
+                best = part if part[-1] < cost else best
             else:
                 hi = t
         return best
@@ -205,10 +197,13 @@ def solve(model, targets: dict[int, float], *, what: str):
         H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
         while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
             dq = np.linalg.solve(H + damping * np.diag(np.diag(H)), g)
-            trial = try_step(dq)
-            if trial is not None:
+            trial = evaluate(dq)
+            if trial is not None and trial[-1] < cost:
+                if model.breach(trial[0]) is not None:  # folds: its fold-free part, or stop
+                    trial = fold_free_part(dq)
                 break
             if damping > MAX_DAMPING:
+                trial = None
                 break
             damping = max(10.0 * damping, MIN_DAMPING)
         if trial is None:
