@@ -40,7 +40,6 @@ import numpy as np
 import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
-from scipy.spatial import cKDTree
 
 from .edits import EYE_SCALES
 from .errors import EditError
@@ -145,7 +144,7 @@ def solve(model, targets: dict[int, float], *, what: str):
     used = np.abs(J0).reshape(len(v0), len(names), 3).sum(axis=(0, 2)) > 0
     reps = _representatives(model, base, np.ones(len(names), bool))
     eyes = _eye_variables(model, base, used)
-    D = _neighbour_differences(surface_distances(model, base))  # (n_edges, n_lm)
+    D = _neighbour_differences(surface_distances(model.prototype))  # (n_edges, n_lm)
     q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
     q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
@@ -242,27 +241,19 @@ def _neighbour_differences(d: np.ndarray) -> np.ndarray:
     return D
 
 
-def surface_distances(model, state) -> np.ndarray:
-    """(n_lm, n_lm) mm: distances between the landmarks of ``state`` along the edges of the
-    prototype's body mesh at rest, each landmark at its nearest body vertex. Along the
-    surface, not through the air: in the A pose the elbow is a hand's breadth from the
-    waist, and neighbours by straight distance tied radiale to iliocristale and thelion
-    (the fit to ANSUR II women then held radiale back and folded the elbow)."""
-    proto = model.prototype
-    vertex = cKDTree(model.vertices_of(state)[proto.groups["body"]]).query(state.landmarks)[1]
-    return _edge_path_lengths(proto, tuple(int(v) for v in vertex))
-
-
 @functools.lru_cache(maxsize=4)
-def _edge_path_lengths(proto, vertices: tuple) -> np.ndarray:
-    """(k, k) mm shortest edge paths on ``proto``'s rest body mesh between ``vertices``
-    (k body vertex indices); once per prototype and landmark set (Dijkstra, ~0.4 s)."""
-    V = proto.vertices[proto.groups["body"]]
-    F = proto.body_faces
+def surface_distances(prototype) -> np.ndarray:
+    """(n_lm, n_lm) mm: distances between the landmarks along the edges of ``prototype``'s
+    body mesh at rest (each landmark at its vertex, ``prototype.landmarks["vertex"]``).
+    Along the surface, not through the air: in the A pose the elbow is a hand's breadth
+    from the waist, and neighbours by straight distance tied radiale to iliocristale and
+    thelion. Once per prototype (Dijkstra, ~0.4 s)."""
+    V = prototype.vertices[prototype.groups["body"]]
+    F = prototype.body_faces
     e = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
     graph = coo_matrix((np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1), (e[:, 0], e[:, 1])),
                        shape=(len(V), len(V))).tocsr()
-    at = np.array(vertices, dtype=np.intp)
+    at = prototype.landmarks["vertex"].to_numpy()
     return dijkstra(graph, directed=False, indices=at)[:, at]
 
 
