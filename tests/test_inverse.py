@@ -212,3 +212,34 @@ def test_fit_to_the_mean_face_of_a_population_not_shipped():
     res = model.fit_measurements(dict(zip(r["parameter"], r["mean"])))
     assert (res["residual_sd"].abs() <= 0.5).mean() >= 0.9
     assert model.folded_faces().size == 0
+
+
+def test_smoothness_neighbours_are_neighbours_on_the_surface():
+    """In the A pose the elbow is near the waist: by straight distance radiale's nearest
+    landmarks include iliocristale; along the body surface they are the arm's own."""
+    model = msk.Model(msk.load_prototype("female"))
+    names = list(model.landmark_names)
+    i = names.index("radiale_l")
+    d = inverse.surface_distances(model.prototype)
+    straight = np.linalg.norm(model.state.landmarks - model.state.landmarks[i], axis=1)
+    by_surface = [names[j] for j in np.argsort(d[i])[1:3]]
+    by_air = [names[j] for j in np.argsort(straight)[1:4]]
+    assert sorted(by_surface) == ["acromion_l", "stylion_l"]
+    assert "iliocristale_l" in by_air
+    assert np.all(d[i] >= straight - 1e-6)      # a path on the surface is never shorter
+
+
+def test_normalise_male_body_cuts_folding_steps_to_their_fold_free_part():
+    """ANSUR II men from the male prototype: the full step folds the elbow (upper arm
+    +3.6 SD); cut to its fold-free part each time, every row but the upper arm reaches
+    |z| <= 0.25 (damped steps stalled at |z| 3.7), and nothing folds."""
+    model = msk.Model(msk.load_prototype("male"), params="ansur2-body-male")
+    assert model.report()["z"].abs().max() > 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        model.normalise()
+    z = _z(model)
+    arm = z.index.str.startswith("acromion_radiale_length")
+    assert (z[~arm].abs() <= 0.25).all(), z[~arm][z[~arm].abs() > 0.25]
+    assert (z[arm].abs() <= 1.0).all(), z[arm]
+    assert model.folded_faces().size == 0

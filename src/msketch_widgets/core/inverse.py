@@ -16,16 +16,28 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
 
 with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
 quotients by the chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
-(per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each landmark's move from its ``NEIGHBOURS`` nearest landmarks' per
-``STRAIN_MM`` apart (a strain). Without ``σ`` a far request moved the requested landmarks
-alone: normalise to ANSUR II raised tragion 54 mm past the ear around it and sellion 7 mm
-past nasion (folded); with it the head rises as a whole. Each step is an edit made through
-the model's own path (``model.edit_for({"op": "move_landmarks", …})``) and the next starts
-from the landmarks it gave. A step is taken only if it lowers the objective and folds no
-triangle (``model.breach``); otherwise it is damped (Levenberg–Marquardt, ``H + δ·diag H``)
-and tried again: an inconsistent sheet (sn–sts longer than sn–ls + ls–sts) made the plain
-Gauss–Newton step throw labiale superius 128 mm. The caller applies the last edit
-(``model.apply``): fold guard and undo hold.
+(per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each
+landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
+strain), nearest along the body surface (``surface_distances``: by straight distance the
+elbow's neighbours in the A pose were the waist's landmarks). Without ``σ`` a far request
+moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
+around it and sellion 7 mm past nasion (folded); with it the head rises as a whole. Each
+step is an edit made through the model's own path (``model.edit_for({"op":
+"move_landmarks", …})``) and the next starts from the landmarks it gave. A step that does
+not lower the objective is damped (Levenberg–Marquardt, ``H + δ·diag H``) and tried again:
+an inconsistent sheet (sn–sts longer than sn–ls + ls–sts) made the plain Gauss–Newton step
+throw labiale superius 128 mm. A step that lowers it but folds a triangle
+(``model.breach``) is cut to its longest fold-free fraction (bisection, to 1/8); when no
+fraction is fold-free the solve stops there. Damping a folding step instead turned it
+toward single landmarks (folds near nasion) and stalled: ANSUR II women fitted to 28 mm MAE,
+normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
+fold guard and undo hold.
+
+What stops a body fit short is the deformer: its landmark field does not carry a rigid
+motion (all landmarks moved 50 mm forward fold 74 triangles near go_l, the median vertex
+following 10 mm; forearm and hand moved 50 mm along the arm fold 12 near stylion_l; all
+landmarks scaled 1.04 about the floor fold 100 near ft_l), so a long limb or a tall person
+stays short of the sheet (the residual table says by how much).
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
