@@ -64,7 +64,7 @@ HOLD_WEIGHT = 1.0     # μ
 MOVE_WEIGHT = 1e-5    # λ, per mm²
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
 ITERATIONS = 8
-TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
+TOLERANCE_SD = 1e-3   # stop when every requested row is within this many SDs (0.003-0.006 mm)
 STALL = 1e-6          # ... or when a step lowers the cost by less than this share of it
 FRACTION_HALVINGS = 3   # a step that folds: its longest fold-free fraction, to 1/8
 MIN_DAMPING, MAX_DAMPING = 1e-4, 1e4   # Levenberg–Marquardt damping (× diag of the normal
@@ -160,7 +160,7 @@ def solve(model, targets: dict[int, float], *, what: str):
     q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
     q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
-    GT = np.einsum("el,lav->eav", D, T.reshape(len(names), 3, -1)).reshape(-1, len(q))
+    GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
@@ -304,9 +304,9 @@ def _representatives(model, state, used: np.ndarray) -> np.ndarray:
     leaving out followers (the eye landmarks of an ``en``: they move with the eye, whose
     size is ``scale_eye``'s; moved on their own along the eyeball they fold the lids)."""
     names = model.landmark_names
-    groups = {i: frozenset(model.moves_with(names[i], state)) for i in np.flatnonzero(used)}
-    followers = {m for i, g in groups.items() for m in g
-                 if names[i] not in model.moves_with(m, state)}
+    moved = {n: model.moves_with(n, state) for n in names}
+    groups = {i: frozenset(moved[names[i]]) for i in np.flatnonzero(used)}
+    followers = {m for i, g in groups.items() for m in g if names[i] not in moved[m]}
     seen, out = set(), []
     for i, g in groups.items():
         if g not in seen and names[i] not in followers:
