@@ -15,6 +15,8 @@ on a shared machine: these are small dense solves). Prints
   ls–sts), the share of rows within 1 and 2 mm (ISO 20685-1 allows 1–2 mm on the head),
   against Wuhrer & Shu (2013): 1.74 mm;
 * the same at 4 SD (z = ±4), the error reported, and whether the > 3 SD warning came;
+* sheets the model can reach (the best fit of an inconsistent sheet is not zero error):
+  20 rows measured on the figure fitted to a sheet of every row drawn within 2 SD;
 * the body set fitted to real people: ANSUR II women (White, 18–25) from the raw data beside
   the checkout (``../shared/reference/ansur2_raw``, skipped if absent): MAE (Wuhrer & Shu:
   1.10 mm for real people), rows within ISO 20685-1's 4 mm (heights, breadths) / 5 mm;
@@ -54,6 +56,19 @@ def sheet_of(r, rows, z_of, rng):
     return {r.parameter[i]: float(r["mean"][i] + z.setdefault(
         twin_name(r.parameter[i]) if side_of(r.parameter[i]) == "r" else r.parameter[i],
         z_of(rng)) * r.sd[i]) for i in rows}
+
+
+def measured_sheets(model, r0, n, rng):
+    """``n`` sheets of 20 rows measured on the model itself after a fit to a sheet of every
+    row drawn within 2 SD: shapes the model can take, so consistent by construction."""
+    sheets = []
+    for _ in range(n):
+        model.fit_measurements(sheet_of(r0, range(len(r0)), lambda g: g.uniform(-2, 2), rng))
+        r = model.report()
+        model.undo()
+        rows = rng.choice(len(r), size=min(20, len(r)), replace=False)
+        sheets.append({r.parameter[i]: float(r.value[i]) for i in rows})
+    return sheets
 
 
 def fit_sheets(model, sheets):
@@ -172,6 +187,12 @@ def main() -> None:
               f"fold-free {ok}/{args.sheets}; warned > 3 SD: {warned}; "
               f"{mae_words(errs, dependent)}; Wuhrer & Shu 2013: 1.74 mm (2 SD: 6.4, 4 SD: "
               "15.5)")
+
+    sheets = measured_sheets(model, r0, args.sheets, np.random.default_rng(3))
+    t, ok, errs, warned = fit_sheets(model, sheets)
+    print(f"fit_measurements, 20-row sheets measured on fitted figures (feasible: drawn within "
+          f"2 SD, fitted, measured): {np.median(t):.1f} ms per sheet; fitted fold-free "
+          f"{ok}/{args.sheets}; {mae_words(errs, dependent)}")
 
     body = msk.Model("female", params="ansur2-body-female")
     people = real_people(args.sheets, seed=2)

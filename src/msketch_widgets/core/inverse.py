@@ -14,7 +14,7 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
        + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
        + λ·|x + T·dq − L_base|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
 
-with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
+(``S`` per landmark, 1 until a step folds near it) with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
 quotients by the chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
 (per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each
 landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
@@ -27,10 +27,13 @@ step is an edit made through the model's own path (``model.edit_for({"op":
 not lower the objective is damped (Levenberg–Marquardt, ``H + δ·diag H``) and tried again:
 an inconsistent sheet (sn–sts longer than sn–ls + ls–sts) made the plain Gauss–Newton step
 throw labiale superius 128 mm. A step that lowers it but folds a triangle
-(``model.breach``) is cut to its longest fold-free fraction (bisection, to 1/8); when no
-fraction is fold-free the solve stops there. Damping a folding step instead turned it
-toward single landmarks (folds near nasion) and stalled: ANSUR II women fitted to 28 mm MAE,
-normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
+(``model.breach``) is cut to its longest fold-free fraction (bisection, to 1/8), and the
+landmarks it folds near (``Breach.near`` and what moves with it) weigh ``STIFFEN`` × more in
+the move term from then on (``STIFFENINGS`` times at most), so the next steps carry the
+request elsewhere; when no fraction is fold-free the step is solved again with them so
+weighted, or, past ``STIFFENINGS``, the solve stops there. Damping a folding step instead
+turned it toward single landmarks (folds near nasion) and stalled: ANSUR II women fitted to
+28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
 fold guard and undo hold.
 
 What stops a body fit short is the deformer: its landmark field does not carry a rigid
@@ -64,6 +67,8 @@ HOLD_WEIGHT = 1.0     # μ
 MOVE_WEIGHT = 1e-5    # λ, per mm²
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
 ITERATIONS = 8
+STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
+                                 # move weight of the landmarks it folds near
 TOLERANCE_SD = 1e-3   # stop when every requested row is within this many SDs (0.003-0.006 mm)
 STALL = 1e-6          # ... or when a step lowers the cost by less than this share of it
 FRACTION_HALVINGS = 3   # a step that folds: its longest fold-free fraction, to 1/8
@@ -164,7 +169,7 @@ def solve(model, targets: dict[int, float], *, what: str):
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
-        moved = (x - L0).ravel()
+        moved = (stiff[:, None] * (x - L0)).ravel()
         return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
                                np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q - q0),
                                np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel()])
@@ -196,35 +201,46 @@ def solve(model, targets: dict[int, float], *, what: str):
                 hi = t
         return best
 
+    stiff = np.ones(len(names))    # per landmark, × the move weight: raised where steps fold
+    index = {n: i for i, n in enumerate(names)}
     x, state, edit, v, J = L0, base, None, v0, J0
-    cost, damping = float(residual(x, v, q) @ residual(x, v, q)), 0.0
+    cost, damping, stiffened = float(residual(x, v, q) @ residual(x, v, q)), 0.0, 0
     for _ in range(ITERATIONS):
         if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
             break
         Jv = J @ T
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
-                       np.sqrt(MOVE_WEIGHT) * T, np.sqrt(MOVE_WEIGHT) * np.eye(len(q)),
-                       np.sqrt(SMOOTH_WEIGHT) * GT])
+                       np.sqrt(MOVE_WEIGHT) * np.repeat(stiff, 3)[:, None] * T,
+                       np.sqrt(MOVE_WEIGHT) * np.eye(len(q)), np.sqrt(SMOOTH_WEIGHT) * GT])
         H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
+        breach = None
         while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
             dq = np.linalg.solve(H + damping * np.diag(np.diag(H)), g)
             trial = evaluate(dq)
             if trial is not None and trial[-1] < cost:
-                if model.breach(trial[0]) is not None:  # folds: its fold-free part, or stop
+                breach = model.breach(trial[0])
+                if breach is not None:      # folds: its fold-free part
                     trial = fold_free_part(dq)
                 break
             if damping > MAX_DAMPING:
                 trial = None
                 break
             damping = max(10.0 * damping, MIN_DAMPING)
+        if breach is not None and stiffened < STIFFENINGS:
+            # the step folds: move the landmarks it folds near less from now on
+            stiff[[index[n] for n in model.moves_with(breach.near, base)]] *= STIFFEN
+            stiffened += 1
+            if trial is None:       # no fold-free part of it: solve again
+                cost = float(residual(x, v, q) @ residual(x, v, q))
+                continue
         if trial is None:
             break
         edit, x, q, v, cost_t = trial
         improved = cost - cost_t
         state = edit.state
         J = jacobian(rep, x, model.measurement_mesh(state))[1]
-        cost, damping = cost_t, damping / 10.0
-        if improved < STALL * cost:
+        cost, damping = float(residual(x, v, q) @ residual(x, v, q)), damping / 10.0
+        if improved < STALL * cost_t:
             break
     if edit is None:    # no step lowers the cost fold-free: the shape as it is
         edit = model.edit_for(_operation(model, base, reps, eyes, q0))
