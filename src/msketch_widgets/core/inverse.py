@@ -12,10 +12,11 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
     min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
        + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
        + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
-       + λ·|x + T·dq − L_base|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
+       + λ·|S·(x + T·dq − L_base)|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
 
-(``S`` per landmark, 1 until a step folds near it) with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
-quotients by the chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
+with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``J`` (n_rows,
+n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the quotients by the
+chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
 (per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each
 landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
 strain), nearest along the body surface (``surface_distances``: by straight distance the
