@@ -229,17 +229,16 @@ def test_smoothness_neighbours_are_neighbours_on_the_surface():
     assert np.all(d[i] >= straight - 1e-6)      # a path on the surface is never shorter
 
 
-def test_normalise_male_body_cuts_folding_steps_to_their_fold_free_part():
+def test_normalise_male_body_carries_folding_steps_elsewhere():
     """ANSUR II men from the male prototype: the full step folds the elbow (upper arm
-    +3.6 SD); cut to its fold-free part each time, every row but the upper arm reaches
-    |z| <= 0.25 (damped steps stalled at |z| 3.7), and nothing folds."""
+    +3.6 SD); cut to its fold-free part, with the landmarks it folds near stiffened, every
+    row reaches |z| <= 0.25 (damped steps stalled at |z| 3.7; cutting alone at 0.66), and
+    nothing folds."""
     model = msk.Model(msk.load_prototype("male"), params="ansur2-body-male")
     assert model.report()["z"].abs().max() > 3
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         model.normalise()
     z = _z(model)
-    arm = z.index.str.startswith("acromion_radiale_length")
-    assert (z[~arm].abs() <= 0.25).all(), z[~arm][z[~arm].abs() > 0.25]
-    assert (z[arm].abs() <= 1.0).all(), z[arm]
+    assert (z.abs() <= 0.25).all(), z[z.abs() > 0.25]
     assert model.folded_faces().size == 0
