@@ -1,6 +1,7 @@
 """Benchmark: how much of a real MakeHuman shape change the editor reproduces (issue 11).
 
-Run: ``python benchmarks/bench_targets.py [--all] [--held-out] [--cache DIR]``. For each
+Run: ``python benchmarks/bench_targets.py [--all] [--held-out] [--reach-scale S[:F]]
+[--cache DIR]``. For each
 target (``msketch_widgets.core.targets``: definitions of every figure in its docstring) it
 prints, on the female prototype:
 
@@ -17,7 +18,17 @@ prints, on the female prototype:
   faces, and the strokes drawn (curve, ``*`` when selected by name, then ``!`` when refused
   or ``:`` and how far, rms mm, the drawn curve ended from its stroke).
 
+* the same-run references for (b), a biharmonic solve (as for (a)) whose handles are the body
+  vertices nearest the sections the strokes drew (mirrored with symmetry on), every body
+  vertex beyond the region at rest: rb0 (region: the moved vertices, handles at the target),
+  rb (region grown by ``STROKE_REFERENCE_MARGIN_MM``; its spill), rbp (the same with the
+  handles moved by the target's offset in the curve's view plane only: what a stroke can
+  show), rbn (that less its part along the curve: a stroke does not show sliding), rbd
+  (handles where the editor's strokes put them: judges only the spread from the curves).
+
 Goals (issue 11): mean (a) ≥ 0.65, mean (b) ≥ 0.65, worst spill ≤ 1 mm rms, no folds.
+``--reach-scale 1.5:body,joint`` runs it all with those curves' dropoffs scaled (the shipped
+table untouched).
 Targets: by default the test fixture (``tests/data/targets.npz``, allowed folders only);
 ``--all`` every target of the allowed folders; ``--held-out`` adds the held-out folders in a
 separate table (never used for tests or tuning). Both read the anny wheel through
@@ -40,6 +51,10 @@ sys.path.insert(0, str(ROOT / "tools"))
 import msketch_widgets as msk  # noqa: E402
 from msketch_widgets.core import targets as T  # noqa: E402
 from msketch_widgets.core.errors import MSketchError  # noqa: E402
+from msketch_widgets.core.symmetry import MIRROR  # noqa: E402
+
+# the (b) reference's region: the moved vertices grown by this much (the ring is RING_MM)
+STROKE_REFERENCE_MARGIN_MM = 25.0
 
 
 def restart(model) -> None:
@@ -49,33 +64,117 @@ def restart(model) -> None:
 
 
 class Biharmonic:
-    """The same-run reference: body offsets minimising ∫|Δd|² (cotangent Laplacian L, lumped
-    mass M of the rest body, potpourri3d) with every landmark vertex fixed; factored once."""
+    """The same-run references: body offsets minimising ∫|Δd|² (cotangent Laplacian L, lumped
+    mass M of the rest body, potpourri3d) with some vertices fixed at the target. For (a)
+    every landmark vertex is a handle (factored once); for (b) the body vertices along the
+    stroked curves' sections are the handles and every vertex beyond the region (the moved
+    vertices grown by a margin) stays at rest (factored per target)."""
 
     def __init__(self, proto):
         import potpourri3d as pp3d
         import scipy.sparse as sp
-        from scipy.sparse.linalg import splu
+        from scipy.spatial import cKDTree
 
         body = proto.groups["body"]
         v, f = proto.vertices[body], proto.body_faces
         L = pp3d.cotan_laplacian(v, f)
         M = sp.diags(1.0 / np.maximum(pp3d.vertex_areas(v, f), 1e-12))
-        Q = (L @ M @ L).tocsr()
-        self.handles = np.unique(proto.landmarks["vertex"].to_numpy())
-        self.free = np.setdiff1d(np.arange(len(body)), self.handles)
-        self._lu = splu(Q[self.free][:, self.free].tocsc())
-        self._Qfh = Q[self.free][:, self.handles]
+        self.Q = (L @ M @ L).tocsr()
+        self.tree = cKDTree(v)
         self.n = len(body)
+        self.landmarks = np.unique(proto.landmarks["vertex"].to_numpy())
+        self._landmark_solve = self._factor(self.landmarks, np.setdiff1d(np.arange(self.n),
+                                                                          self.landmarks))
 
-    def vertices(self, proto, target) -> np.ndarray:
-        """(N, 3) mm: the prototype with the body moved by the biharmonic offsets."""
-        d = np.zeros((self.n, 3))
-        d[self.handles] = target.displacement(proto)[self.handles]
-        d[self.free] = self._lu.solve(-(self._Qfh @ d[self.handles]))
+    def _factor(self, handles: np.ndarray, free: np.ndarray):
+        """d (n, 3) with the handles' rows set -> the biharmonic d, 0 beyond handles ∪ free."""
+        from scipy.sparse.linalg import splu
+
+        lu = splu(self.Q[free][:, free].tocsc())
+        Qfh = self.Q[free][:, handles]
+
+        def solve(d):
+            d[free] = lu.solve(-(Qfh @ d[handles]))
+            return d
+        return solve
+
+    def _moved(self, proto, d: np.ndarray) -> np.ndarray:
         out = proto.vertices.copy()
         out[:self.n] += d
         return out
+
+    def vertices(self, proto, target) -> np.ndarray:
+        """(N, 3) mm: every landmark vertex at the target, the rest of the body biharmonic."""
+        d = np.zeros((self.n, 3))
+        d[self.landmarks] = target.displacement(proto)[self.landmarks]
+        return self._moved(proto, self._landmark_solve(d))
+
+    def stroke_vertices(self, model, target, steps, moved: np.ndarray, margin_mm: float,
+                        handles_at: str = "target") -> np.ndarray:
+        """(N, 3) mm: the body vertices nearest the stroked sections (``StrokeStep.u`` of each
+        drawn curve, mirrored with symmetry on) moved as ``handles_at`` says — "target": by
+        the target's offset; "plane": by its part in the curve's view plane (what a stroke
+        can show); "normal": that part less its component along the curve (what a stroke
+        can show without sliding along the curve); "drawn": as the model's edits moved them (only the spread from the curves
+        is judged) — every body vertex further than ``margin_mm`` from a moved one
+        (``moved``, body ids) at rest, biharmonic between."""
+        from msketch_widgets.core import views
+
+        proto = model.prototype
+        offset = {"drawn": np.asarray(model.vertices) - proto.vertices}.get(
+            handles_at, target.displacement(proto))[:self.n]
+        d = np.zeros((self.n, 3))
+        is_handle = np.zeros(self.n, bool)
+        for s in steps:
+            if s.error is not None:
+                continue
+            points = model.harness[s.curve].evaluate(s.u)
+            _, k = self.tree.query(points)
+            d[k] = offset[k]
+            if handles_at in ("plane", "normal"):
+                d[k, views.depth_axis(s.view)] = 0.0
+            if handles_at == "normal":
+                tangent = np.gradient(points, axis=0)
+                tangent[:, views.depth_axis(s.view)] = 0.0
+                tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+                d[k] -= (d[k] * tangent).sum(1, keepdims=True) * tangent
+            k = np.unique(k)
+            is_handle[k] = True
+            if model.state.symmetric:
+                d[proto.mirror[k]] = d[k] * MIRROR
+                is_handle[proto.mirror[k]] = True
+        handles = np.flatnonzero(is_handle)
+        if not len(handles):
+            return proto.vertices.copy()
+        near = np.zeros(self.n, bool)
+        if len(moved):
+            for js in self.tree.query_ball_point(proto.vertices[moved], margin_mm):
+                near[js] = True
+        near[moved] = True
+        free = np.setdiff1d(np.flatnonzero(near), handles)
+        return self._moved(proto, self._factor(handles, free)(d))
+
+
+def reach_scaled_model(scale: float, features: list[str], folder: Path):
+    """A Model whose deformer is built from a copy of the shipped harness table (written to
+    ``folder``) with the dropoff of every curve of ``features`` (all when empty) × ``scale``:
+    the reach experiments of issue 11, without touching the shipped table."""
+    from unittest import mock
+
+    from msketch_widgets.core import model as model_module
+    from msketch_widgets.core.cache import load_deformer
+    from msketch_widgets.core.harness import harness_table_path
+
+    lines = []
+    for line in harness_table_path().read_text().splitlines(keepends=True):
+        cells = line.split(",", 6)
+        if not line.startswith(("#", "name,")) and (not features or cells[1] in features):
+            cells[4] = f"{float(cells[4]) * scale:g}"
+        lines.append(",".join(cells))
+    table = folder / "harness.csv"
+    table.write_text("".join(lines))
+    with mock.patch.object(model_module, "deformer_for", lambda p: load_deformer(p, table)):
+        return msk.Model("female")
 
 
 def evaluate(model, target, reference) -> dict:
@@ -99,6 +198,15 @@ def evaluate(model, target, reference) -> dict:
     steps = T.reproduce_by_strokes(model, target)
     b = T.score(model, target, where, sum((s.warnings for s in steps), ()))
     row.update(b=b.recovered, b_spill=b.spill, b_folds=b.folded, b_warn=len(b.warnings))
+    for key, margin, handles_at in (("ref_b0", 0.0, "target"),
+                                    ("ref_b", STROKE_REFERENCE_MARGIN_MM, "target"),
+                                    ("ref_bp", STROKE_REFERENCE_MARGIN_MM, "plane"),
+                                    ("ref_bn", STROKE_REFERENCE_MARGIN_MM, "normal"),
+                                    ("ref_bd", STROKE_REFERENCE_MARGIN_MM, "drawn")):
+        ref_b = reference.stroke_vertices(model, target, steps, where.moved, margin,
+                                          handles_at)
+        row[key] = T.recovered(ref_b, proto.vertices, target.positions(proto), where.moved)
+        row[key + "_spill"] = T.spill(ref_b, proto.vertices, where.ring)
     row["strokes"] = " ".join(s.curve + ("*" if s.picked == "names" else "")
                               + ("!" if s.error else f":{s.fit:.1f}") for s in steps) or "-"
     return row
@@ -108,16 +216,19 @@ def print_table(title: str, rows: list[dict]) -> None:
     print(f"\n## {title} ({len(rows)} targets)")
     print(f"{'target':40s} {'sym':>3s} {'moved':>5s} {'ring':>5s} {'lm':>3s} | {'(a)':>5s} {'spill':>5s} "
           f"{'fold':>4s} {'warn':>4s} {'ref':>5s} {'a/ref':>5s} | {'(b)':>5s} {'spill':>5s} "
-          f"{'fold':>4s} {'warn':>4s}  strokes")
+          f"{'fold':>4s} {'warn':>4s} {'rb0':>5s} {'rb':>5s} {'spill':>5s} {'rbp':>5s} {'rbn':>5s} {'rbd':>5s}  strokes")
     for r in rows:
         ratio = r["a"] / r["ref"] if r["ref"] > 0 else float("nan")
         print(f"{r['name']:40s} {'yes' if r['sym'] else 'no':>3s} {r['moved']:5d} "
               f"{r['ring']:5d} {r['lm']:3d} | {r['a']:5.2f} {r['a_spill']:5.1f} {r['a_folds']:4d} "
               f"{r['a_warn']:4d} {r['ref']:5.2f} {ratio:5.2f} | {r['b']:5.2f} "
-              f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d}  {r['strokes']}"
+              f"{r['b_spill']:5.1f} {r['b_folds']:4d} {r['b_warn']:4d} {r['ref_b0']:5.2f} "
+              f"{r['ref_b']:5.2f} {r['ref_b_spill']:5.1f} {r['ref_bp']:5.2f} {r['ref_bn']:5.2f} "
+              f"{r['ref_bd']:5.2f}  {r['strokes']}"
               + (f"  ({r['a_note']})" if r["a_note"] else ""))
     col = {k: np.array([r[k] for r in rows], float) for k in
-           ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds")}
+           ("a", "ref", "b", "a_spill", "b_spill", "a_folds", "b_folds", "ref_b0", "ref_b",
+            "ref_b_spill", "ref_bp", "ref_bp_spill", "ref_bn", "ref_bd", "ref_bd_spill")}
     seen = np.array([r["lm"] > 0 for r in rows])
     print(f"targets that move no landmark: {int((~seen).sum())}; mean (a) over the others "
           f"{col['a'][seen].mean():.3f} (reference {col['ref'][seen].mean():.3f}), (b) "
@@ -130,6 +241,19 @@ def print_table(title: str, rows: list[dict]) -> None:
           f"(goal ≤ 1 worst) · folded faces: (a) {int(col['a_folds'].sum())} in "
           f"{int((col['a_folds'] > 0).sum())} targets, (b) {int(col['b_folds'].sum())} in "
           f"{int((col['b_folds'] > 0).sum())} targets (goal 0)")
+    print(f"(b) reference, biharmonic from the same stroked sections: region = moved vertices "
+          f"{col['ref_b0'].mean():.3f} (spill 0), moved + {STROKE_REFERENCE_MARGIN_MM:.0f} mm "
+          f"{col['ref_b'].mean():.3f} (spill mean {col['ref_b_spill'].mean():.2f} worst "
+          f"{col['ref_b_spill'].max():.2f} mm) · ratio (b) / reference "
+          f"{col['b'].mean() / col['ref_b'].mean():.2f}")
+    print(f"(b) reference from the target's offsets in each curve's view plane (depth 0; moved + "
+          f"{STROKE_REFERENCE_MARGIN_MM:.0f} mm): {col['ref_bp'].mean():.3f} (spill worst "
+          f"{col['ref_bp_spill'].max():.2f} mm); less its part along the curve "
+          f"{col['ref_bn'].mean():.3f}")
+    print(f"(b) reference from the sections as the editor drew them (moved + "
+          f"{STROKE_REFERENCE_MARGIN_MM:.0f} mm): {col['ref_bd'].mean():.3f} (spill worst "
+          f"{col['ref_bd_spill'].max():.2f} mm) · ratio (b) / it "
+          f"{col['b'].mean() / col['ref_bd'].mean():.2f}")
 
 
 def run(title: str, model, targets: dict, reference) -> None:
@@ -148,11 +272,20 @@ def main() -> None:
                     help="also the held-out folders (an honest check; never for tuning)")
     ap.add_argument("--cache", type=Path, default=X.default_cache(),
                     help="folder of the anny wheel (downloaded when missing)")
+    ap.add_argument("--reach-scale", metavar="SCALE[:FEATURES]",
+                    help="scale the dropoff (reach) of the curves of these harness features "
+                         "(comma-separated; all when left out), e.g. 1.5:body,joint")
     args = ap.parse_args()
-    model = msk.Model("female")
-    proto = model.prototype
-    reference = Biharmonic(proto)
     with tempfile.TemporaryDirectory() as tmp:
+        if args.reach_scale:
+            scale, _, features = args.reach_scale.partition(":")
+            model = reach_scaled_model(float(scale), [f for f in features.split(",") if f],
+                                       Path(tmp))
+            print(f"curve reaches × {float(scale):g} ({features or 'every feature'})")
+        else:
+            model = msk.Model("female")
+        proto = model.prototype
+        reference = Biharmonic(proto)
         if args.all:
             allowed = T.load_targets(X.extract_folders(X.ALLOWED, Path(tmp) / "allowed.npz",
                                                        args.cache, proto), proto)

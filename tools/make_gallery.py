@@ -366,76 +366,76 @@ def cheek(shape):
 TABLES = [
     eye("7.1", "wide-set", "front", 2.0, 0.0),
     eye("7.1", "close-set", "front", -5.5, 0.0),
-    eye("7.2", "high", "front", 0.0, 4.5),
-    eye("7.2", "low", "front", 0.0, -4.5),
-    eye("7.3", "deep-set", "left", 4.5, 0.0),          # left view: screen right is backward
-    eye("7.3", "protruding", "left", -4.5, 0.0),
-    Variation("7.4", "almond", F, lids(upper=Reshape({"ps_l": (0, -1.2), "ex_l": (1.0, 0.6)}),
-                                       lower=Reshape({"pi_l": (0, 1.2)}))),
-    Variation("7.4", "round", F, lids(upper=Reshape({"ps_l": (0, 1.5)}),
-                                      lower=Reshape({"pi_l": (0, -1.5)}))),
+    eye("7.2", "high", "front", 0.0, 5.5),
+    eye("7.2", "low", "front", 0.0, -5.5),
+    eye("7.3", "deep-set", "left", 5.5, 0.0),          # left view: screen right is backward
+    eye("7.3", "protruding", "left", -5.5, 0.0),
+    Variation("7.4", "almond", F, lids(upper=Reshape({"ps_l": (0, -1.3), "ex_l": (0, 1.3)}),
+                                       lower=Reshape({"pi_l": (0, 1.3)}))),
+    Variation("7.4", "round", F, lids(upper=Reshape({"ps_l": (0, 2.0)}),
+                                      lower=Reshape({"pi_l": (0, -2.0)}))),
     Variation("7.4", "upturned", F, lids(upper=Reshape({"ex_l": (0, 3.0)}))),
     Variation("7.4", "downturned", F, lids(upper=Reshape({"ex_l": (0, -3.0)}))),
-    Variation("7.4", "single-eyelid", F, lids(crease=Reshape({"crease_l": (0, -3.6)}))),
+    Variation("7.4", "single-eyelid", F, lids(crease=Reshape({"crease_l": (0, -3.9)}))),
     # nose profiles: one stroke each; screen left is forward in the left view
     Variation("7.5", "greek", F, (profile("g", "prn", Reshape({"n": (-2, 0), "se": (-2.5, 0)})),)),
-    Variation("7.5", "roman", F, (profile("n", "prn", Reshape({"se": (-4, 0)}, bump=(-5, 0),
+    Variation("7.5", "roman", F, (profile("n", "prn", Reshape({"se": (-5, 0)}, bump=(-6.5, 0),
                                                              at=0.6, width=0.22)),)),
-    Variation("7.5", "hawk", F, (profile("n", "sn", Reshape({"se": (-4, 0), "prn": (0, -3)},
-                                                           bump=(-3.5, 0), at=0.42,
+    Variation("7.5", "hawk", F, (profile("n", "sn", Reshape({"se": (-5, 0), "prn": (0, -3.5)},
+                                                           bump=(-4.5, 0), at=0.42,
                                                            width=0.15)),)),
-    Variation("7.5", "snub", F, (profile("se", "sn", Reshape({"prn": (2, 2)})),)),
+    Variation("7.5", "snub", F, (profile("se", "sn", Reshape({"prn": (2.6, 2.6)})),)),
     Variation("7.5", "turned-up", F, (profile("se", "sn", Reshape({"prn": (0, 3)}, bump=(2, 0),
                                                                  at=0.4, width=0.2)),)),
-    Variation("7.5", "saddle", F, (profile("n", "prn", Reshape({"se": (3, 0)}, bump=(2, 0),
+    Variation("7.5", "saddle", F, (profile("n", "prn", Reshape({"se": (3.5, 0)}, bump=(2.3, 0),
                                                               at=0.5, width=0.2)),)),
-    Variation("7.5", "long", F, (profile("se", "sn", Reshape({"prn": (-4, -4.5)})),)),
-    Variation("7.5", "flat", F, (profile("se", "sn", Reshape({"prn": (3, 0)})),)),
+    Variation("7.5", "long", F, (profile("se", "sn", Reshape({"prn": (-4.6, -5.2)})),)),
+    Variation("7.5", "flat", F, (profile("se", "sn", Reshape({"prn": (3.9, 0)})),)),
     # tip and nostrils, bottom view (screen right: the character's left; up: forward)
     Variation("7.6", "wide-base", F, (Stroke("bottom", ("sn", "sbal_l", "al_l"),
                                              Reshape({"al_l": (3, 0), "sbal_l": (1.5, 0)})),)),
     Variation("7.6", "narrow-base", F, (Stroke("bottom", ("sn", "sbal_l", "al_l"),
-                                               Reshape({"al_l": (-3.5, 0),
-                                                        "sbal_l": (-1.5, 0)})),)),
-    Variation("7.6", "wide-nostrils", F, (Stroke("bottom", ("sbal_l",), Move(2.3, 0)),)),
-    Variation("7.6", "narrow-nostrils", F, (Stroke("bottom", ("sbal_l",), Move(-2.8, 0)),)),
-    Variation("7.6", "projecting-tip", F, (Stroke("bottom", ("prn",), Move(0, 3.5)),)),
-    Variation("7.6", "retracted-tip", F, (Stroke("bottom", ("prn",), Move(0, -4)),)),
+                                               Reshape({"al_l": (-4, 0),
+                                                        "sbal_l": (-1.7, 0)})),)),
+    Variation("7.6", "wide-nostrils", F, (Stroke("bottom", ("sbal_l",), Move(2.7, 0)),)),
+    Variation("7.6", "narrow-nostrils", F, (Stroke("bottom", ("sbal_l",), Move(-3.2, 0)),)),
+    Variation("7.6", "projecting-tip", F, (Stroke("bottom", ("prn",), Move(0, 4.5)),)),
+    Variation("7.6", "retracted-tip", F, (Stroke("bottom", ("prn",), Move(0, -6)),)),
     # lips
     Variation("7.7", "full", F, (Stroke("left", ("sn", "li"),
-                                        Reshape({"ls": (-1.5, 1), "sts": (0, 0),
-                                                 "li": (-1.5, -1.5)})),)),
+                                        Reshape({"ls": (-2, 1.3), "sts": (0, 0),
+                                                 "li": (-2, -2)})),)),
     Variation("7.7", "thin", F, (Stroke("left", ("sn", "li"),
-                                        Reshape({"ls": (1.5, -1.5), "sts": (0, 0),
-                                                 "li": (3.5, 4.0)})),)),
+                                        Reshape({"ls": (2, -2), "sts": (0, 0),
+                                                 "li": (4.5, 5.2)})),)),
     Variation("7.7", "cupids-bow", F, (Stroke("front", ("ch_l", "ls"),
-                                              Reshape({"cph_l": (0, 1.2), "ls": (0, -0.5)})),)),
+                                              Reshape({"cph_l": (0, 1.6), "ls": (0, -0.6)})),)),
     Variation("7.7", "no-cupids-bow", F, (Stroke("front", ("ch_l", "ls"),
-                                                 Reshape({"cph_l": (0, -2.2)})),)),
+                                                 Reshape({"cph_l": (0, -2.5)})),)),
     # face shapes: a jawline stroke and a cheekbone-to-temple stroke
-    Variation("7.8", "square", F, (jaw(Reshape({"go_l": (6, -2)})),
-                                   cheek(Reshape({"zy_l": (0, 0), "ft_l": (2, 0)})))),
-    Variation("7.8", "round", F, (jaw(Reshape({"go_l": (5, 0), "gn": (0, 3)})),
-                                  cheek(Reshape({"zy_l": (3, 0), "ft_l": (0, 0)})))),
-    Variation("7.8", "heart", F, (jaw(Reshape({"go_l": (-5, 0)})),
-                                  cheek(Reshape({"ft_l": (5, 0)})))),
-    Variation("7.8", "oblong", F, (jaw(Reshape({"go_l": (0, -3), "gn": (0, -7)})),
-                                   cheek(Reshape({"zy_l": (-3, 0), "ft_l": (0, 0)})))),
+    Variation("7.8", "square", F, (jaw(Reshape({"go_l": (8, -2.5)})),
+                                   cheek(Reshape({"zy_l": (0, 0), "ft_l": (2.5, 0)})))),
+    Variation("7.8", "round", F, (jaw(Reshape({"go_l": (6.5, 0), "gn": (0, 4)})),
+                                  cheek(Reshape({"zy_l": (4, 0), "ft_l": (0, 0)})))),
+    Variation("7.8", "heart", F, (jaw(Reshape({"go_l": (-7.5, 0)})),
+                                  cheek(Reshape({"ft_l": (7.5, 0)})))),
+    Variation("7.8", "oblong", F, (jaw(Reshape({"go_l": (0, -4), "gn": (0, -9)})),
+                                   cheek(Reshape({"zy_l": (-4, 0), "ft_l": (0, 0)})))),
     Variation("7.8", "diamond", F, (jaw(Reshape({"go_l": (-4, 0)})),
                                     cheek(Reshape({"zy_l": (4, 0), "ft_l": (-4, 0)})))),
-    Variation("7.8", "oval", F, (jaw(Reshape({"go_l": (-2, -1), "gn": (0, -8.5)})),
-                                 cheek(Reshape({"zy_l": (1.5, 0), "ft_l": (0, 0)})))),
+    Variation("7.8", "oval", F, (jaw(Reshape({"go_l": (-3, -1.5), "gn": (0, -12.5)})),
+                                 cheek(Reshape({"zy_l": (2.2, 0), "ft_l": (0, 0)})))),
     # body types (Figure 7.5), front view
     Variation("fig7.5", "heavy-set", F, (
         Stroke("front", ("suprasternale", "thelion_l", "omphalion"),
                Reshape({"thelion_l": (10, 0)}, bump=(18, 0), at=0.75, width=0.2)),
         Stroke("front", ("trochanterion_l",), Move(14, 0)))),
     Variation("fig7.5", "feminine", M, (
-        Stroke("front", ("radiale_l", "acromion_l"), Reshape({"acromion_l": (-10, -3)})),
-        Stroke("front", ("trochanterion_l",), Move(12, 0)))),
+        Stroke("front", ("stylion_l", "acromion_l"), Reshape({"acromion_l": (-13, -4)})),
+        Stroke("front", ("trochanterion_l",), Move(15, 0)))),
     Variation("fig7.5", "masculine", F, (
-        Stroke("front", ("radiale_l", "acromion_l"), Reshape({"acromion_l": (12, 3)})),
-        Stroke("front", ("trochanterion_l",), Move(-8, 0)))),
+        Stroke("front", ("stylion_l", "acromion_l"), Reshape({"acromion_l": (15, 4)})),
+        Stroke("front", ("trochanterion_l",), Move(-10, 0)))),
 ]
 
 
@@ -463,9 +463,17 @@ NEW_FACES = [
     face("h", M, "7.3-deep-set", "7.5-greek", "7.6-projecting-tip", "7.7-no-cupids-bow",
          "7.8-heart"),
 ]
+# beyond the two-stroke goal: heavy-set with its waist as well. On the female prototype
+# iliocristale sits on the flank behind the middle of the body's depth there, so it is picked
+# only from the back (or the side, where a stroke cannot widen); torso_side_l holds only it
+# and trochanterion, and a stroke's anchor end stays put, so chest, waist and hips are three
+# strokes.
+HEAVY = strokes_of("fig7.5-heavy-set")
+EXTRA = [Variation("fig7.5", "heavy-set-waist", F,
+                   (HEAVY[0], Stroke("back", ("iliocristale_l",), Move(-10, 0)), HEAVY[1]))]
 CARICATURES = [Variation("fig7.7", "caricature-female", F, (), caricature=1.5),
                Variation("fig7.7", "caricature-male", M, (), caricature=1.5)]
-VARIATIONS: list[Variation] = TABLES + NEW_FACES + CARICATURES
+VARIATIONS: list[Variation] = TABLES + EXTRA + NEW_FACES + CARICATURES
 
 
 def main(argv=None):

@@ -12,31 +12,50 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
     min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
        + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
        + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
-       + λ·|x + T·dq − L_base|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
+       + λ·|S·(x + T·dq − L_base)|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
 
-with ``J`` (n_rows, n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the
-quotients by the chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
-(per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each landmark's move from its ``NEIGHBOURS`` nearest landmarks' per
-``STRAIN_MM`` apart (a strain). Without ``σ`` a far request moved the requested landmarks
-alone: normalise to ANSUR II raised tragion 54 mm past the ear around it and sellion 7 mm
-past nasion (folded); with it the head rises as a whole. Each step is an edit made through
-the model's own path (``model.edit_for({"op": "move_landmarks", …})``) and the next starts
-from the landmarks it gave. A step is taken only if it lowers the objective and folds no
-triangle (``model.breach``); otherwise it is damped (Levenberg–Marquardt, ``H + δ·diag H``)
-and tried again: an inconsistent sheet (sn–sts longer than sn–ls + ls–sts) made the plain
-Gauss–Newton step throw labiale superius 128 mm. The caller applies the last edit
-(``model.apply``): fold guard and undo hold.
+with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``J`` (n_rows,
+n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the quotients by the
+chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
+(per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each
+landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
+strain), nearest along the body surface (``surface_distances``: by straight distance the
+elbow's neighbours in the A pose were the waist's landmarks). Without ``σ`` a far request
+moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
+around it and sellion 7 mm past nasion (folded); with it the head rises as a whole. Each
+step is an edit made through the model's own path (``model.edit_for({"op":
+"move_landmarks", …})``) and the next starts from the landmarks it gave. A step that does
+not lower the objective is damped (Levenberg–Marquardt, ``H + δ·diag H``) and tried again:
+an inconsistent sheet (sn–sts longer than sn–ls + ls–sts) made the plain Gauss–Newton step
+throw labiale superius 128 mm. A step that lowers it but folds a triangle
+(``model.breach``) is cut to its longest fold-free fraction (bisection, to 1/8), and the
+landmarks it folds near (``Breach.near`` and what moves with it) weigh ``STIFFEN`` × more in
+the move term from then on (``STIFFENINGS`` times at most), so the next steps carry the
+request elsewhere; when no fraction is fold-free the step is solved again with them so
+weighted, or, past ``STIFFENINGS``, the solve stops there. Damping a folding step instead
+turned it toward single landmarks (folds near nasion) and stalled: ANSUR II women fitted to
+28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
+fold guard and undo hold.
+
+What stops a body fit short is the deformer: its landmark field does not carry a rigid
+motion (all landmarks moved 50 mm forward fold 74 triangles near go_l, the median vertex
+following 10 mm; forearm and hand moved 50 mm along the arm fold 12 near stylion_l; all
+landmarks scaled 1.04 about the floor fold 100 near ft_l), so a long limb or a tall person
+stays short of the sheet (the residual table says by how much).
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
 """
 from __future__ import annotations
 
+import functools
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from .edits import EYE_SCALES
 from .errors import EditError
@@ -49,8 +68,11 @@ HOLD_WEIGHT = 1.0     # μ
 MOVE_WEIGHT = 1e-5    # λ, per mm²
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
 ITERATIONS = 8
-TOLERANCE_SD = 1e-4   # stop when every requested row is within this many SDs
+STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
+                                 # move weight of the landmarks it folds near
+TOLERANCE_SD = 1e-3   # stop when every requested row is within this many SDs (0.003-0.006 mm)
 STALL = 1e-6          # ... or when a step lowers the cost by less than this share of it
+FRACTION_HALVINGS = 3   # a step that folds: its longest fold-free fraction, to 1/8
 MIN_DAMPING, MAX_DAMPING = 1e-4, 1e4   # Levenberg–Marquardt damping (× diag of the normal
                                        # equations): first tried, given up beyond
 REACHED = 0.05        # set_measurement: reached within this (the row's unit)
@@ -140,53 +162,86 @@ def solve(model, targets: dict[int, float], *, what: str):
     used = np.abs(J0).reshape(len(v0), len(names), 3).sum(axis=(0, 2)) > 0
     reps = _representatives(model, base, np.ones(len(names), bool))
     eyes = _eye_variables(model, base, used)
-    D = _neighbour_differences(L0)                            # (n_edges, n_lm)
+    D = _neighbour_differences(surface_distances(model.prototype))  # (n_edges, n_lm)
     q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
     q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
-    GT = np.einsum("el,lav->eav", D, T.reshape(len(names), 3, -1)).reshape(-1, len(q))
+    GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
-        moved = (x - L0).ravel()
+        moved = (stiff[:, None] * (x - L0)).ravel()
         return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
                                np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q - q0),
                                np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel()])
 
+    def evaluate(dq):
+        """(edit, x, q, v, cost) of the step ``dq`` from ``q``; None when an edit
+        refuses it."""
+        try:
+            trial = model.edit_for(_operation(model, base, reps, eyes, q + dq))
+        except EditError:           # a step past what an edit allows
+            return None
+        x_t = trial.state.landmarks
+        q_t = np.concatenate([x_t[reps].ravel(), EYE_RADIUS_MM * trial.state.eye_scale[eyes[0]]])
+        v_t = rep.finals(rep.measurements(x_t, model.measurement_mesh(trial.state)))[
+            rep.reported]
+        r_t = residual(x_t, v_t, q_t)
+        return trial, x_t, q_t, v_t, float(r_t @ r_t)
+
+    def fold_free_part(dq):
+        """The longest fold-free fraction of step ``dq`` (which folds) found by ``FRACTION_HALVINGS`` bisections, if it lowers the cost; else None."""
+        best, lo, hi = None, 0.0, 1.0
+        for _ in range(FRACTION_HALVINGS):
+            t = 0.5 * (lo + hi)
+            part = evaluate(t * dq)
+            if part is not None and model.breach(part[0]) is None:
+                lo = t
+                best = part if part[-1] < cost else best
+            else:
+                hi = t
+        return best
+
+    stiff = np.ones(len(names))    # per landmark, × the move weight: raised where steps fold
+    index = {n: i for i, n in enumerate(names)}
     x, state, edit, v, J = L0, base, None, v0, J0
-    cost, damping = float(residual(x, v, q) @ residual(x, v, q)), 0.0
+    cost, damping, stiffened = float(residual(x, v, q) @ residual(x, v, q)), 0.0, 0
     for _ in range(ITERATIONS):
         if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
             break
         Jv = J @ T
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
-                       np.sqrt(MOVE_WEIGHT) * T, np.sqrt(MOVE_WEIGHT) * np.eye(len(q)),
-                       np.sqrt(SMOOTH_WEIGHT) * GT])
+                       np.sqrt(MOVE_WEIGHT) * np.repeat(stiff, 3)[:, None] * T,
+                       np.sqrt(MOVE_WEIGHT) * np.eye(len(q)), np.sqrt(SMOOTH_WEIGHT) * GT])
         H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
+        breach = None
         while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
             dq = np.linalg.solve(H + damping * np.diag(np.diag(H)), g)
-            try:
-                trial = model.edit_for(_operation(model, base, reps, eyes, q + dq))
-            except EditError:           # a step past what an edit allows: shorter
-                trial = None
-            if trial is not None:
-                x_t = trial.state.landmarks
-                q_t = np.concatenate([x_t[reps].ravel(),
-                                      EYE_RADIUS_MM * trial.state.eye_scale[eyes[0]]])
-                v_t, J_t = jacobian(rep, x_t, model.measurement_mesh(trial.state))
-                r_t = residual(x_t, v_t, q_t)
-                if r_t @ r_t < cost and model.breach(trial) is None:
-                    break       # lower and fold-free: taken
+            trial = evaluate(dq)
+            if trial is not None and trial[-1] < cost:
+                breach = model.breach(trial[0])
+                if breach is not None:      # folds: its fold-free part
+                    trial = fold_free_part(dq)
+                break
             if damping > MAX_DAMPING:
                 trial = None
                 break
             damping = max(10.0 * damping, MIN_DAMPING)
+        if breach is not None and stiffened < STIFFENINGS:
+            # the step folds: move the landmarks it folds near less from now on
+            stiff[[index[n] for n in model.moves_with(breach.near, base)]] *= STIFFEN
+            stiffened += 1
+            if trial is None:       # no fold-free part of it: solve again
+                cost = float(residual(x, v, q) @ residual(x, v, q))
+                continue
         if trial is None:
             break
-        improved = cost - float(r_t @ r_t)
-        edit, state, x, q, v, J = trial, trial.state, x_t, q_t, v_t, J_t
-        cost, damping = float(r_t @ r_t), damping / 10.0
-        if improved < STALL * cost:
+        edit, x, q, v, cost_t = trial
+        improved = cost - cost_t
+        state = edit.state
+        J = jacobian(rep, x, model.measurement_mesh(state))[1]
+        cost, damping = float(residual(x, v, q) @ residual(x, v, q)), damping / 10.0
+        if improved < STALL * cost_t:
             break
     if edit is None:    # no step lowers the cost fold-free: the shape as it is
         edit = model.edit_for(_operation(model, base, reps, eyes, q0))
@@ -199,20 +254,36 @@ NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept 
 STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
 
 
-def _neighbour_differences(L: np.ndarray) -> np.ndarray:
-    """(n_edges, n_lm) rows (e_i − e_j)·STRAIN_MM / |L_i − L_j| for each landmark ``i`` and
-    its ``NEIGHBOURS`` nearest landmarks ``j`` in ``L`` (n_lm, 3) mm: the moves of near
+def _neighbour_differences(d: np.ndarray) -> np.ndarray:
+    """(n_edges, n_lm) rows (e_i − e_j)·STRAIN_MM / d_ij for each landmark ``i`` and its
+    ``NEIGHBOURS`` nearest landmarks ``j`` by ``d`` (n_lm, n_lm) mm: the moves of near
     landmarks are kept alike, the nearer the more (a difference per mm apart: a strain)."""
-    d = np.linalg.norm(L[:, None] - L[None], axis=2)
+    d = d.copy()
     np.fill_diagonal(d, np.inf)
     near = np.argsort(d, axis=1)[:, :NEIGHBOURS]
-    edges = {tuple(sorted((i, int(j)))) for i in range(len(L)) for j in near[i]
+    edges = {tuple(sorted((i, int(j)))) for i in range(len(d)) for j in near[i]
              if np.isfinite(d[i, j])}
-    D = np.zeros((len(edges), len(L)))
+    D = np.zeros((len(edges), len(d)))
     for k, (i, j) in enumerate(sorted(edges)):
         w = STRAIN_MM / max(d[i, j], 1e-6)
         D[k, i], D[k, j] = w, -w
     return D
+
+
+@functools.lru_cache(maxsize=4)
+def surface_distances(prototype) -> np.ndarray:
+    """(n_lm, n_lm) mm: distances between the landmarks along the edges of ``prototype``'s
+    body mesh at rest (each landmark at its vertex, ``prototype.landmarks["vertex"]``).
+    Along the surface, not through the air: in the A pose the elbow is a hand's breadth
+    from the waist, and neighbours by straight distance tied radiale to iliocristale and
+    thelion. Once per prototype (Dijkstra, ~0.4 s)."""
+    V = prototype.vertices[prototype.groups["body"]]
+    F = prototype.body_faces
+    e = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    graph = coo_matrix((np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1), (e[:, 0], e[:, 1])),
+                       shape=(len(V), len(V))).tocsr()
+    at = prototype.landmarks["vertex"].to_numpy()
+    return dijkstra(graph, directed=False, indices=at)[:, at]
 
 
 def _eye_variables(model, state, used: np.ndarray) -> tuple[np.ndarray, list[list[int]]]:
@@ -250,9 +321,9 @@ def _representatives(model, state, used: np.ndarray) -> np.ndarray:
     leaving out followers (the eye landmarks of an ``en``: they move with the eye, whose
     size is ``scale_eye``'s; moved on their own along the eyeball they fold the lids)."""
     names = model.landmark_names
-    groups = {i: frozenset(model.moves_with(names[i], state)) for i in np.flatnonzero(used)}
-    followers = {m for i, g in groups.items() for m in g
-                 if names[i] not in model.moves_with(m, state)}
+    moved = {n: model.moves_with(n, state) for n in names}
+    groups = {i: frozenset(moved[names[i]]) for i in np.flatnonzero(used)}
+    followers = {m for i, g in groups.items() for m in g if names[i] not in moved[m]}
     seen, out = set(), []
     for i, g in groups.items():
         if g not in seen and names[i] not in followers:
