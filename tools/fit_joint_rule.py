@@ -14,8 +14,8 @@ computed from body vertices (``core/rig.py``):
 - every other joint gets the affine weights over body vertices round it that best
   reproduce how the targets move it: least squares over the TRAINING targets' responses
   (each target and its mirror image), damped towards the plain mean, exact at rest. The
-  neighbour set (the nearest body vertices, or the nearest of those its bone or its
-  parent's skins), their count (``NEAREST``) and the damping (``DAMPINGS``) are chosen per
+  neighbour set (the nearest body vertices, the nearest of those its bone or its parent's
+  skins, or of a ring across its bone: ``_pools``), their count (``NEAREST``) and the damping (``DAMPINGS``) are chosen per
   joint by ``FOLDS``-fold cross-validation inside the training targets (a left/right pair in
   one fold; the least held-out squared error, twins alike). Each row is then averaged with
   its twin's mirror image (a symmetric edit keeps the fitted joints symmetric; MakeHuman's
