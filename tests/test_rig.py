@@ -2,10 +2,11 @@
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial.transform import Rotation
 
 import msketch_widgets as msk
 from msketch_widgets.core.geometry import face_normals
-from msketch_widgets.core.rig import PoseError
+from msketch_widgets.core.rig import ARMS, RELAXED_DEG, PoseError
 
 
 def _body(model, vertices):
@@ -153,8 +154,9 @@ def test_presets_raise_and_lower_the_arms(model):
             d = (elbow - j[a]) / np.linalg.norm(elbow - j[a])
             if name == "T":
                 assert abs(d[0]) > 0.999             # horizontal, out to the side
-            else:
-                assert d[1] < -0.98                  # down
+            else:                                    # down, RELAXED_DEG out to the side
+                assert np.degrees(np.arccos(-d[1])) == pytest.approx(RELAXED_DEG, abs=1e-6)
+                assert d[0] * j[a, 0] > 0 and abs(d[2]) < 1e-9
         assert np.isfinite(posed).all()
     assert model.posed_vertices("T")[:, 1].max() == pytest.approx(model.vertices[:, 1].max(),
                                                                   abs=1.0)
@@ -185,6 +187,29 @@ def test_the_T_preset_on_an_edited_figure_turns_no_face_over(model):
 
 
 # ---- the pose as part of the model's view ------------------------------------------------
+def _turned_over(model, pose):
+    """Number of body faces ``pose`` turns over (normal against the rest normal)."""
+    faces = model.prototype.faces[model.prototype.face_groups["body"]]
+    v, posed = model.vertices, model.posed_vertices(pose)
+    return int(((face_normals(v, faces) * face_normals(posed, faces)).sum(axis=1) < 0).sum())
+
+
+def test_the_relaxed_preset_turns_no_armpit_face_over(model):
+    # at 10° from straight down the armpit's faces (upperarm01/02 against spine01) turned
+    # over: 14 on the female, 12 on the male; RELAXED_DEG keeps the arm off the torso
+    male = msk.Model("male")
+    for figure in (model, male):
+        assert _turned_over(figure, "relaxed") == 0
+        figure.move_landmarks({"thelion_l": figure.landmark_position("thelion_l")
+                               + [20.0, 0.0, 0.0]})          # a wider chest, towards the arm
+        _lengthen_forearm(figure, 30.0)
+        assert _turned_over(figure, "relaxed") == 0
+        assert len(figure.operations) == 2
+    low = {bone: Rotation.from_euler("z", -np.sign(_xyz(model.skeleton, bone)[0]) * 32.0,
+                                     degrees=True).as_matrix() for bone, _ in ARMS}
+    assert _turned_over(model, low) > 0              # lower still, the armpit folds: the test bites
+
+
 def test_pose_is_a_view_stored_in_sessions_not_in_the_history(model, tmp_path):
     _lengthen_forearm(model, 20.0)
     v, report, heard = model.vertices, model.report(), []

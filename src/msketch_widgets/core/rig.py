@@ -32,8 +32,15 @@ as rigid motions: a 90° elbow bend keeps its crease (blend-zone volume −6 % a
 −33 %, 7 flipped faces against 20; ``benchmarks/bench_rig.py``). glTF carries only LBS, so
 the exports and the widget pose by LBS.
 
-Presets: ``"A"`` is the rest pose (the prototype's), ``"T"`` the upper arms horizontal,
-``"relaxed"`` the upper arms down at ``RELAXED_DEG`` from the body.
+Presets: ``"A"`` is the rest pose (the prototype's, upper arms about 42° out from straight
+down), ``"T"`` the upper arms horizontal, ``"relaxed"`` the upper arms lowered to
+``RELAXED_DEG`` from straight down. The armpit sets that angle: lowering the arm squeezes the
+faces between the upper arm and the torso (weights of upperarm01/02 and spine01), and below
+27° some turn over — 14 on the female, 12 on the male at 10°, DQS alike, so it is the arm
+meeting the torso, not the blend; splitting the rotation with the clavicle or shoulder01
+turns more over (18 and 18 at a third), the GLB's top-4 weights as many (12). At 30° none
+turn over on either prototype and the shoulder crease keeps its volume within −2.2 % (female)
+and −4.2 % (male) (``benchmarks/bench_rig.py``).
 """
 from __future__ import annotations
 
@@ -50,7 +57,7 @@ from .paths import prototype_table
 RULE_FILE = "joint_rule.npz"   # beside the prototype assets (tools/fit_joint_rule.py)
 REST_TOLERANCE = 1e-6  # mm: the rule gives the rest joints exactly
 EULER_ORDER = "xyz"   # scipy's extrinsic x, then y, then z; degrees
-RELAXED_DEG = 10.0    # "relaxed": the upper arm this far out from straight down
+RELAXED_DEG = 30.0    # "relaxed": the upper arm this far out from straight down (armpit)
 POSE_PRESETS = ("A", "T", "relaxed")
 #: the presets turn these joints to point the arm (joint -> elbow) as they say
 ARMS = (("upperarm01.L", "lowerarm01.L"), ("upperarm01.R", "lowerarm01.R"))
