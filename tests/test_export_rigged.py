@@ -127,7 +127,7 @@ def test_a_posed_export_carries_the_rig_transforms(model, tmp_path):
 
 def test_the_khronos_validator_finds_no_errors_or_warnings(model, tmp_path, validator):
     _edited(model)
-    for pose in (None, "T", {"lowerarm01.L": (0.0, 0.0, 60.0)}):
+    for pose in (None, "T", "relaxed", {"lowerarm01.L": (0.0, 0.0, 60.0)}):
         path = msk.export_glb(model, tmp_path / "check.glb", rigged=True, pose=pose)
         issues = _validate(validator, path)
         problems = [m for m in issues["messages"] if m["severity"] <= 1]
