@@ -166,7 +166,8 @@ def test_presets_raise_and_lower_the_arms(model):
     ("X", "unknown pose preset"), ({"nope": (0, 0, 0)}, "unknown joint 'nope'"),
     ({"head": (0, 0)}, "'head'"), ({"head": np.ones((3, 3))}, "not a rotation"),
     ({"head": (0, np.nan, 0)}, "finite"), (3, "mapping"), ({"head": "abc"}, "not .abc."),
-    ({"head": (10**400, 0, 0)}, "finite"),
+    ({"head": (10**400, 0, 0)}, "finite"), ({"head": (1e308, 0, 0)}, "within ±360"),
+    ({"head": (0, -361, 0)}, "within ±360"),
 ])
 def test_bad_poses_are_refused(model, pose, words):
     with pytest.raises(PoseError, match=words) as info:

@@ -21,8 +21,8 @@ its loop's centre moves.
 
 Posing. A pose maps joint names to rotations about the current joints, in the parent's
 posed frame (rest axes are the world axes: x left→right of the figure, y up, z front).
-Euler angles are degrees, ``scipy`` order ``"xyz"`` (extrinsic: about x, then y, then z);
-a (3, 3) rotation matrix is also taken. Joint j's transform is ``M_j = M_parent ·
+Euler angles are degrees within ±360, ``scipy`` order ``"xyz"`` (extrinsic: about x, then
+y, then z); a (3, 3) rotation matrix is also taken. Joint j's transform is ``M_j = M_parent ·
 T(J_j) · R_j · T(−J_j)`` and a vertex moves by the skin weights ``w`` (rows sum to 1):
 
     v' = Σ_j w_ij M_j v        (one sparse (N, n_joints) × (n_joints, 12) product)
@@ -57,6 +57,7 @@ from .paths import prototype_table
 RULE_FILE = "joint_rule.npz"   # beside the prototype assets (tools/fit_joint_rule.py)
 REST_TOLERANCE = 1e-6  # mm: the rule gives the rest joints exactly
 EULER_ORDER = "xyz"   # scipy's extrinsic x, then y, then z; degrees
+MAX_EULER_DEG = 360.0  # |angle| beyond a whole turn is refused (a typo, not a pose)
 RELAXED_DEG = 30.0    # "relaxed": the upper arm this far out from straight down (armpit)
 POSE_PRESETS = ("A", "T", "relaxed")
 #: the presets turn these joints to point the arm (joint -> elbow) as they say
@@ -222,6 +223,9 @@ def _rotation_matrix(name: str, rotation) -> np.ndarray:
         raise PoseError(f"pose[{name!r}]: expected 3 finite Euler angles in degrees or a 3×3 "
                         f"rotation matrix, not {rotation!r:.40}") from None
     if a.shape == (3,) and np.isfinite(a).all():
+        if np.abs(a).max() > MAX_EULER_DEG:
+            raise PoseError(f"pose[{name!r}]: Euler angles are degrees within ±{MAX_EULER_DEG:g}, "
+                            f"got {a.tolist()}")
         return Rotation.from_euler(EULER_ORDER, a, degrees=True).as_matrix()
     if a.shape == (3, 3) and np.isfinite(a).all():
         if np.allclose(a @ a.T, np.eye(3), atol=1e-6) and np.linalg.det(a) > 0:
