@@ -259,14 +259,18 @@ class LineLayer:
 
 
 class LimitLayer:
-    """Limit glyphs in one group (``group``), redrawn as a whole by ``set``. The arrows and
-    the box lines are kept and updated in place while their number stays the same (building
-    pythreejs objects is what a redraw would otherwise spend its time on)."""
+    """Limit glyphs in one group (``group``), redrawn as a whole by ``set``. Every glyph
+    object (arrows, box lines, spheres, panels, rays) is kept and updated in place while
+    there are as many of its kind: building pythreejs objects is what a redraw would
+    otherwise spend its time on, in the kernel and in the page (each new object is a widget
+    the page must create before the next message is handled)."""
 
     def __init__(self, name: str = "limits"):
         self.group = p3.Group(name=name)
         self._arrows: list[p3.ArrowHelper] = []
-        self._box_lines: p3.LineSegments | None = None
+        self._spheres: list[p3.Mesh] = []
+        self._panels: list[p3.Mesh] = []
+        self._lines: dict[str, p3.LineSegments] = {}
 
     @property
     def objects(self) -> list:
@@ -288,55 +292,85 @@ class LimitLayer:
             if dist > 0.5:
                 children.append(self._arrow(len(children), d / dist, at, dist))
         if segs:
-            children.append(self._boxes(np.concatenate(segs)))
+            children.append(self._kept_lines("box", np.concatenate(segs), 0.9))
+        n_spheres = n_panels = 0
         for shape in shapes:
             kind = shape[0]
             if kind == "sphere":
                 _, c, r = shape
-                children.append(p3.Mesh(
-                    p3.SphereGeometry(radius=float(r), widthSegments=24, heightSegments=16),
-                    p3.MeshBasicMaterial(color=LIMIT_COLOURS["sphere"], wireframe=True,
-                                         transparent=True, opacity=0.35),
-                    position=tuple(float(x) for x in c)))
+                children.append(self._sphere(n_spheres, c, r))
+                n_spheres += 1
             elif kind == "panel":
                 _, c, n, size = shape
-                children.append(p3.Mesh(
-                    p3.PlaneGeometry(width=float(size), height=float(size)),
-                    p3.MeshBasicMaterial(color=LIMIT_COLOURS["panel"], side="DoubleSide",
-                                         transparent=True, opacity=0.3, depthWrite=False),
-                    position=tuple(float(x) for x in c),
-                    quaternion=look_quaternion(n, (0.0, 1.0, 0.0) if abs(n[1]) < 0.9
-                                               else (0.0, 0.0, 1.0))))
+                children.append(self._panel(n_panels, c, n, size))
+                n_panels += 1
             elif kind == "ray":
                 rays += [shape[1], shape[2]]
         if rays:
-            children.append(_lines(np.array(rays), LIMIT_COLOURS["ray"], 0.95))
-        self.group.children = tuple(children)
+            children.append(self._kept_lines("ray", np.array(rays), 0.95))
+        children = tuple(children)
+        if children != self.group.children:
+            self.group.children = children
+
+    @staticmethod
+    def _kept(kept: list, i: int, make, props: dict):
+        """The i-th object of ``kept`` with ``props`` set (one message), made when missing."""
+        if i < len(kept):
+            obj = kept[i]
+            with obj.hold_sync():
+                for key, value in props.items():
+                    if getattr(obj, key) != value:
+                        setattr(obj, key, value)
+        else:
+            obj = make(**props)
+            kept.append(obj)
+        return obj
 
     def _arrow(self, i: int, direction, origin, length: float) -> p3.ArrowHelper:
         """The i-th arrow, (3,) unit ``direction`` from (3,) ``origin``, ``length`` mm."""
         head = min(max(length * 0.3, 1.5), 8.0)
-        props = dict(dir=tuple(float(x) for x in direction),
-                     origin=tuple(float(x) for x in origin), length=length,
-                     headLength=head, headWidth=head * 0.6)
-        if i < len(self._arrows):
-            arrow = self._arrows[i]
-            with arrow.hold_sync():
-                for key, value in props.items():
-                    setattr(arrow, key, value)
-        else:
-            arrow = p3.ArrowHelper(color=LIMIT_COLOURS["arrow"], **props)
-            self._arrows.append(arrow)
-        return arrow
+        return self._kept(self._arrows, i, lambda **p: p3.ArrowHelper(
+            color=LIMIT_COLOURS["arrow"], **p), dict(
+                dir=tuple(float(x) for x in direction),
+                origin=tuple(float(x) for x in origin), length=length, headLength=head,
+                headWidth=head * 0.6))
 
-    def _boxes(self, segments) -> p3.LineSegments:
-        """The box edges, (2·m, 3) mm, in the kept LineSegments when m is unchanged."""
-        lines = self._box_lines
-        attr = lines.geometry.attributes["position"] if lines is not None else None
-        if attr is not None and np.asarray(attr.array).shape == segments.shape:
-            _replace_array(attr, segments)
+    def _sphere(self, i: int, centre, radius: float) -> p3.Mesh:
+        """The i-th limit sphere: a unit wireframe sphere scaled to ``radius`` mm at (3,)
+        ``centre`` mm."""
+        def make(**props):
+            return p3.Mesh(
+                p3.SphereGeometry(radius=1.0, widthSegments=24, heightSegments=16),
+                p3.MeshBasicMaterial(color=LIMIT_COLOURS["sphere"], wireframe=True,
+                                     transparent=True, opacity=0.35), **props)
+        r = float(radius)
+        return self._kept(self._spheres, i, make, dict(
+            position=tuple(float(x) for x in centre), scale=(r, r, r)))
+
+    def _panel(self, i: int, centre, normal, size: float) -> p3.Mesh:
+        """The i-th limit panel: a unit square scaled to ``size`` mm at (3,) ``centre`` mm,
+        facing (3,) ``normal``."""
+        def make(**props):
+            return p3.Mesh(
+                p3.PlaneGeometry(width=1.0, height=1.0),
+                p3.MeshBasicMaterial(color=LIMIT_COLOURS["panel"], side="DoubleSide",
+                                     transparent=True, opacity=0.3, depthWrite=False),
+                **props)
+        s = float(size)
+        return self._kept(self._panels, i, make, dict(
+            position=tuple(float(x) for x in centre), scale=(s, s, 1.0),
+            quaternion=look_quaternion(normal, (0.0, 1.0, 0.0) if abs(normal[1]) < 0.9
+                                       else (0.0, 0.0, 1.0))))
+
+    def _kept_lines(self, kind: str, segments, opacity: float) -> p3.LineSegments:
+        """The ``kind`` ("box", "ray") lines, (2·m, 3) mm, in the kept LineSegments when m
+        is unchanged."""
+        lines = self._lines.get(kind)
+        if lines is not None and lines.geometry.attributes["position"].array.shape == \
+                segments.shape:
+            _replace_array(lines.geometry.attributes["position"], segments)
         else:
-            lines = self._box_lines = _lines(segments, LIMIT_COLOURS["box"], 0.9)
+            lines = self._lines[kind] = _lines(segments, LIMIT_COLOURS[kind], opacity)
         return lines
 
 
