@@ -14,6 +14,8 @@ the camera as a ``projection.Camera``. Nothing here reads a Model: the widget pu
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import ipywidgets as widgets
 import numpy as np
 
@@ -64,6 +66,22 @@ class SketchView(widgets.Box):
         super().__init__([self.stage.renderer], layout=widgets.Layout(
             width=f"{self.stage.width}px", height=f"{self.stage.height}px"))
         self.add_class("msk-view3d")
+        self._one_frame = False
+
+    @contextmanager
+    def one_frame(self):
+        """Changes made inside are drawn by the page in one frame: its autorender is paused
+        until the end (nested uses join the outermost). Each update message could start a
+        frame of its own otherwise, and a frame of the figure takes ~0.1 s in software WebGL."""
+        if self._one_frame:
+            yield
+            return
+        self._one_frame = True
+        try:
+            with self.stage.renderer.hold():
+                yield
+        finally:
+            self._one_frame = False
 
     @property
     def view(self) -> str:

@@ -395,8 +395,9 @@ class ModelSketchWidget(W.VBox):
                            f"<b>{title}</b>: {text}{plane}</div>")
 
     # ================================================================== strokes
-    def _drop_selection(self) -> None:
-        """A tool for the current sketch plane with nothing selected; the ink goes."""
+    def _drop_selection(self, draw: bool = True) -> None:
+        """A tool for the current sketch plane with nothing selected; the ink goes. ``draw``:
+        redraw the landmarks now (False: the caller's redraw follows)."""
         view = self.sketch_view
         if self.tool.view != view:
             self.tool.view = view      # clears the selection
@@ -405,7 +406,8 @@ class ModelSketchWidget(W.VBox):
         self.phase = self.tool.phase
         self.pen.clear()
         self._set_mode()
-        self._draw_selection()
+        if draw:
+            self._draw_selection()
 
     def _step(self, step, done: str) -> None:
         """Undo, Redo or Reset: the Model steps (its notice drops the selection), and the
@@ -612,15 +614,26 @@ class ModelSketchWidget(W.VBox):
 
     def _model_stepped(self) -> None:
         """The Model changed under the widget (Undo, Redo, Reset, symmetry, a script): the
-        selection and any warning about the shape before go."""
+        selection and any warning about the shape before go (drawn by the redraw that
+        follows)."""
         self._sketched = None
-        self._drop_selection()
+        self._drop_selection(draw=False)
         self._info("The model changed: highlight the landmarks to edit.")
 
     def _draw_mesh(self) -> None:
         """The new shape, if the State or the pose shown changed (posed: the Model's pose,
-        else the rest); the rest of the redraw one interval later."""
+        else the rest), drawn by the page in one frame. After a pen-up the rest of the redraw
+        follows one interval later (the page draws the mesh first); after any other change
+        (Undo, a button, a slider) it comes first, in the same frame as the mesh."""
+        with self.scene.one_frame():
+            self._send_mesh()
+
+    def _send_mesh(self) -> None:
         t0, m = time.perf_counter(), self.model
+        pen_up = self._timing is not None
+        if not pen_up:
+            self._rest.submit(self._draw_overlays)
+            self._rest.flush()
         shown = (m.state, m.current_pose if self.poses.posed.value else "A")
         if shown[0] is not self._drawn[0] or shown[1] != self._drawn[1]:
             self.scene.mesh.set_vertices(m.vertices if shown[1] == "A" else
@@ -629,18 +642,21 @@ class ModelSketchWidget(W.VBox):
             if self._timing is not None and "epoch_mesh_sent" not in self._timing:
                 self._timing["epoch_mesh_sent"] = time.time()
                 self._timing["mesh_ms"] = 1e3 * (time.perf_counter() - t0)
-        self._rest.submit(self._draw_overlays)
+        if pen_up:
+            self._rest.submit(self._draw_overlays)
 
     def _draw_overlays(self) -> None:
-        """Report panel, landmark colours and positions, harness and limits, from the Model."""
+        """Report panel, landmark colours and positions, harness and limits, from the Model;
+        the scene's part in one frame."""
         t0 = time.perf_counter()
         rep = self.model.report()
         self.panel.update(rep, self.model.k)
         self.chart.update(rep, self.panel.selected)
         self.inverse.show_row(rep)
-        self._draw_selection(rep)
-        self._draw_harness()
-        self._draw_guides()
+        with self.scene.one_frame():
+            self._draw_selection(rep)
+            self._draw_harness()
+            self._draw_guides()
         self.names.redraw()
         self._check_folds()
         if self._timing is not None:
