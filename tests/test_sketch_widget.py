@@ -765,3 +765,40 @@ def test_restore_needs_a_model_without_edits_and_discard_forgets(model_factory, 
 def test_no_journal_when_asked(model_factory, tmp_path):
     widget = msk.ModelSketchWidget(model_factory(), export_dir=tmp_path, journal=False)
     assert widget.model.journal is None and not (tmp_path / ".msketch").exists()
+
+
+def test_limit_glyphs_are_kept_and_moved_not_rebuilt():
+    from msketch_widgets.widgets.layers import LimitLayer
+
+    limits = LimitLayer()
+    shapes = [("sphere", np.zeros(3), 5.0), ("panel", np.ones(3), np.array([0, 0, 1.0]), 60.0),
+              ("ray", np.zeros(3), np.array([0, 10.0, 0]))]
+    limits.set((), shapes)
+    first = limits.group.children
+    assert limits.count == 3
+    moved = [("sphere", np.ones(3), 7.0), ("panel", np.zeros(3), np.array([1.0, 0, 0]), 40.0),
+             ("ray", np.ones(3), np.array([0, 20.0, 0]))]
+    limits.set((), moved)
+    sphere, panel, ray = limits.group.children
+    assert limits.group.children == first                       # the same objects, moved
+    assert sphere.position == (1.0, 1.0, 1.0) and sphere.scale == (7.0, 7.0, 7.0)
+    assert panel.position == (0.0, 0.0, 0.0) and panel.scale == (40.0, 40.0, 1.0)
+    assert np.allclose(ray.geometry.attributes["position"].array, [[1, 1, 1], [0, 20, 0]])
+    limits.set((), shapes[:1])
+    assert limits.group.children == (sphere,) and sphere.scale == (5.0, 5.0, 5.0)
+
+
+def test_an_undo_is_one_redraw_the_page_draws_in_one_frame(widget):
+    m = widget.model
+    m.move_landmark("prn", m.landmark_position("prn") + [0, 0, 2.0])
+    renderer, pauses, sent = widget.scene.stage.renderer, [], []
+    renderer.observe(lambda ch: pauses.append(ch["new"]), "_pause_autorender")
+    widget.scene.mesh.position.observe(
+        lambda ch: sent.append(("mesh", renderer._pause_autorender)), "array")
+    for b in widget.panel.rows:
+        b.observe(lambda ch: sent.append(("report", renderer._pause_autorender)),
+                  "description")
+    widget.controls.undo_button.click()
+    assert pauses == [True, False]                  # paused once, for the whole redraw
+    assert sent[-1] == ("mesh", True) and ("report", True) in sent   # report before the mesh
+    assert not renderer._pause_autorender
