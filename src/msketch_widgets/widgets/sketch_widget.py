@@ -622,9 +622,12 @@ class ModelSketchWidget(W.VBox):
 
     def _draw_mesh(self) -> None:
         """The new shape, if the State or the pose shown changed (posed: the Model's pose,
-        else the rest), drawn by the page in one frame. After a pen-up the rest of the redraw
-        follows one interval later (the page draws the mesh first); after any other change
-        (Undo, a button, a slider) it comes first, in the same frame as the mesh."""
+        else the rest). After a pen-up it goes at once and the rest of the redraw follows one
+        interval later (the page draws the mesh first); after any other change (Undo, a
+        button, a slider) the rest comes first, and the page draws both in one frame."""
+        if self._timing is not None:
+            self._send_mesh()
+            return
         with self.scene.one_frame():
             self._send_mesh()
 
