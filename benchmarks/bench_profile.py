@@ -20,14 +20,10 @@ Also the kernel's ``set_measurement`` alone on a Model nobody observes.
 from __future__ import annotations
 
 import argparse
-import shutil
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
-
-import nbformat
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
@@ -42,7 +38,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import msketch_widgets as msk  # noqa: E402
 from msketch_widgets.widgets.profile_chart import svg  # noqa: E402
 from msketch_widgets.widgets.report_panel import ReportPanel  # noqa: E402
-from timing import median_ms  # noqa: E402
+from timing import lab_notebook_page, median_ms  # noqa: E402
 
 SETS = ["3dfn-european-female", "ansur2-body-female"]
 ROW = "nasal_width"
@@ -125,49 +121,24 @@ def median(xs):
 
 
 def in_browser(repeats: int) -> None:
-    import conftest as C
     import pen as P
-    from playwright.sync_api import sync_playwright
-    from test_quickstart_browser import LAB_NOTEBOOK_DONE_JS, LAB_NOTEBOOK_READY_JS
 
-    work = Path(tempfile.mkdtemp(prefix="bench-profile-"))
-    (work / "notebooks").mkdir()
-    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(NOTEBOOK)])
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                 "language": "python"}
-    nbformat.write(nb, work / "notebooks" / "bench.ipynb")
-    server = C.start_jupyter("lab", work)
     trips, undos, bare, no_chart = [], [], [], []
-    try:
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=C.CHROMIUM, headless=True,
-                                         args=C.CHROMIUM_ARGS)
-            page = browser.new_context(viewport={"width": 1280, "height": 1000}).new_page()
-            page.set_default_timeout(60_000)
-            page.goto(server.url("lab/tree/bench.ipynb"))
-            page.wait_for_function(LAB_NOTEBOOK_READY_JS, timeout=120_000, polling=250)
-            page.evaluate("() => window.jupyterapp.commands.execute('notebook:run-all-cells')")
-            page.wait_for_function(LAB_NOTEBOOK_DONE_JS, timeout=180_000, polling=250)
-            page.locator(".msk-to-mean").wait_for(state="visible")
-            time.sleep(2.0)
-            for _ in range(repeats):
-                trips.append(page.evaluate(CLICK_UNTIL_JS, [".msk-to-mean", ROW, False]))
-                time.sleep(0.5)
-                undos.append(page.evaluate(CLICK_UNTIL_JS, ["Undo", ROW, True]))
-                time.sleep(0.5)
-                bare.append(page.evaluate(CLICK_UNTIL_JS, [".msk-bare", None, False]))
-                time.sleep(0.2)
-            P.kernel_exec(page, "w.chart.update = lambda *a, **k: None")   # no live chart
-            for _ in range(repeats):
-                no_chart.append(page.evaluate(CLICK_UNTIL_JS, [".msk-to-mean", ROW, False]))
-                time.sleep(0.5)
-                page.evaluate(CLICK_UNTIL_JS, ["Undo", ROW, True])
-                time.sleep(0.5)
-            core = P.kernel_json(page, "_core", setup=f"_n = {repeats}\n{CORE}")
-            browser.close()
-    finally:
-        C._stop(server)
-        shutil.rmtree(work, ignore_errors=True)
+    with lab_notebook_page(NOTEBOOK, ".msk-to-mean") as page:
+        for _ in range(repeats):
+            trips.append(page.evaluate(CLICK_UNTIL_JS, [".msk-to-mean", ROW, False]))
+            time.sleep(0.5)
+            undos.append(page.evaluate(CLICK_UNTIL_JS, ["Undo", ROW, True]))
+            time.sleep(0.5)
+            bare.append(page.evaluate(CLICK_UNTIL_JS, [".msk-bare", None, False]))
+            time.sleep(0.2)
+        P.kernel_exec(page, "w.chart.update = lambda *a, **k: None")   # no live chart
+        for _ in range(repeats):
+            no_chart.append(page.evaluate(CLICK_UNTIL_JS, [".msk-to-mean", ROW, False]))
+            time.sleep(0.5)
+            page.evaluate(CLICK_UNTIL_JS, ["Undo", ROW, True])
+            time.sleep(0.5)
+        core = P.kernel_json(page, "_core", setup=f"_n = {repeats}\n{CORE}")
     widget, baseline = median(trips), median(bare)
     print(f"Widget 'Set to mean' round trip, {len(trips)} clicks (JupyterLab, Chromium):")
     print(f"  click -> row's z shown at 0      median {widget:6.0f} ms   (min {min(trips):.0f},"

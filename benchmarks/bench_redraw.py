@@ -16,21 +16,17 @@ measured first in the same run with its own server, so the two columns compare.
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
-
-import nbformat
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "browser"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_profile import CLICK_UNTIL_JS, NOTEBOOK, ROW  # noqa: E402
+from timing import lab_notebook_page  # noqa: E402
 
 LONG_FRAME_MS = 50.0
 # CLICK_UNTIL_JS, resolving 0.9 s after the condition holds with [click epoch ms, condition
@@ -58,56 +54,23 @@ w.controls.undo_button._click_handlers.callbacks[:] = [
 
 def measure(src: Path, repeats: int) -> dict:
     """Medians (ms) of the Undo redraw with the package at ``src`` (a ``src`` folder)."""
-    import conftest as C
     import pen as P
-    from playwright.sync_api import sync_playwright
-    from test_quickstart_browser import LAB_NOTEBOOK_DONE_JS, LAB_NOTEBOOK_READY_JS
 
-    work = Path(tempfile.mkdtemp(prefix="bench-redraw-"))
-    (work / "notebooks").mkdir()
-    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(NOTEBOOK)])
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                 "language": "python"}
-    nbformat.write(nb, work / "notebooks" / "bench.ipynb")
-    old_path = os.environ.get("PYTHONPATH")
-    os.environ["PYTHONPATH"] = str(src)
-    try:
-        server = C.start_jupyter("lab", work)
-    finally:
-        if old_path is None:
-            os.environ.pop("PYTHONPATH")
-        else:
-            os.environ["PYTHONPATH"] = old_path
     out = {"text": [], "settled": [], "frames": [], "kernel": [], "bare": []}
-    try:
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=C.CHROMIUM, headless=True,
-                                         args=C.CHROMIUM_ARGS)
-            page = browser.new_context(viewport={"width": 1280, "height": 1000}).new_page()
-            page.set_default_timeout(60_000)
-            page.goto(server.url("lab/tree/bench.ipynb"))
-            page.wait_for_function(LAB_NOTEBOOK_READY_JS, timeout=120_000, polling=250)
-            page.evaluate("() => window.jupyterapp.commands.execute('notebook:run-all-cells')")
-            page.wait_for_function(LAB_NOTEBOOK_DONE_JS, timeout=180_000, polling=250)
-            page.locator(".msk-to-mean").wait_for(state="visible")
-            time.sleep(2.0)
-            P.kernel_exec(page, TIMED_UNDO)
-            for _ in range(repeats):
-                page.evaluate(CLICK_UNTIL_JS, [".msk-to-mean", ROW, False])
-                time.sleep(0.6)
-                P.kernel_exec(page, "_done.clear()")
-                click, text, frames = page.evaluate(FRAMES_JS, ["Undo", ROW, True])
-                long = [(a, b) for a, b in zip(frames, frames[1:]) if b - a > LONG_FRAME_MS]
-                out["text"].append(text - click)
-                out["frames"].append(len(long))
-                out["settled"].append((long[-1][1] if long else text) - click)
-                out["kernel"].append(1e3 * P.kernel_json(page, "_done")[-1] - click)
-                out["bare"].append(page.evaluate(CLICK_UNTIL_JS, [".msk-bare", None, False]))
-                time.sleep(0.3)
-            browser.close()
-    finally:
-        C._stop(server)
-        shutil.rmtree(work, ignore_errors=True)
+    with lab_notebook_page(NOTEBOOK, ".msk-to-mean", pythonpath=src) as page:
+        P.kernel_exec(page, TIMED_UNDO)
+        for _ in range(repeats):
+            page.evaluate(CLICK_UNTIL_JS, [".msk-to-mean", ROW, False])
+            time.sleep(0.6)
+            P.kernel_exec(page, "_done.clear()")
+            click, text, frames = page.evaluate(FRAMES_JS, ["Undo", ROW, True])
+            long = [(a, b) for a, b in zip(frames, frames[1:]) if b - a > LONG_FRAME_MS]
+            out["text"].append(text - click)
+            out["frames"].append(len(long))
+            out["settled"].append((long[-1][1] if long else text) - click)
+            out["kernel"].append(1e3 * P.kernel_json(page, "_done")[-1] - click)
+            out["bare"].append(page.evaluate(CLICK_UNTIL_JS, [".msk-bare", None, False]))
+            time.sleep(0.3)
     return {k: statistics.median(v) for k, v in out.items()}
 
 
