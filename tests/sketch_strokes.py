@@ -90,3 +90,20 @@ def through(model, names, view) -> np.ndarray:
     for a, b in zip(P[:-1], P[1:]):
         pts.extend(a + (b - a) * t for t in np.linspace(0, 1, 8)[1:])
     return np.array(pts)
+
+
+def reshaped_section(model, view, curve, names, moves, n=400) -> np.ndarray:
+    """(n, 2) plane points: the current section ``names[0]`` → ``names[-1]`` with the named
+    landmarks' points moved by ``moves`` {name: (du, dv) mm}, linearly in between (0 at the
+    first, the anchor) — a user redrawing the section with some landmarks displaced."""
+    c = model.harness[curve]
+    ua, ub = section_u(model, curve, names[0], names[-1])
+    u = np.linspace(ua, ub, n)
+    uv = V.project(curve_points(model, curve, u), view)
+    s = np.r_[0, np.cumsum(np.linalg.norm(np.diff(uv, axis=0), axis=1))]
+    t = s / s[-1]
+    at = dict(zip(c.landmarks, c.landmark_u))
+    keys = [names[0], *[m for m in names[1:] if m in moves]]
+    ts = np.array([np.interp(at[m], u, t) for m in keys])
+    d = np.array([moves.get(m, (0.0, 0.0)) for m in keys], float)
+    return uv + np.c_[np.interp(t, ts, d[:, 0]), np.interp(t, ts, d[:, 1])]

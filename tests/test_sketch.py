@@ -19,7 +19,7 @@ from msketch_widgets.core.sketch.strokes import polyline_distance
 
 sys.path.insert(0, str(Path(__file__).parent))
 from sketch_strokes import (KINDS, SECTIONS, curve_points, displaced_section,  # noqa: E402
-                            sample, section_u, through)
+                            reshaped_section, sample, section_u, through)
 
 
 def value(model, parameter: str) -> float:
@@ -304,6 +304,56 @@ def test_jitter_is_not_taken_for_extrema(model):
         for name in clean.mapped:
             # along a rounded bend (the nose tip) the extremum is only defined to a few mm
             assert np.linalg.norm(noisy.mapped[name] - clean.mapped[name]) < 3.0, name
+
+
+def _plane_targets(result, view) -> dict:
+    return {n: V.project(p, view) for n, p in result.targets.items()}
+
+
+def test_the_lid_fit_is_continuous_in_the_stroke(model):
+    """Issue 11: the upper lid redrawn with ps lowered by 0 … 2.6 mm and ex moved out and up
+    (the almond recipe): strokes 0.1 mm apart give landmarks less than 0.5 mm apart (the
+    old discrete mapping slid ps 4.5–6 mm along the lid between two such strokes), and a
+    stroke drawn over the lid as it is moves nothing."""
+    tool = SketchTool(model, "front")
+    tool.highlight(through(model, ["en_l", "ps_l", "ex_l"], "front"))
+    assert tool.curve == "eye_upper_l"
+    names = ("en_l", "ps_l", "ex_l")
+    same = tool.preview(reshaped_section(model, "front", "eye_upper_l", names, {}))
+    for n, p in _plane_targets(same, "front").items():
+        assert np.linalg.norm(p - V.project(model.landmark_position(n), "front")) < 0.05, n
+    previous = None
+    for dv in np.linspace(-2.6, 0.0, 27):
+        uv = reshaped_section(model, "front", "eye_upper_l", names,
+                              {"ps_l": (0.0, dv), "ex_l": (1.5, 0.9)})
+        now = _plane_targets(tool.preview(uv), "front")
+        if previous is not None:
+            step = max(np.linalg.norm(now[n] - previous[n]) for n in now)
+            assert step < 0.5, (dv, step)
+        previous = now
+
+
+@pytest.mark.parametrize("section", SECTIONS + [("front", "eye_upper_l", "en_l", "ex_l"),
+                                                ("front", "eye_lower_l", "en_l", "ex_l")],
+                         ids=lambda s: f"{s[0]}-{s[2]}-{s[3]}")
+def test_a_slightly_different_stroke_gives_nearly_the_same_fit(model, section):
+    """The same shape drawn again with a smooth 0.1 mm wobble (half a wave to one and a half
+    along the stroke): every landmark lands within 0.75 mm of where the first stroke put it
+    (a flat extremum, e.g. the chin's sublabiale, is only defined to a few tenths; the
+    discrete mapping moved it 1.6 mm)."""
+    view, curve, a, b = section
+    tool = SketchTool(model, view)
+    tool.highlight(through(model, [a, b], view))
+    rng = np.random.default_rng(11)
+    for amplitude in (2.0, -2.0):
+        uv = displaced_section(model, view, curve, a, b, amplitude=amplitude)
+        first = _plane_targets(tool.preview(uv), view)
+        t = np.linspace(0, 1, len(uv))[:, None]
+        for _ in range(6):
+            phase, freq = rng.uniform(0, 2 * np.pi, 2), rng.uniform(0.5, 1.5, 2)
+            wobble = 0.1 * np.sin(np.pi * t) * np.sin(2 * np.pi * freq * t + phase)
+            again = _plane_targets(tool.preview(uv + wobble), view)
+            assert max(np.linalg.norm(again[n] - first[n]) for n in first) < 0.75
 
 
 def test_preview_does_not_edit(model):

@@ -3,11 +3,15 @@
 Thesis §6.3.1-6.3.2 and §7.2. Anchor rule: the stroke starts at whichever end landmark of
 the selection is nearer the pen, and is moved so that it starts exactly there (the anchor
 stays put); with a single landmark there is no curve fit and the landmark moves to the
-stroke's centre (arc-length centroid), which must lie within the tool's reach of it. The selected landmarks are mapped one-to-one and in
-order onto the stroke's identifiable points (ends to ends, ``strokes.analyse``) minimising a
-weighted error: normalised distance (most weight), relative position along the curve,
-extremum type and axis; the optimal order-preserving assignment is found by dynamic
-programming (``assign``). The landmarks move in the plane to their points; the stroke is
+stroke's centre (arc-length centroid), which must lie within the tool's reach of it. The
+selected landmarks are mapped in order onto the stroke (ends to ends): an identifiable inner
+landmark (one at a bend of the current curve) is pulled toward the stroke's features of the
+same kind (``strokes.analyse``), each weighted by its strength, the agreement of its normal
+and its distance from the landmark's relative place (thesis §6.3.1: distance matters most),
+keeping the landmark's offset from its bend; the others keep their relative place between
+their neighbours (``spread``). Every weight fades to zero, so the mapping — and the lid it
+gives — is continuous in the stroke (a discrete assignment let a fading bend make the
+upper-lid landmark ``ps`` jump 6 mm along the lid). The landmarks move in the plane to their points; the stroke is
 split at them, each piece resampled by arc length against the matching piece of the curve,
 and the curve's control points are solved (least squares, the rest of the curve held with a
 taper) so the curve lies on the stroke (``fit_curve``). The feature's unselected landmarks
@@ -26,13 +30,14 @@ from ..errors import SketchError
 from ..regularise import second_differences
 from .follow import follow_targets
 from .selection import fmt
-from .strokes import analyse, arclength, polyline_distance
+from .strokes import analyse, arclength, polyline_distance, strong_bends
 
 PIN_WEIGHT = 10.0  # per landmark, against 1 per stroke sample (~16 per knot span)
 REG = 1e-3
-# weights of the landmark-mapping error (thesis §6.3.1: distance is the most important)
-W_DISTANCE, W_POSITION, W_TYPE, W_AXIS = 1.0, 0.6, 0.25, 0.25
-W_SKIP = 0.6  # leaving an identifiable landmark unmapped (when no stroke point fits it)
+# a stroke feature pulls an identifiable landmark when it lies within this many times the
+# curve's feature spacing of the landmark's relative place (thesis §6.3.1: distance matters
+# most)
+MATCH_REACH = 2.5
 
 
 @dataclass
@@ -144,100 +149,97 @@ def _mapped_arclength(curve, cp_now, view, u_units, order, Po, feats, smooth, s)
     """(k,) arc length along the (shifted, smoothed) stroke each of the k landmarks ``order``
     (plane positions ``Po``, parameters ``u_units`` on ``curve`` with control points
     ``cp_now``) maps to: the ends to the ends, the identifiable inner landmarks to stroke
-    features (``assign``), the others by their relative place along the curve."""
+    features (``_bend_place``), the others by their relative place along the curve.
+
+    Continuous in the stroke: every pull is weighted by how clearly the features are there
+    and how well they match, and the landmarks between are placed by a small smooth solve
+    (``spread``), so a bend that fades, or a landmark whose match moves, slides the mapping
+    instead of making it jump."""
     k = len(order)
     # the current curve section in the plane, oriented like the stroke
     sample = np.linspace(u_units[0], u_units[-1], 400)
     cur = V.project(_eval(curve, sample, cp_now), view)
     sc = arclength(cur)
-    at = np.clip(np.searchsorted(sample * np.sign(u_units[-1] - u_units[0]),
-                                 u_units * np.sign(u_units[-1] - u_units[0])),
-                 0, len(sample) - 1)
-    rel_curve = sc[at] / max(sc[-1], 1e-9)
+    sign = np.sign(u_units[-1] - u_units[0])
+    at_s = np.interp(sign * u_units, sign * sample, sc)     # (k,) arc length on the curve
+    rel_curve = at_s / max(sc[-1], 1e-9)
     # which inner landmarks are identifiable: at a bend or extremum of the current curve
     # (the others, e.g. in-between landmarks on a smooth stretch, keep their relative
     # position between their neighbours — thesis §7.8's skipped-landmark problem)
-    _, _, cur_feats, _ = analyse(cur, denoise=False)
+    _, _, cur_feats, _ = analyse(cur)   # found as on a stroke: a stroke over it maps back
     cur_inner = [f for f in cur_feats if f.kind in ("max", "min")]
-    near = max(2.5, 0.06 * sc[-1])
-    ident, kind_c, axis_c = [], {}, {}
-    for j in range(1, k - 1):
-        if cur_inner:
-            f = min(cur_inner, key=lambda f: abs(f.s - sc[at[j]]))
-            if abs(f.s - sc[at[j]]) <= near:
-                ident.append(j)
-                kind_c[j], axis_c[j] = f.kind, f.axis
     inner = [f for f in feats if f.kind in ("max", "min")]
-    if len(inner) < len(ident):
+    near = max(2.5, 0.06 * sc[-1])
+    s_rel = rel_curve * s[-1]                  # (k,) the relative place on the stroke
+    pull, weight = np.zeros(k), np.zeros(k)
+    ident = []
+    scale = s[-1] / max(sc[-1], 1e-9)
+    for j in range(1, k - 1):
+        if not cur_inner:
+            break
+        own = max(cur_inner, key=lambda f: f.strength * bell(abs(f.s - at_s[j]) / (2 * near)))
+        if own.strength * bell(abs(own.s - at_s[j]) / (2 * near)) >= 0.5:
+            ident.append(j)
+        reach = MATCH_REACH * near
+        on_curve = _bend_place(cur_inner, own, at_s[j], reach)
+        on_stroke = _bend_place(inner, own, s_rel[j], reach * scale)
+        if on_curve is not None and on_stroke is not None:
+            pull[j] = on_stroke[0] - on_curve[0] * scale
+            weight[j] = min(on_curve[1], on_stroke[1], 1.0)
+    if strong_bends(inner) < len(ident):
         raise SketchError(
-            f"the sketch stroke has {len(inner) + 2} identifiable points (its ends and "
-            f"{len(inner)} bend(s)) but the selection needs {len(ident) + 2} "
+            f"the sketch stroke has {strong_bends(inner) + 2} identifiable points (its ends "
+            f"and {strong_bends(inner)} bend(s)) but the selection needs {len(ident) + 2} "
             f"({fmt(order[j] for j in [0, *ident, k - 1])} mark bends of the curve); "
             "draw the shape with a clear bend for each of them, or select fewer "
             "landmarks (thesis §7.8)")
-    choice = assign(Po[[0, *ident, k - 1]], rel_curve[[0, *ident, k - 1]],
-                    [None, *(kind_c[j] for j in ident), None],
-                    [None, *(axis_c[j] for j in ident), None], inner, smooth, s)
-    s_map = np.full(k, np.nan)
+    s_map = s_rel + spread(pull, weight, rel_curve)
     s_map[0], s_map[-1] = 0.0, s[-1]
-    for j, i in zip(ident, choice):
-        if i >= 0:
-            s_map[j] = s[i]
-    known = np.flatnonzero(np.isfinite(s_map))
-    s_map = np.interp(rel_curve, rel_curve[known], s_map[known])  # passive landmarks
-    return np.maximum.accumulate(s_map)
+    return np.clip(np.maximum.accumulate(s_map), 0.0, s[-1])
 
 
-def assign(P, rel_curve, kind_c, axis_c, inner, smooth, s) -> list[int]:
-    """Order-preserving one-to-one map of the inner landmarks P[1:-1] onto the inner features,
-    minimising the weighted error (dynamic programming). Returns stroke indices (-1: the
-    landmark fits no feature and is placed by its relative position)."""
-    k = len(P)
-    if k <= 2:
-        return []
-    F = np.array([f.index for f in inner])
-    fp = smooth[F]
-    rel_f = s[F] / s[-1]
-    kinds = np.array([f.kind for f in inner])
-    axes = np.array([f.axis for f in inner])
-    cost = np.empty((k - 2, len(F)))
-    for j in range(1, k - 1):
-        d = np.linalg.norm(fp - P[j], axis=1)
-        cost[j - 1] = (W_DISTANCE * d / max(d.max(), 1e-9)
-                       + W_POSITION * np.abs(rel_f - rel_curve[j])
-                       + W_TYPE * (kinds != kind_c[j]) + W_AXIS * (axes != axis_c[j]))
-        cost[j - 1][~np.isfinite(cost[j - 1])] = np.inf
-    # best[j, i]: least cost of landmarks < j using only features < i; a landmark may also be
-    # left unassigned (W_SKIP; it then keeps its relative place between its neighbours)
-    n_j, n_f = cost.shape
-    best = np.full((n_j + 1, n_f + 1), np.inf)
-    best[0] = 0.0
-    how = np.full((n_j + 1, n_f + 1, 2), -1, int)  # (previous i, feature or -1 for skip)
-    for j in range(n_j):
-        for i in range(n_f + 1):
-            if i and best[j + 1, i - 1] < best[j + 1, i]:  # leave feature i-1 unused
-                best[j + 1, i], how[j + 1, i] = best[j + 1, i - 1], (-2, -2)
-            base = best[j, i]
-            if not np.isfinite(base):
-                continue
-            if base + W_SKIP < best[j + 1, i]:
-                best[j + 1, i], how[j + 1, i] = base + W_SKIP, (i, -1)
-            for f in range(i, n_f):
-                c = base + cost[j, f]
-                if c < best[j + 1, f + 1]:
-                    best[j + 1, f + 1], how[j + 1, f + 1] = c, (i, f)
-        for i in range(1, n_f + 1):  # propagate "unused" once more after assignments
-            if best[j + 1, i - 1] < best[j + 1, i]:
-                best[j + 1, i], how[j + 1, i] = best[j + 1, i - 1], (-2, -2)
-    out = []
-    i = n_f
-    for j in range(n_j, 0, -1):
-        while how[j, i, 0] == -2:
-            i -= 1
-        prev, f = how[j, i]
-        out.append(int(F[f]) if f >= 0 else -1)
-        i = prev
-    return out[::-1]
+def bell(x) -> float:
+    """(1 − x²)² for |x| < 1, else 0: a weight falling smoothly from 1 at 0 to 0 at ±1."""
+    x = min(abs(float(x)), 1.0)
+    return (1.0 - x * x) ** 2
+
+
+def _bend_place(features, own, centre: float, reach: float):
+    """(arc length mm, weight) of the bend like ``own`` (same kind, normals agreeing) that
+    ``features`` show around ``centre`` mm: their places averaged with weights strength ×
+    normal agreement² × a bell of the distance from ``centre`` (zero at ``reach``); None
+    when none weighs anything. Measured alike on the current curve and on the stroke, the
+    difference of the two places is how far the stroke moved the landmark's bend (a stroke
+    drawn over the curve moves it by nothing)."""
+    n_own = np.asarray(own.normal)
+    total = moment = 0.0
+    for f in features:
+        if f.kind != own.kind:
+            continue
+        w = (f.strength * max(float(n_own @ np.asarray(f.normal)), 0.0) ** 2
+             * bell((f.s - centre) / reach))
+        total, moment = total + w, moment + w * f.s
+    return (moment / total, total) if total > 0 else None
+
+
+def spread(pull: np.ndarray, weight: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """(k,) arc-length shifts of the k landmarks (0 at both ends): each inner landmark's shift
+    is ``weight`` (0 … 1) of its ``pull`` plus the rest of the linear interpolation of its
+    neighbours' shifts at its relative place ``rel`` (k,) — one small tridiagonal solve, so
+    a landmark with no pull keeps its relative place between its neighbours (as they move)
+    and one whose pull fades in moves gradually."""
+    k = len(pull)
+    if k <= 2 or not weight.any():
+        return np.zeros(k)
+    gap = np.maximum(np.diff(rel), 1e-9)
+    before = gap[1:] / (gap[:-1] + gap[1:])       # (k-2,) share of the previous landmark
+    lhs = np.eye(k)
+    j = np.arange(1, k - 1)
+    lhs[j, j - 1] = -(1 - weight[j]) * before
+    lhs[j, j + 1] = -(1 - weight[j]) * (1 - before)
+    rhs = weight * pull
+    rhs[[0, -1]] = 0.0
+    return np.linalg.solve(lhs, rhs)
 
 
 def unwrap(u: np.ndarray) -> np.ndarray:

@@ -3,8 +3,11 @@
 Thesis §6.3.1: the stroke is resampled by arc length and smoothed (Savitzky-Golay) so that
 hand jitter is not taken for extrema. Its identifiable points (``Feature``) are its ends
 plus its curvature extrema and coordinate extrema (scipy ``find_peaks`` with scale-free
-prominence and turning-angle thresholds), each with a type (convex/concave) and the
-canonical axis nearest its normal. Plane coordinates are (u, v) of a view (``core/views.py``), mm.
+prominence and turning-angle thresholds), each with a type (convex/concave), its normal,
+its place to a fraction of a sample and a strength in (0, 1] that grows from 0 at half a
+threshold to 1 at 1.5 times it, so a bend that fades out of a stroke fades out of the fit
+(the fit stays continuous in the stroke). Plane coordinates are (u, v) of a view
+(``core/views.py``), mm.
 """
 from __future__ import annotations
 
@@ -14,6 +17,7 @@ from functools import lru_cache
 import numpy as np
 
 from .. import views as V
+from ..deform import smootherstep
 from ..errors import SketchError
 
 #: Bounds on a stroke: points (checked before any work), and |coordinate| in mm (1 km).
@@ -23,14 +27,22 @@ MAX_MM = 1e6
 
 @dataclass(frozen=True)
 class Feature:
-    """An identifiable point of a stroke: index into the resampled stroke, arc length (mm),
-    kind ('start', 'end', 'max', 'min': convex or concave turn), axis (0 = u, 1 = v: the
-    canonical axis nearest the normal)."""
+    """An identifiable point of a stroke: index of the nearest sample of the resampled stroke,
+    arc length (mm, between samples), kind ('start', 'end', 'max', 'min': convex or concave
+    turn), unit normal (2,), strength (0 … 1: how clearly it passes the detection
+    thresholds) and bend (features of one bend, split by noise, share this number)."""
 
     index: int
     s: float
     kind: str
-    axis: int
+    normal: tuple
+    strength: float = 1.0
+    bend: int = -1
+
+
+def strong_bends(features) -> int:
+    """How many distinct bends the inner features of at least half strength make."""
+    return len({f.bend for f in features if f.kind in ("max", "min") and f.strength >= 0.5})
 
 
 def point_array(points, what: str, dims: tuple, hint: str, max_abs: float) -> np.ndarray:
@@ -119,6 +131,20 @@ def resample(p: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.c_[np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])], t
 
 
+def ramp(ratio: float) -> float:
+    """0 at half a threshold (``ratio`` = value / threshold ≤ 0.5), 1/2 at it, 1 from 1.5
+    times it (C2 in between): how clearly a value passes a detection threshold."""
+    return float(smootherstep(ratio - 0.5))
+
+
+def vertex_offset(y: np.ndarray, p: int) -> float:
+    """Where the parabola through y[p-1], y[p], y[p+1] peaks, in samples from p (-½ … ½)."""
+    if p <= 0 or p >= len(y) - 1:
+        return 0.0
+    curv = y[p - 1] - 2 * y[p] + y[p + 1]
+    return float(np.clip(0.5 * (y[p - 1] - y[p + 1]) / curv, -0.5, 0.5)) if curv < 0 else 0.0
+
+
 @lru_cache(maxsize=64)
 def _coeffs(window: int, deriv: int) -> np.ndarray:
     from scipy.signal import savgol_coeffs  # scipy.signal loads scipy.stats: only when drawing
@@ -185,43 +211,41 @@ def analyse(uv: np.ndarray, denoise: bool = True):
     kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed ** 3
     normal = np.c_[-d1[:, 1], d1[:, 0]] / speed[:, None]
     edge = max(w_feat // 2, 2)
-    found: dict[int, float] = {}
+    found: dict[int, tuple] = {}   # sample -> (strength, refined arc length)
+
+    def keep(p: int, strength: float, signal: np.ndarray) -> None:
+        strength *= ramp(min(p, m - 1 - p) / edge)   # the filter is unsure near the ends
+        if strength > 0 and strength > found.get(p, (0.0,))[0]:
+            found[p] = (strength, s[p] + h * vertex_offset(signal, p))
+
     # curvature extrema: a real bend turns the tangent by ≥ ~10° and is sharper than the stroke
     ak = np.abs(kappa)
-    peaks, props = find_peaks(ak, prominence=1.0 / max(length, 1e-9), width=1)
-    for p, lb, rb in zip(peaks, props["left_ips"], props["right_ips"]):
+    peaks, props = find_peaks(ak, prominence=0.5 / max(length, 1e-9), width=0)
+    for p, lb, rb, prom in zip(peaks, props["left_ips"], props["right_ips"],
+                               props["prominences"]):
         lo, hi = int(np.floor(lb)), int(np.ceil(rb)) + 1
         turn = float(np.trapezoid(ak[lo:hi], s[lo:hi])) if hi - lo > 1 else 0.0
-        if turn >= 0.18 and ak[p] * length >= 2.0:
-            found[int(p)] = ak[p] * length
+        keep(int(p), ramp(turn / 0.18) * ramp(ak[p] * length / 2.0) * ramp(prom * length),
+             ak)
     # coordinate extrema (the most anterior/lowest/… point: Farkas's landmark definitions)
     feat_pts = savgol(pts, w_feat)
     prom = max(0.5, 0.02 * length)
     for a in (0, 1):
         for sign in (1.0, -1.0):
-            for p in find_peaks(sign * feat_pts[:, a], prominence=prom)[0]:
-                found.setdefault(int(p), 0.0)
-    keep = sorted(p for p in found if edge <= p <= m - 1 - edge)
-    # one feature per bend: same-sign neighbours closer than 1.5 windows are one bend (noise
-    # splits a bend's curvature peak), placed at the |curvature|-weighted centre of the run
-    runs: list[list[int]] = []
-    for p in keep:
-        if runs and p - runs[-1][-1] < max(int(1.5 * w_feat), 4) \
-                and np.sign(kappa[p]) == np.sign(kappa[runs[-1][-1]]):
-            runs[-1].append(p)
-        else:
-            runs.append([p])
-    merged = []
-    for run in runs:
-        if len(run) == 1:
-            merged.append(run[0])
-            continue
-        idx = np.arange(run[0], run[-1] + 1)
-        w = ak[idx] * (np.sign(kappa[idx]) == np.sign(kappa[run[0]]))
-        merged.append(int(round(float((idx * w).sum() / max(w.sum(), 1e-12)))))
-    feats = [Feature(0, 0.0, "start", int(np.argmax(np.abs(normal[0]))))]
-    for p in merged:
-        feats.append(Feature(p, float(s[p]), "max" if kappa[p] > 0 else "min",
-                             int(np.argmax(np.abs(normal[p])))))
-    feats.append(Feature(m - 1, float(s[-1]), "end", int(np.argmax(np.abs(normal[-1])))))
+            peaks, props = find_peaks(sign * feat_pts[:, a], prominence=0.5 * prom)
+            for p, pr in zip(peaks, props["prominences"]):
+                keep(int(p), ramp(pr / prom), sign * feat_pts[:, a])
+    # same-sign neighbours closer than 1.5 windows are one bend (noise splits a bend's
+    # curvature peak): they share a bend number and each keeps its own place and strength
+    feats = [Feature(0, 0.0, "start", tuple(normal[0]))]
+    bend, last = -1, None
+    for p in sorted(found):
+        if last is None or p - last >= max(int(1.5 * w_feat), 4) \
+                or np.sign(kappa[p]) != np.sign(kappa[last]):
+            bend += 1
+        last = p
+        strength, at = found[p]
+        feats.append(Feature(p, float(at), "max" if kappa[p] > 0 else "min",
+                             tuple(normal[p]), float(strength), bend))
+    feats.append(Feature(m - 1, float(s[-1]), "end", tuple(normal[-1])))
     return smooth, s, feats, h
