@@ -376,7 +376,7 @@ TABLES = [
                                       lower=Reshape({"pi_l": (0, -2.0)}))),
     Variation("7.4", "upturned", F, lids(upper=Reshape({"ex_l": (0, 3.0)}))),
     Variation("7.4", "downturned", F, lids(upper=Reshape({"ex_l": (0, -3.0)}))),
-    Variation("7.4", "single-eyelid", F, lids(crease=Reshape({"crease_l": (0, -3.9)}))),
+    Variation("7.4", "single-eyelid", F, lids(crease=Reshape({"crease_l": (0, -3.4)}))),
     # nose profiles: one stroke each; screen left is forward in the left view
     Variation("7.5", "greek", F, (profile("g", "prn", Reshape({"n": (-2, 0), "se": (-2.5, 0)})),)),
     Variation("7.5", "roman", F, (profile("n", "prn", Reshape({"se": (-5, 0)}, bump=(-6.5, 0),
@@ -390,7 +390,7 @@ TABLES = [
     Variation("7.5", "saddle", F, (profile("n", "prn", Reshape({"se": (3.5, 0)}, bump=(2.3, 0),
                                                               at=0.5, width=0.2)),)),
     Variation("7.5", "long", F, (profile("se", "sn", Reshape({"prn": (-4.6, -5.2)})),)),
-    Variation("7.5", "flat", F, (profile("se", "sn", Reshape({"prn": (3.9, 0)})),)),
+    Variation("7.5", "flat", F, (profile("se", "sn", Reshape({"prn": (5.0, 0)})),)),
     # tip and nostrils, bottom view (screen right: the character's left; up: forward)
     Variation("7.6", "wide-base", F, (Stroke("bottom", ("sn", "sbal_l", "al_l"),
                                              Reshape({"al_l": (3, 0), "sbal_l": (1.5, 0)})),)),

@@ -21,6 +21,7 @@ import numpy as np
 from .checks import real_number
 from .constraints import MAX_MOVE_MM, Constraints, Guards, check_reach
 from .errors import EditError
+from .measures.vectors import angle_deg
 from .symmetry import MIRROR, base_name, twin_name
 
 EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
@@ -202,20 +203,40 @@ class EditRules:
             for c in self._eye_children.get(name, ()):
                 if c not in todo:
                     L[self._index[c]] += delta
-        for side in "lr":  # eye landmarks stay on their eye sphere
+        for side in "lr":  # eye landmarks stay on their eye sphere (the crease last)
             en = self._index[f"en_{side}"]
             centre = d.eye_centre0[side] + (L[en] - d.L0[en])
             scale = state.eye_scale["lr".index(side)]
             for child in self._eye_children[f"en_{side}"]:
                 c = self._index[child]
-                rest = np.linalg.norm(d.L0[c] - d.eye_centre0[side])
+                if child.startswith("crease"):
+                    radius = scale * self._crease_radius(side, L[c] - centre,
+                                                         L[self._index[f"ps_{side}"]] - centre)
+                else:
+                    radius = scale * np.linalg.norm(d.L0[c] - d.eye_centre0[side])
                 rel = L[c] - centre
                 n = np.linalg.norm(rel)
                 if n > 0:
-                    L[c] = centre + rel * (rest * scale / n)
+                    L[c] = centre + rel * (radius / n)
         L = self.constraints.outside_volumes(d.constrain_landmarks(L, state.eye_scale), d.L0,
                                              state.landmarks)
         return replace(state, landmarks=L)
+
+    def _crease_radius(self, side: str, crease: np.ndarray, lid: np.ndarray) -> float:
+        """The eye crease's distance (mm, at eye scale 1) from the eye centre, given its and
+        the upper lid's ``ps`` directions (3,) from the centre: on the lid sphere (thesis
+        §7.3.1: the fissure landmarks and the crease conform to one sphere round the eye),
+        lifted by the fold — the crease's rest height over the lid — in proportion to its
+        angle from ``ps`` up to the rest angle. So the crease is where it was at rest, and
+        lowered onto the lid margin it lies on the lid (a single eyelid, Table 7.4)."""
+        d = self.deformer
+        c0 = d.eye_centre0[side]
+        crease0 = d.L0[self._index[f"crease_{side}"]] - c0
+        lid0 = d.L0[self._index[f"ps_{side}"]] - c0
+        r_lid = np.linalg.norm(lid0)
+        fold = np.linalg.norm(crease0) - r_lid
+        up, up0 = angle_deg(np.array([crease, crease0]), np.array([lid, lid0]))
+        return float(r_lid + fold * min(up / up0, 1.0))
 
     def _with_offsets(self, state: State, rows: dict) -> np.ndarray:
         """(n_cp, 3) offsets of ``state`` with each curve's rows replaced (and its twin's,
