@@ -216,3 +216,18 @@ def test_strokes_follow_the_targets_own_profile(model, fixture):
     assert steps[0].fit < 1.0 < steps[0].residual           # the profile took the stroke
     assert T.score(model, t).recovered > 0.1
     restart(model)
+
+
+def test_stroke_plans_keep_the_anchor_rule(model, fixture):
+    """A horizontal hip scale moves both ends of the hip and flank curves 30-35 mm: a stroke
+    along their target profile would start beyond the reach from its anchor and be refused
+    (the anchor stays put, thesis §7.2). The plan takes a curve whose anchor the target
+    leaves within reach (the outer leg, anchored on the floor), and both strokes draw."""
+    t = fixture["hip/hip-scale-horiz-incr"]
+    restart(model)
+    plan = T.stroke_plan(model, t)
+    assert T._gap(model, t, model.harness[plan.curve], plan.u[:1])[0] <= 25.0
+    steps = T.reproduce_by_strokes(model, t)
+    assert len(steps) == 2 and all(s.error is None for s in steps), steps
+    assert T.score(model, t).recovered > 0.1
+    restart(model)

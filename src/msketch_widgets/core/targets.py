@@ -349,32 +349,41 @@ def _gap(model, target: ShapeTarget, curve, u) -> np.ndarray:
                                     curve.view), axis=-1)
 
 
-def stroke_plan(model, target: ShapeTarget, skip=()) -> StrokeStep | None:
+def stroke_plan(model, target: ShapeTarget, skip=(), reach: float | None = None) -> StrokeStep | None:
     """The next stroke: the harness curve (two landmarks or more, not in ``skip``) whose
     current shape is furthest, in its own view's plane (rms), from the target's profile,
     over the span of landmarks around its most-moved part, from the span's stiller end (the
-    anchor); None when no curve is 0.5 mm off."""
+    anchor); None when no curve is 0.5 mm off. The anchor stays put (thesis §7.2), so a
+    curve whose anchor the target moves further than the tool's ``reach`` (mm; the
+    SketchTool's default when None) cannot be drawn along the target's profile: such a
+    curve is passed over (a horizontal hip scale moves both ends of the hip and flank curves
+    34 and 30 mm; the outer leg curve, anchored on the floor, carries it)."""
+    from .sketch.tool import REACH_MM
+
+    reach = REACH_MM if reach is None else float(reach)
     u = GRID
-    best = None
+    ranked = []
     for c in model.harness.curves:
         if len(c.landmarks) < 2 or c.name in skip:
             continue
         r = _gap(model, target, c, u)
         rms = float(np.sqrt(np.mean(r ** 2)))
-        if rms >= 0.5 and (best is None or rms > best[0]):
-            best = (rms, c, r)
-    if best is None:
-        return None
-    rms, c, r = best
-    span = _span(c, r, u)
-    if span is None:
-        return None
-    u_span = _section_u(c, *span)
-    i, j = span if span[0] <= span[1] or not c.closed else (span[0], span[1] + len(c.landmarks))
-    names = [c.landmarks[k % len(c.landmarks)] for k in range(min(i, j), max(i, j) + 1)]
-    if _gap(model, target, c, u_span[-1:])[0] < _gap(model, target, c, u_span[:1])[0]:
-        u_span, names = u_span[::-1], names[::-1]
-    return StrokeStep(c.name, c.view, tuple(names), rms, u=u_span)
+        if rms >= 0.5:
+            ranked.append((rms, c, r))
+    for rms, c, r in sorted(ranked, key=lambda x: -x[0]):
+        span = _span(c, r, u)
+        if span is None:
+            continue
+        u_span = _section_u(c, *span)
+        i, j = span if span[0] <= span[1] or not c.closed else (span[0],
+                                                                 span[1] + len(c.landmarks))
+        names = [c.landmarks[k % len(c.landmarks)] for k in range(min(i, j), max(i, j) + 1)]
+        ends = _gap(model, target, c, u_span[[0, -1]])
+        if ends[1] < ends[0]:
+            u_span, names = u_span[::-1], names[::-1]
+        if ends.min() <= reach:
+            return StrokeStep(c.name, c.view, tuple(names), rms, u=u_span)
+    return None
 
 
 def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
@@ -393,7 +402,7 @@ def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
     _symmetry_for(model, target)
     tried: set = set()
     while len(steps) < strokes:
-        step = stroke_plan(model, target, skip=tried)
+        step = stroke_plan(model, target, skip=tried, reach=(tool_options or {}).get("reach"))
         if step is None:
             break
         c = model.harness[step.curve]

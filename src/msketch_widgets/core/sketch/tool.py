@@ -33,6 +33,7 @@ from .strokes import plane_stroke
 
 PHASES = ("highlight", "sketch")
 MIN_FRACTION = 0.05   # a sketch shortened below this is refused
+REACH_MM = 25.0       # default reach: how far from the anchor (or one landmark) a sketch may start
 
 
 class SketchTool:
@@ -66,7 +67,7 @@ class SketchTool:
     """
 
     def __init__(self, model, view: str = "left", tolerance: float = 4.0,
-                 reach: float = 25.0, margin: float = 60.0):
+                 reach: float = REACH_MM, margin: float = 60.0):
         self.model = model
         self._view = self._check_view(view)
         self.tolerance = float(tolerance)
