@@ -166,7 +166,7 @@ def _mapped_arclength(curve, cp_now, view, u_units, order, Po, feats, smooth, s)
     # which inner landmarks are identifiable: at a bend or extremum of the current curve
     # (the others, e.g. in-between landmarks on a smooth stretch, keep their relative
     # position between their neighbours — thesis §7.8's skipped-landmark problem)
-    _, _, cur_feats, _ = analyse(cur)   # found as on a stroke: a stroke over it maps back
+    _, _, cur_feats, _ = analyse(cur, denoise=False)
     cur_inner = [f for f in cur_feats if f.kind in ("max", "min")]
     inner = [f for f in feats if f.kind in ("max", "min")]
     near = max(2.5, 0.06 * sc[-1])

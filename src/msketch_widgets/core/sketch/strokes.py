@@ -131,10 +131,10 @@ def resample(p: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.c_[np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])], t
 
 
-def ramp(ratio: float) -> float:
+def ramp(ratio: np.ndarray) -> np.ndarray:
     """0 at half a threshold (``ratio`` = value / threshold ≤ 0.5), 1/2 at it, 1 from 1.5
-    times it (C2 in between): how clearly a value passes a detection threshold."""
-    return float(smootherstep(ratio - 0.5))
+    times it (C2 in between): how clearly values pass a detection threshold."""
+    return smootherstep(np.asarray(ratio, float) - 0.5)
 
 
 def vertex_offset(y: np.ndarray, p: int) -> float:
@@ -213,28 +213,27 @@ def analyse(uv: np.ndarray, denoise: bool = True):
     edge = max(w_feat // 2, 2)
     found: dict[int, tuple] = {}   # sample -> (strength, refined arc length)
 
-    def keep(p: int, strength: float, signal: np.ndarray) -> None:
-        strength *= ramp(min(p, m - 1 - p) / edge)   # the filter is unsure near the ends
-        if strength > 0 and strength > found.get(p, (0.0,))[0]:
-            found[p] = (strength, s[p] + h * vertex_offset(signal, p))
+    def keep(peaks: np.ndarray, strength: np.ndarray, signal: np.ndarray) -> None:
+        ends = np.minimum(peaks, m - 1 - peaks) / edge   # the filter is unsure near the ends
+        for p, w in zip(peaks.tolist(), (strength * ramp(ends)).tolist()):
+            if w > 0 and w > found.get(p, (0.0,))[0]:
+                found[p] = (w, s[p] + h * vertex_offset(signal, p))
 
     # curvature extrema: a real bend turns the tangent by ≥ ~10° and is sharper than the stroke
     ak = np.abs(kappa)
     peaks, props = find_peaks(ak, prominence=0.5 / max(length, 1e-9), width=0)
-    for p, lb, rb, prom in zip(peaks, props["left_ips"], props["right_ips"],
-                               props["prominences"]):
-        lo, hi = int(np.floor(lb)), int(np.ceil(rb)) + 1
-        turn = float(np.trapezoid(ak[lo:hi], s[lo:hi])) if hi - lo > 1 else 0.0
-        keep(int(p), ramp(turn / 0.18) * ramp(ak[p] * length / 2.0) * ramp(prom * length),
-             ak)
+    turn = np.array([np.trapezoid(ak[lo:hi], s[lo:hi]) if hi - lo > 1 else 0.0
+                     for lo, hi in zip(np.floor(props["left_ips"]).astype(int),
+                                       np.ceil(props["right_ips"]).astype(int) + 1)])
+    keep(peaks, ramp(turn / 0.18) * ramp(ak[peaks] * length / 2.0)
+         * ramp(props["prominences"] * length), ak)
     # coordinate extrema (the most anterior/lowest/… point: Farkas's landmark definitions)
     feat_pts = savgol(pts, w_feat)
     prom = max(0.5, 0.02 * length)
     for a in (0, 1):
         for sign in (1.0, -1.0):
             peaks, props = find_peaks(sign * feat_pts[:, a], prominence=0.5 * prom)
-            for p, pr in zip(peaks, props["prominences"]):
-                keep(int(p), ramp(pr / prom), sign * feat_pts[:, a])
+            keep(peaks, ramp(props["prominences"] / prom), sign * feat_pts[:, a])
     # same-sign neighbours closer than 1.5 windows are one bend (noise splits a bend's
     # curvature peak): they share a bend number and each keeps its own place and strength
     feats = [Feature(0, 0.0, "start", tuple(normal[0]))]
