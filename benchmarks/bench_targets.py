@@ -18,6 +18,12 @@ prints, on the female prototype:
   faces, and the strokes drawn (curve, ``*`` when selected by name, then ``!`` when refused
   or ``:`` and how far, rms mm, the drawn curve ended from its stroke).
 
+* (b2) the same with the second stroke drawn, when the first stroke's section moves along
+  its view's depth (≥ 0.5 mm rms), over the same section in the canonical view that shows
+  that depth (``reproduce_by_strokes(depth_view=True)``: a side view after a front one),
+  with its references rb2 (3D offsets) and rbp2 (the offsets' parts in the planes the two
+  strokes show), per target and per folder.
+
 * the same-run references for (b), a biharmonic solve (as for (a)) whose handles are the body
   vertices nearest the sections the strokes drew (mirrored with symmetry on), every body
   vertex beyond the region at rest: rb0 (region: the moved vertices, handles at the target),
@@ -125,14 +131,16 @@ class Biharmonic:
             handles_at, target.displacement(proto))[:self.n]
         d = np.zeros((self.n, 3))
         is_handle = np.zeros(self.n, bool)
+        shown = np.zeros((self.n, 3), bool)   # axes some stroke over the vertex shows
         for s in steps:
             if s.error is not None:
                 continue
             points = model.harness[s.curve].evaluate(s.u)
             _, k = self.tree.query(points)
+            shown[k] |= np.arange(3) != views.depth_axis(s.view)
             d[k] = offset[k]
             if handles_at in ("plane", "normal"):
-                d[k, views.depth_axis(s.view)] = 0.0
+                d[k] *= shown[k]
             if handles_at == "normal":
                 tangent = np.gradient(points, axis=0)
                 tangent[:, views.depth_axis(s.view)] = 0.0
@@ -207,9 +215,26 @@ def evaluate(model, target, reference) -> dict:
                                           handles_at)
         row[key] = T.recovered(ref_b, proto.vertices, target.positions(proto), where.moved)
         row[key + "_spill"] = T.spill(ref_b, proto.vertices, where.ring)
-    row["strokes"] = " ".join(s.curve + ("*" if s.picked == "names" else "")
-                              + ("!" if s.error else f":{s.fit:.1f}") for s in steps) or "-"
+    row["strokes"] = strokes_text(steps)
+    # (b2): the second stroke shows the first's depth in another canonical view when the
+    # target moves the section along it (profile after front); references from its strokes
+    restart(model)
+    steps2 = T.reproduce_by_strokes(model, target, depth_view=True)
+    b2 = T.score(model, target, where, sum((s.warnings for s in steps2), ()))
+    row.update(b2=b2.recovered, b2_spill=b2.spill, b2_folds=b2.folded,
+               strokes2=strokes_text(steps2))
+    for key, handles_at in (("ref_b2", "target"), ("ref_bp2", "plane")):
+        ref_b = reference.stroke_vertices(model, target, steps2, where.moved,
+                                          STROKE_REFERENCE_MARGIN_MM, handles_at)
+        row[key] = T.recovered(ref_b, proto.vertices, target.positions(proto), where.moved)
     return row
+
+
+def strokes_text(steps) -> str:
+    """The strokes drawn: curve@view, ``*`` when selected by name, then ``!`` when refused
+    or ``:`` and the rms mm from the drawn curve to its stroke."""
+    return " ".join(f"{s.curve}@{s.view}" + ("*" if s.picked == "names" else "")
+                    + ("!" if s.error else f":{s.fit:.1f}") for s in steps) or "-"
 
 
 def print_table(title: str, rows: list[dict]) -> None:
@@ -256,10 +281,32 @@ def print_table(title: str, rows: list[dict]) -> None:
           f"{col['b'].mean() / col['ref_bd'].mean():.2f}")
 
 
+def print_two_views(rows: list[dict]) -> None:
+    """(b2) per target and per folder against (b) and the biharmonic references."""
+    print(f"\n(b2) two canonical views where the change has depth: {'target':40s} "
+          f"{'(b)':>5s} {'(b2)':>5s} {'spill':>5s} {'fold':>4s} {'rb2':>5s} {'rbp2':>5s}  strokes")
+    for r in rows:
+        print(f"{'':52s}{r['name']:40s} {r['b']:5.2f} {r['b2']:5.2f} {r['b2_spill']:5.1f} "
+              f"{r['b2_folds']:4d} {r['ref_b2']:5.2f} {r['ref_bp2']:5.2f}  {r['strokes2']}")
+    print(f"{'folder':10s} {'n':>3s} {'(b)':>5s} {'(b2)':>5s} {'rb':>5s} {'rbp':>5s} "
+          f"{'rb2':>5s} {'rbp2':>5s} {'b2 spill worst':>14s}")
+    folders = sorted({r["name"].split("/")[0] for r in rows})
+    for f in folders + ["all"]:
+        sub = [r for r in rows if f == "all" or r["name"].split("/")[0] == f]
+        m = {k: np.mean([r[k] for r in sub]) for k in ("b", "b2", "ref_b", "ref_bp", "ref_b2",
+                                                        "ref_bp2")}
+        print(f"{f:10s} {len(sub):3d} {m['b']:5.2f} {m['b2']:5.2f} {m['ref_b']:5.2f} "
+              f"{m['ref_bp']:5.2f} {m['ref_b2']:5.2f} {m['ref_bp2']:5.2f} "
+              f"{max(r['b2_spill'] for r in sub):14.2f}")
+    print(f"folded faces (b2): {sum(r['b2_folds'] for r in rows)} (goal 0) · mean (b2) "
+          f"{np.mean([r['b2'] for r in rows]):.3f} (goal ≥ 0.65)")
+
+
 def run(title: str, model, targets: dict, reference) -> None:
     t0 = time.perf_counter()
     rows = [evaluate(model, t, reference) for t in targets.values()]
     print_table(title, rows)
+    print_two_views(rows)
     print(f"({time.perf_counter() - t0:.1f} s)")
 
 

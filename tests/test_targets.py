@@ -231,3 +231,22 @@ def test_stroke_plans_keep_the_anchor_rule(model, fixture):
     assert len(steps) == 2 and all(s.error is None for s in steps), steps
     assert T.score(model, t).recovered > 0.1
     restart(model)
+
+
+def test_a_second_stroke_shows_the_first_ones_depth(model, fixture):
+    """``depth_view``: an ear wing target moves the ear's outline (drawn in the side view)
+    outward, along that view's depth: the second stroke draws the same outline from the
+    front, and recovers more than the side view alone."""
+    t = fixture["ears/l-ear-wing-incr"]
+    restart(model)
+    one = T.reproduce_by_strokes(model, t)
+    alone = T.score(model, t).recovered
+    restart(model)
+    steps = T.reproduce_by_strokes(model, t, depth_view=True)
+    assert [(s.curve, s.view) for s in steps] == [(one[0].curve, one[0].view),
+                                                   (one[0].curve, "front")]
+    assert all(s.error is None for s in steps)
+    assert T.score(model, t).recovered > alone + 0.2
+    assert T.view_showing_depth("front", model.harness["ear_l"]) == "left"
+    assert T.view_showing_depth("right", model.harness["ear_r"]) == "front"
+    restart(model)

@@ -387,49 +387,85 @@ def stroke_plan(model, target: ShapeTarget, skip=(), reach: float | None = None)
 
 
 def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
-                         tool_options: dict | None = None) -> list[StrokeStep]:
+                         tool_options: dict | None = None,
+                         depth_view: bool = False) -> list[StrokeStep]:
     """Up to ``strokes`` highlight + sketch pairs with the public SketchTool, each planned by
     ``stroke_plan`` on the model as it is: highlight along the curve's current section
     (through its landmarks) in the curve's view, then sketch the target's profile of that
     section from its anchor (with symmetry on, the twin curve follows and is not drawn
     again). When the highlight does not select the span's landmarks on
     that curve, the span is selected by name (``tool.select``), as a user would. A refused
-    stroke is recorded (``StrokeStep.error``) and its curve not tried again."""
-    from .sketch import SketchTool
-    from .sketch.strokes import polyline_distance
+    stroke is recorded (``StrokeStep.error``) and its curve not tried again.
 
+    ``depth_view``: when the target moves a drawn section along the view's depth (rms ≥
+    0.5 mm, what that stroke cannot show), the next stroke draws the same section in the
+    canonical view that shows that depth (``view_showing_depth``: profile after front)."""
     steps: list[StrokeStep] = []
     _symmetry_for(model, target)
     tried: set = set()
+    reach = (tool_options or {}).get("reach")
+    step = None
     while len(steps) < strokes:
-        step = stroke_plan(model, target, skip=tried, reach=(tool_options or {}).get("reach"))
-        if step is None:
-            break
-        c = model.harness[step.curve]
-        tried.add(c.name)
-        if model.state.symmetric:  # the twin curve follows the edit
-            tried.add(c.twin)
-        tool = SketchTool(model, view=step.view, **(tool_options or {}))
-        now = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
-        goal = V.project(target_profile(model, target, c, step.u), step.view)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                try:
-                    step.selected = tuple(tool.highlight(now))
-                except MSketchError:
-                    step.selected = ()
-                if tool.curve != c.name or set(step.selected) != set(step.names):
-                    step.picked = "names"
-                    step.selected = tuple(tool.select(step.names))
-                if set(step.selected) != set(step.names):
-                    raise MSketchError(f"the tool selected {', '.join(step.selected)} for "
-                                       f"{', '.join(step.names)}")
-                tool.sketch(goal)
-            except MSketchError as exc:
-                step.error = str(exc)
-        step.warnings = tuple(str(w.message) for w in caught)
-        drawn = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
-        step.fit = float(np.sqrt(np.mean(polyline_distance(drawn, goal) ** 2)))
-        steps.append(step)
+        if depth_view and step is not None and step.error is None \
+                and _depth_gap(model, target, step) >= 0.5:
+            c = model.harness[step.curve]
+            step = StrokeStep(c.name, view_showing_depth(step.view, c), step.names,
+                              step.residual, u=step.u)
+        else:
+            step = stroke_plan(model, target, skip=tried, reach=reach)
+            if step is None:
+                break
+            tried.add(step.curve)
+            if model.state.symmetric:  # the twin curve follows the edit
+                tried.add(model.harness[step.curve].twin)
+        steps.append(_draw(model, target, step, tool_options))
     return steps
+
+
+def view_showing_depth(view: str, curve) -> str:
+    """The canonical view whose plane holds ``view``'s depth axis: the side view of the
+    curve's side (left on the midline) after a front, back, top or bottom view; the front
+    after a side view."""
+    if V.plane_name(view) == "zy":
+        return "front"
+    return "right" if curve.evaluate(GRID)[:, 0].mean() < -1.0 else "left"
+
+
+def _depth_gap(model, target: ShapeTarget, step: StrokeStep) -> float:
+    """rms mm, along ``step.view``'s depth, from the drawn section to the target's profile."""
+    c = model.harness[step.curve]
+    now = c.evaluate(step.u, model.control_points[c.cp])
+    off = target_profile(model, target, c, step.u) - now
+    return float(np.sqrt(np.mean(off[:, V.depth_axis(step.view)] ** 2)))
+
+
+def _draw(model, target: ShapeTarget, step: StrokeStep, tool_options) -> StrokeStep:
+    """``step`` drawn with the SketchTool (highlight or select, then the target's profile);
+    fills in selected, picked, error, warnings and fit."""
+    from .sketch import SketchTool
+    from .sketch.strokes import polyline_distance
+
+    c = model.harness[step.curve]
+    tool = SketchTool(model, view=step.view, **(tool_options or {}))
+    now = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
+    goal = V.project(target_profile(model, target, c, step.u), step.view)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            try:
+                step.selected = tuple(tool.highlight(now))
+            except MSketchError:
+                step.selected = ()
+            if tool.curve != c.name or set(step.selected) != set(step.names):
+                step.picked = "names"
+                step.selected = tuple(tool.select(step.names))
+            if set(step.selected) != set(step.names):
+                raise MSketchError(f"the tool selected {', '.join(step.selected)} for "
+                                   f"{', '.join(step.names)}")
+            tool.sketch(goal)
+        except MSketchError as exc:
+            step.error = str(exc)
+    step.warnings = tuple(str(w.message) for w in caught)
+    drawn = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
+    step.fit = float(np.sqrt(np.mean(polyline_distance(drawn, goal) ** 2)))
+    return step
