@@ -23,7 +23,9 @@ Two reproductions, each one undoable edit per step through the public API:
 ``reproduce_by_landmarks`` moves every landmark whose vertex the target moves to where the
 target puts that vertex; ``reproduce_by_strokes`` draws up to two strokes with the
 SketchTool, each along the target's own profile of the harness curve that is furthest
-from it in that curve's view (``stroke_plan``).
+from it in that curve's view and whose anchor the target leaves within the tool's reach
+(``stroke_plan``); with ``depth_view`` the second draws the first's section again in the
+canonical view that shows what the first could not (its depth).
 """
 from __future__ import annotations
 
