@@ -351,7 +351,8 @@ def _gap(model, target: ShapeTarget, curve, u) -> np.ndarray:
                                     curve.view), axis=-1)
 
 
-def stroke_plan(model, target: ShapeTarget, skip=(), reach: float | None = None) -> StrokeStep | None:
+def stroke_plan(model, target: ShapeTarget, skip=(),
+                reach: float | None = None) -> StrokeStep | None:
     """The next stroke: the harness curve (two landmarks or more, not in ``skip``) whose
     current shape is furthest, in its own view's plane (rms), from the target's profile,
     over the span of landmarks around its most-moved part, from the span's stiller end (the

@@ -11,12 +11,12 @@ and its distance from the landmark's relative place (thesis §6.3.1: distance ma
 keeping the landmark's offset from its bend; the others keep their relative place between
 their neighbours (``spread``). Every weight fades to zero, so the mapping — and the lid it
 gives — is continuous in the stroke (a discrete assignment let a fading bend make the
-upper-lid landmark ``ps`` jump 6 mm along the lid). The landmarks move in the plane to their points; the stroke is
-split at them, each piece resampled by arc length against the matching piece of the curve,
-and the curve's control points are solved (least squares, the rest of the curve held with a
-taper) so the curve lies on the stroke (``fit_curve``). The feature's unselected landmarks
-then follow the fitted curve (``follow``) and the curve is fitted again with them moved, so
-it still lies on the stroke. Moved points keep their depth.
+upper-lid landmark ``ps`` jump 6 mm along the lid). The landmarks move in the plane to
+their points; the stroke is split at them, each piece resampled by arc length against the
+matching piece of the curve, and the curve's control points are solved (least squares, the
+rest of the curve held with a taper) so the curve lies on the stroke (``fit_curve``). The
+feature's unselected landmarks then follow the fitted curve (``follow``) and the curve is
+fitted again with them moved, so it still lies on the stroke. Moved points keep their depth.
 """
 from __future__ import annotations
 
@@ -116,7 +116,7 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     if curve.closed:
         u_units = unwrap(u_units)
     s_map = _mapped_arclength(curve, model.control_points[curve.cp], view, u_units, order,
-                              Po, feats, smooth, s)
+                              feats, smooth, s)
     pts_map = np.c_[np.interp(s_map, s, smooth[:, 0]), np.interp(s_map, s, smooth[:, 1])]
     mapped = {n: pts_map[j] for j, n in enumerate(order)}
     # coincident landmarks follow their unit; in-between landmarks are in the units
@@ -145,9 +145,9 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     return result, offsets
 
 
-def _mapped_arclength(curve, cp_now, view, u_units, order, Po, feats, smooth, s) -> np.ndarray:
+def _mapped_arclength(curve, cp_now, view, u_units, order, feats, smooth, s) -> np.ndarray:
     """(k,) arc length along the (shifted, smoothed) stroke each of the k landmarks ``order``
-    (plane positions ``Po``, parameters ``u_units`` on ``curve`` with control points
+    (parameters ``u_units`` on ``curve`` with control points
     ``cp_now``) maps to: the ends to the ends, the identifiable inner landmarks to stroke
     features (``_bend_place``), the others by their relative place along the curve.
 
