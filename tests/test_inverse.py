@@ -242,3 +242,83 @@ def test_normalise_male_body_carries_folding_steps_elsewhere():
     z = _z(model)
     assert (z.abs() <= 0.25).all(), z[z.abs() > 0.25]
     assert model.folded_faces().size == 0
+
+
+def _visible_fissure(model, vertices, x) -> float:
+    """mm of the eyeball seen from the front along the vertical line at ``x`` through the
+    left eye (rays along −z, 0.1 mm apart; the eyelashes left out: thin strands)."""
+    import trimesh
+    proto = model.prototype
+    c = model.deformer.eye_centre0["l"]
+    keep = np.concatenate([proto.face_groups[p] for p in ("body", "eye_l")])
+    centres = vertices[proto.faces[keep]].mean(axis=1)
+    keep = keep[(np.abs(centres[:, :2] - c[:2]) < 25).all(axis=1)]
+    mesh = trimesh.Trimesh(vertices, proto.faces[keep], process=False)
+    ys = np.arange(c[1] - 12, c[1] + 12, 0.1)
+    origins = np.column_stack([np.full(len(ys), x), ys, np.full(len(ys), c[2] + 60)])
+    hit, ray, tri = mesh.ray.intersects_location(origins, np.tile([0.0, 0, -1], (len(ys), 1)))
+    eye = set(proto.face_groups["eye_l"].tolist())
+    first = {}
+    for h, r, t in zip(hit, ray, tri):
+        if r not in first or h[2] > first[r][0]:
+            first[r] = (h[2], keep[t] in eye)
+    return 0.1 * sum(seen for _, seen in first.values())
+
+
+def test_a_lid_opening_rotates_the_lids_over_the_eye_and_opens_the_fissure(tmp_path):
+    """``move_landmarks`` with ``lids``: ps and pi turn over the eyeball (their distance to
+    its centre kept), ps–pi grows 4 mm, nothing folds, and the fissure one sees between the
+    lids grows with it (0.25 mm more; with the crease held, 0.6 mm less: ps slid up the
+    lid skin, the lid's edge behind)."""
+    model = msk.Model("male")
+    names = list(model.landmark_names)
+    ix = {n: names.index(n) for n in ("en_l", "ps_l", "pi_l", "ps_r", "pi_r")}
+    L0 = model.state.landmarks
+    centre = model.deformer.eye_centre0["l"]
+    height = lambda L: np.linalg.norm(L[ix["ps_l"]] - L[ix["pi_l"]])    # noqa: E731
+    seen0 = _visible_fissure(model, model.vertices, L0[ix["ps_l"], 0])
+    edit = model.edit_for({"op": "move_landmarks", "lids": {"ps_l": 8.0, "pi_l": 8.0},
+                           "targets": {"en_l": L0[ix["en_l"]].tolist()}})
+    model.apply(edit)
+    L = model.state.landmarks
+    assert height(L) - height(L0) > 3.5
+    for n in ("ps_l", "pi_l"):
+        assert abs(np.linalg.norm(L[ix[n]] - centre) - np.linalg.norm(L0[ix[n]] - centre)) < 1e-9
+    assert L[ix["ps_l"], 1] > L0[ix["ps_l"], 1] and L[ix["pi_l"], 1] < L0[ix["pi_l"], 1]
+    assert np.allclose(L[ix["ps_r"]], L[ix["ps_l"]] * [-1, 1, 1])     # symmetry on
+    assert model.folded_faces().size == 0
+    seen = _visible_fissure(model, model.vertices, L0[ix["ps_l"], 0])
+    assert abs((seen - seen0) - (height(L) - height(L0))) < 0.35, (seen0, seen)
+    model.save_session(tmp_path / "lids.json")
+    again = msk.Model.load_session(tmp_path / "lids.json")
+    assert np.array_equal(again.state.landmarks, L)
+    half = model.partial(edit, 0.5)
+    assert half.operation["lids"] == {"ps_l": 4.0, "pi_l": 4.0}
+    assert height(L0) < height(half.state.landmarks) < height(L)
+
+
+@pytest.mark.parametrize("lids, words", [({"en_l": 5}, "not a lid landmark"),
+                                         ({"ps_l": 50}, "outside"),
+                                         ({"pi_r": "wide"}, "must be a number"),
+                                         (["ps_l"], "dict")])
+def test_a_bad_lid_opening_is_refused(model, lids, words):
+    before = model.state
+    en = model.state.landmarks[list(model.landmark_names).index("en_l")].tolist()
+    with pytest.raises(msk.EditError, match=words):
+        model.edit_for({"op": "move_landmarks", "targets": {"en_l": en}, "lids": lids})
+    assert model.state is before
+
+
+def test_fit_to_a_mean_face_that_needs_the_lids_open():
+    """Hong Kong Chinese men (tests/data): ps–pi 3.9 SD above the prototype's, en–ex within
+    0.5 SD. Through the eye size alone ex–en went 1.6 SD long and ps–pi stayed 2.2 SD short
+    (0 of 6 rows within 0.5 SD); the lid openings carry ps–pi: every row within 0.5 SD,
+    fold-free."""
+    path = Path(__file__).parent / "data" / "hk-chinese-3d-male.csv"
+    model = msk.Model("male", params=str(path))
+    r = model.report().set_index("parameter")
+    assert r.loc["palpebral_fissure_height_l", "z"] < -3
+    res = model.fit_measurements(dict(zip(r.index, r["mean"])))
+    assert (res["residual_sd"].abs() <= 0.5).all(), res
+    assert model.folded_faces().size == 0
+    assert min(model.operations[-1]["lids"].values()) > 0, "the lids opened"

@@ -21,6 +21,7 @@ import numpy as np
 from .checks import real_number
 from .constraints import MAX_MOVE_MM, Constraints, Guards, check_reach
 from .errors import EditError
+from .measures.vectors import rotate
 from .symmetry import MIRROR, base_name, twin_name
 
 EYE_CHILDREN = ("ex", "ps", "pi", "crease")  # move with en; stay on the eye sphere
@@ -254,7 +255,8 @@ class EditRules:
 
     def _move_landmarks(self, state, op):
         """Landmarks to ``targets``; with ``eye_scale`` ((left, right)) the eyes take those
-        sizes in the same edit (the inverse edits fit the eye rows so)."""
+        sizes in the same edit (the inverse edits fit the eye rows so); with ``lids``
+        ({lid landmark: degrees}) those lids then open by that angle (``_lids_opened``)."""
         if not isinstance(op["targets"], dict) or not op["targets"]:
             raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
         pts = self.targets(op["targets"], "move_landmarks")
@@ -267,7 +269,48 @@ class EditRules:
             es = np.array([eye_scale(v, "move_landmarks: eye_scale") for v in scales])
             state = replace(state, eye_scale=es)
             record["eye_scale"] = es.tolist()
-        return self._moved(state, pts), record
+        state = self._moved(state, pts)
+        if op.get("lids") is not None:
+            lids = self._lid_angles(op["lids"], "move_landmarks: lids")
+            state = self._lids_opened(state, lids)
+            record["lids"] = lids
+        return state, record
+
+    def _lid_angles(self, lids, what: str) -> dict[str, float]:
+        """{lid landmark: degrees} checked: ``LID_LANDMARKS`` of either eye, real angles
+        within ± ``MAX_LID_DEG``."""
+        if not isinstance(lids, dict):
+            raise EditError(f"{what}: give a {{lid landmark: degrees}} dict, not {lids!r:.40}")
+        out = {}
+        for name, deg in lids.items():
+            if not isinstance(name, str) or name[:-2] not in LID_LANDMARKS \
+                    or name not in self._index:
+                raise EditError(f"{what}: {name!r} is not a lid landmark ("
+                                + ", ".join(f"{n}_l, {n}_r" for n in LID_LANDMARKS) + ")")
+            a = real_number(deg, f"{what}[{name!r}]", EditError)
+            if not abs(a) <= MAX_LID_DEG:
+                raise EditError(f"{what}[{name!r}]: {a}° is outside ± {MAX_LID_DEG:g}°")
+            out[name] = a
+        return out
+
+    def _lids_opened(self, state: State, lids: dict[str, float]) -> State:
+        """``state`` with each lid landmark of ``lids`` rotated over its eyeball by the
+        angle (degrees; > 0 opens: ps up, pi down) about the eye's axis (the line through
+        the eye's centre parallel to en–ex at rest), and with ps its side's crease by
+        ``CREASE_SHARE`` of it: a lid opens along the eye, so it stays on the sphere (moved
+        freely, the inverse edits folded the lids). Mirror twins follow as a move does."""
+        d, L = self.deformer, state.landmarks
+        targets = {}
+        for name, deg in lids.items():
+            side = name[-1]
+            en, ex = self._index[f"en_{side}"], self._index[f"ex_{side}"]
+            axis = d.L0[en] - d.L0[ex] if side == "l" else d.L0[ex] - d.L0[en]  # toward −x
+            centre = d.eye_centre0[side] + (L[en] - d.L0[en])
+            turns = {name: deg, f"crease_{side}": CREASE_SHARE * deg} \
+                if name.startswith("ps") else {name: -deg}
+            for lm, angle in turns.items():
+                targets[lm] = centre + rotate(L[self._index[lm]] - centre, axis, angle)
+        return self._moved(state, targets)
 
     def _edit(self, state, op):
         pts = self.targets(op["targets"], "edit")
@@ -355,6 +398,8 @@ class EditRules:
             if op.get("eye_scale") is not None:
                 op["eye_scale"] = blend(base.eye_scale, np.asarray(op["eye_scale"], float),
                                         t).tolist()
+            if op.get("lids") is not None:
+                op["lids"] = {n: t * float(a) for n, a in op["lids"].items()}
         elif kind == "edit":
             op["targets"] = moved(op["targets"])
             op["offsets"] = {c: blend(base.offsets[self.harness[c].cp], np.asarray(r, float),
@@ -365,6 +410,12 @@ class EditRules:
 
 
 EYE_SCALES = (0.5, 2.0)   # an eye's size against the prototype's, smallest and largest
+LID_LANDMARKS = ("ps", "pi")   # the lid margins' landmarks a lid opening rotates
+MAX_LID_DEG = 45.0            # a lid opens or closes at most this far in one edit
+# the upper lid's crease opens with it by this share of its angle: the visible fissure (the
+# eyeball seen from the front between the lids, lashes aside) then follows ps–pi, ps staying
+# 0.06–0.08 mm above the lid's edge as at rest over 4–12° (the crease held: 0.9 mm at 8°)
+CREASE_SHARE = 0.7
 
 
 def eye_scale(value, what: str) -> float:

@@ -5,7 +5,11 @@ requested positions (n_rep, 3) mm of every landmark, one per group that moves to
 (coincident landmarks, mirrored twins when symmetric; the eye landmarks of an ``en`` only
 follow it: moved alone along the eyeball they fold the lids), and, when the report uses an
 eye landmark, the eyes' sizes (as radii, mm: ``EYE_RADIUS_MM`` × scale; one for both eyes
-when they mirror), which the same edit sets. ``T`` (n_lm·3, n_var) is what the edit does to
+when they mirror), which the same edit sets, and when it uses a lid landmark (ps, pi), that
+lid's opening (the edit's ``lids``: the lid turned over the eyeball; as mm of arc on a
+sphere of ``EYE_RADIUS_MM``): with the lids only riding the eye, ps–pi changed with the
+eye's size alone (Hong Kong Chinese men: ps–pi 2.2 SD short, ex–en 1.6 SD long; with the
+openings every row within 0.1 SD). ``T`` (n_lm·3, n_var) is what the edit does to
 every landmark per unit of ``q`` (the eye sphere, planes and volumes included), probed
 through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (normal equations)
 
@@ -50,6 +54,7 @@ from __future__ import annotations
 
 import functools
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +62,7 @@ import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .edits import EYE_SCALES
+from .edits import EYE_SCALES, LID_LANDMARKS, MAX_LID_DEG
 from .errors import EditError
 from .symmetry import side_of, twin_name
 
@@ -163,7 +168,7 @@ def solve(model, targets: dict[int, float], *, what: str):
     reps = _representatives(model, base, np.ones(len(names), bool))
     eyes = _eye_variables(model, base, used)
     D = _neighbour_differences(surface_distances(model.prototype))  # (n_edges, n_lm)
-    q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
+    q0 = _variables(base, reps, eyes, np.zeros(len(eyes.lids)))
     q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
     GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
@@ -183,7 +188,7 @@ def solve(model, targets: dict[int, float], *, what: str):
         except EditError:           # a step past what an edit allows
             return None
         x_t = trial.state.landmarks
-        q_t = np.concatenate([x_t[reps].ravel(), EYE_RADIUS_MM * trial.state.eye_scale[eyes[0]]])
+        q_t = _variables(trial.state, reps, eyes, _lid_arcs(trial.operation, eyes))
         v_t = rep.finals(rep.measurements(x_t, model.measurement_mesh(trial.state)))[
             rep.reported]
         r_t = residual(x_t, v_t, q_t)
@@ -286,32 +291,66 @@ def surface_distances(prototype) -> np.ndarray:
     return dijkstra(graph, directed=False, indices=at)[:, at]
 
 
-def _eye_variables(model, state, used: np.ndarray) -> tuple[np.ndarray, list[list[int]]]:
-    """``(first, sides)``: the eye scale each variable reads (index 0 left, 1 right) and the
-    eyes it sets, one variable for both eyes when they mirror; none unless the report uses
-    an eye landmark that only follows its ``en`` (their distances change with the size)."""
+@dataclass(frozen=True)
+class _EyeVariables:
+    """The eye variables of a solve: ``first`` (n_eye,) the eye scale each size variable
+    reads (0 left, 1 right), ``sides`` the eyes each sets; ``lids`` the lid landmarks
+    (``LID_LANDMARKS``) whose opening each lid variable sets (mm of arc on a sphere of
+    ``EYE_RADIUS_MM``: the lid's travel over the eye), their twins mirroring them."""
+
+    first: np.ndarray
+    sides: list
+    lids: list
+
+
+def _eye_variables(model, state, used: np.ndarray) -> _EyeVariables:
+    """The eye sizes (one for both eyes when they mirror) unless the report uses no eye
+    landmark that only follows its ``en`` (their distances change with the size), and a
+    lid opening for each lid landmark the report uses (one per mirrored pair): ps–pi
+    cannot change while the lids ride the eye unmoved, and moved freely they folded."""
     names = model.landmark_names
     eye_rows = [n for i, n in enumerate(names) if used[i] and n[:-2] in EYE_FOLLOWERS]
+    mirrored = state.symmetric and "eye" not in state.asymmetric
+    lids = sorted({n[:-1] + "l" if mirrored else n for n in eye_rows if n[:-2] in LID_LANDMARKS})
     if not eye_rows:
-        return np.zeros(0, np.intp), []
-    if state.symmetric and "eye" not in state.asymmetric:
-        return np.array([0], np.intp), [[0, 1]]
-    return np.array([0, 1], np.intp), [[0], [1]]
+        return _EyeVariables(np.zeros(0, np.intp), [], lids)
+    if mirrored:
+        return _EyeVariables(np.array([0], np.intp), [[0, 1]], lids)
+    return _EyeVariables(np.array([0, 1], np.intp), [[0], [1]], lids)
 
 
 EYE_FOLLOWERS = ("ex", "ps", "pi", "crease")   # on the eye sphere, following their en
 
 
-def _operation(model, state, reps, eyes, q) -> dict:
-    """The ``move_landmarks`` record for variables ``q`` (n_rep·3 + n_eye,)."""
+def _variables(state, reps, eyes: _EyeVariables, lids: np.ndarray) -> np.ndarray:
+    """(n_rep·3 + n_eye + n_lid,) the variables of ``state``: the positions of landmarks
+    ``reps``, the eyes' radii, and the lid openings ``lids`` (n_lid,) mm of arc (not a
+    State's: each edit's own, from its base)."""
+    return np.concatenate([state.landmarks[reps].ravel(),
+                           EYE_RADIUS_MM * state.eye_scale[eyes.first], lids])
+
+
+def _lid_arcs(operation: dict, eyes: _EyeVariables) -> np.ndarray:
+    """(n_lid,) the lid openings of ``eyes.lids``, mm of arc, in a ``move_landmarks``
+    record of ``_operation``."""
+    return np.radians([operation["lids"][n] for n in eyes.lids]) * EYE_RADIUS_MM
+
+
+def _operation(model, state, reps, eyes: _EyeVariables, q) -> dict:
+    """The ``move_landmarks`` record for variables ``q`` (n_rep·3 + n_eye + n_lid,)."""
     names = model.landmark_names
     P = q[:3 * len(reps)].reshape(-1, 3)
     op = {"op": "move_landmarks", "targets": {names[i]: p.tolist() for i, p in zip(reps, P)}}
-    if len(eyes[0]):
+    n_eye = len(eyes.first)
+    if n_eye:
         es = state.eye_scale.astype(float).copy()
-        for value, sides in zip(q[3 * len(reps):] / EYE_RADIUS_MM, eyes[1]):
+        for value, sides in zip(q[3 * len(reps):][:n_eye] / EYE_RADIUS_MM, eyes.sides):
             es[sides] = np.clip(value, *EYE_SCALES)
         op["eye_scale"] = es.tolist()
+    if eyes.lids:
+        arcs = q[3 * len(reps) + n_eye:]
+        op["lids"] = {n: float(np.clip(np.degrees(a / EYE_RADIUS_MM), -MAX_LID_DEG,
+                                       MAX_LID_DEG)) for n, a in zip(eyes.lids, arcs)}
     return op
 
 
