@@ -144,13 +144,19 @@ def test_caricature_refuses_a_bad_factor(model):
         model.caricature("twice")
 
 
-def test_eye_rows_are_reached_through_the_eye_size_in_one_edit(model):
+def test_eye_rows_are_reached_through_the_lids_in_one_edit(model):
+    """A longer fissure: the outer canthus turns outward over the eyeball (the eye's size
+    changes last), both sides (symmetry on), in one edit."""
     r0 = model.report().set_index("parameter")
     before = model.state
     value = r0.loc["palpebral_fissure_length_l", "mean"] + 1.0
     res = model.set_measurement("palpebral_fissure_length_l", value)
     assert np.abs(res["residual"]).max() < 0.05
-    assert (model.state.eye_scale > before.eye_scale).all(), "both eyes grew (symmetry on)"
+    assert model.operations[-1]["lids"]["ex_l"] > 1.0, "the canthus turned outward"
+    assert np.abs(model.state.eye_scale - 1).max() < 0.01
+    names = list(model.landmark_names)
+    ex_l, ex_r = (model.state.landmarks[names.index(n)] for n in ("ex_l", "ex_r"))
+    assert np.allclose(ex_r, ex_l * [-1, 1, 1])
     assert model.folded_faces().size == 0
     model.undo()                                  # one edit: one undo
     assert model.state is before and not model.can_undo
@@ -190,15 +196,16 @@ def test_normalise_reaches_the_mean_fold_free(sets):
     assert model.folded_faces().size == 0
 
 
-def test_a_fit_with_the_eye_size_replays_from_its_session(model, tmp_path):
+def test_a_fit_with_the_eyes_replays_from_its_session(model, tmp_path):
     r0 = model.report().set_index("parameter")
     model.fit_measurements({"outercanthal_width": r0.loc["outercanthal_width", "mean"] + 3,
                             "nasal_height": r0.loc["nasal_height", "mean"]})
+    op = model.operations[-1]
+    assert "eye_scale" in op and "lids" in op
     model.save_session(tmp_path / "fit.json")
     again = msk.Model.load_session(tmp_path / "fit.json")
     assert np.array_equal(again.state.landmarks, model.state.landmarks)
     assert np.array_equal(again.state.eye_scale, model.state.eye_scale)
-    assert not np.array_equal(model.state.eye_scale, np.ones(2))
 
 
 def test_fit_to_the_mean_face_of_a_population_not_shipped():

@@ -256,7 +256,8 @@ class EditRules:
     def _move_landmarks(self, state, op):
         """Landmarks to ``targets``; with ``eye_scale`` ((left, right)) the eyes take those
         sizes in the same edit (the inverse edits fit the eye rows so); with ``lids``
-        ({lid landmark: degrees}) those lids then open by that angle (``_lids_opened``)."""
+        ({lid landmark: degrees}) those lids then open by that angle (``_lids_opened``;
+        ex: the fissure lengthens)."""
         if not isinstance(op["targets"], dict) or not op["targets"]:
             raise EditError("move_landmarks: give a non-empty {name: (x, y, z)} dict")
         pts = self.targets(op["targets"], "move_landmarks")
@@ -294,20 +295,25 @@ class EditRules:
         return out
 
     def _lids_opened(self, state: State, lids: dict[str, float]) -> State:
-        """``state`` with each lid landmark of ``lids`` rotated over its eyeball by the
-        angle (degrees; > 0 opens: ps up, pi down) about the eye's axis (the line through
-        the eye's centre parallel to en–ex at rest), and with ps its side's crease by
-        ``CREASE_SHARE`` of it: a lid opens along the eye, so it stays on the sphere (moved
-        freely, the inverse edits folded the lids). Mirror twins follow as a move does."""
+        """``state`` with each lid landmark of ``lids`` turned over its eyeball by the angle
+        (degrees; > 0 opens the fissure: ps up, pi down, ex outward), ps and pi about the
+        eye's axis (the line through the eye's centre parallel to en–ex at rest, ps with its
+        side's crease by ``CREASE_SHARE`` of the angle), ex about the vertical through the
+        centre: the lids stay on the sphere (moved freely, the inverse edits folded them).
+        Mirror twins follow as a move does."""
         d, L = self.deformer, state.landmarks
         targets = {}
         for name, deg in lids.items():
-            side = name[-1]
+            side, lid = name[-1], name[:-2]
             en, ex = self._index[f"en_{side}"], self._index[f"ex_{side}"]
-            axis = d.L0[en] - d.L0[ex] if side == "l" else d.L0[ex] - d.L0[en]  # toward −x
+            toward_minus_x = 1.0 if side == "l" else -1.0
+            if lid == "ex":
+                axis = np.array([0.0, toward_minus_x, 0.0])      # outward for deg > 0
+            else:
+                axis = toward_minus_x * (d.L0[en] - d.L0[ex])     # ps up for deg > 0
             centre = d.eye_centre0[side] + (L[en] - d.L0[en])
-            turns = {name: deg, f"crease_{side}": CREASE_SHARE * deg} \
-                if name.startswith("ps") else {name: -deg}
+            turns = {"ps": {name: deg, f"crease_{side}": CREASE_SHARE * deg},
+                     "pi": {name: -deg}, "ex": {name: deg}}[lid]
             for lm, angle in turns.items():
                 targets[lm] = centre + rotate(L[self._index[lm]] - centre, axis, angle)
         return self._moved(state, targets)
@@ -410,7 +416,7 @@ class EditRules:
 
 
 EYE_SCALES = (0.5, 2.0)   # an eye's size against the prototype's, smallest and largest
-LID_LANDMARKS = ("ps", "pi")   # the lid margins' landmarks a lid opening rotates
+LID_LANDMARKS = ("ps", "pi", "ex")   # the lid landmarks a lid opening turns
 MAX_LID_DEG = 45.0            # a lid opens or closes at most this far in one edit
 # the upper lid's crease opens with it by this share of its angle: the visible fissure (the
 # eyeball seen from the front between the lids, lashes aside) then follows ps–pi, ps staying

@@ -16,9 +16,10 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
     min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
        + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
        + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
-       + λ·|S·(x + T·dq − L_base)|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
+       + λ·|S·(x + T·dq − L_base)|² + |Λ·(q + dq − q_base)|²   move as little as possible (mm²)
 
-with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``J`` (n_rows,
+with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``Λ`` (n_var,)
+√λ per variable but √``EYE_SIZE_WEIGHT`` for an eye's radius, ``J`` (n_rows,
 n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the quotients by the
 chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
 (per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each
@@ -71,6 +72,10 @@ WARN_Z = 3.0      # targets beyond mean ± 3 SD are fitted with a warning
 TARGET_WEIGHT = 1e4   # W: requested rows against held rows (z units)
 HOLD_WEIGHT = 1.0     # μ
 MOVE_WEIGHT = 1e-5    # λ, per mm²
+EYE_SIZE_WEIGHT = 1e3   # per mm² of an eye's radius: its size changes last (the lids and
+                        # the canthi first). At λ the first step of an inconsistent sheet
+                        # doubled the eyes and turned ex 45° in, then folded: 2 SD sheets
+                        # (30, 3dfn-european-female) MAE 0.44 mm; 1e2: 0.28; 1e3: 0.20; 1e4: 0.25
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
 ITERATIONS = 8
 STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
@@ -169,7 +174,10 @@ def solve(model, targets: dict[int, float], *, what: str):
     eyes = _eye_variables(model, base, used)
     D = _neighbour_differences(surface_distances(model.prototype))  # (n_edges, n_lm)
     q0 = _variables(base, reps, eyes, np.zeros(len(eyes.lids)))
-    q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
+    q = q0.copy()                              # (n_rep·3 + n_eye + n_lid,) the variables, mm
+    prior = np.sqrt(np.concatenate([np.full(3 * len(reps), MOVE_WEIGHT),   # (n_var,)
+                                    np.full(len(eyes.first), EYE_SIZE_WEIGHT),
+                                    np.full(len(eyes.lids), MOVE_WEIGHT)]))
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
     GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
 
@@ -177,7 +185,7 @@ def solve(model, targets: dict[int, float], *, what: str):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
         moved = (stiff[:, None] * (x - L0)).ravel()
         return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
-                               np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q - q0),
+                               np.sqrt(MOVE_WEIGHT) * moved, prior * (q - q0),
                                np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel()])
 
     def evaluate(dq):
@@ -217,7 +225,7 @@ def solve(model, targets: dict[int, float], *, what: str):
         Jv = J @ T
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
                        np.sqrt(MOVE_WEIGHT) * np.repeat(stiff, 3)[:, None] * T,
-                       np.sqrt(MOVE_WEIGHT) * np.eye(len(q)), np.sqrt(SMOOTH_WEIGHT) * GT])
+                       np.diag(prior), np.sqrt(SMOOTH_WEIGHT) * GT])
         H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
         breach = None
         while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
