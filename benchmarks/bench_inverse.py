@@ -14,6 +14,10 @@ on a shared machine: these are small dense solves). Prints
   make inconsistent: ex–ex, en–en and en–ex have two degrees of freedom, sn–sts ≈ sn–ls +
   ls–sts), the share of rows within 1 and 2 mm (ISO 20685-1 allows 1–2 mm on the head),
   against Wuhrer & Shu (2013): 1.74 mm;
+* for those sheets, the free-mesh floor: the error of the best SD-weighted fit by landmarks
+  free of every rule but symmetry (``inverse.free_floor``), which no fit can beat (the
+  inconsistency independent draws build in); weighting the rows per mm instead of per SD
+  (ISO 20685-1's tolerances are one figure for every head row) was measured no better;
 * the same at 4 SD (z = ±4), the error reported, and whether the > 3 SD warning came;
 * sheets the model can reach (the best fit of an inconsistent sheet is not zero error):
   20 rows measured on the figure fitted to a sheet of every row drawn within 2 SD;
@@ -40,6 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import msketch_widgets as msk  # noqa: E402
+from msketch_widgets.core import inverse  # noqa: E402
 from msketch_widgets.core.sampling import correlations  # noqa: E402
 from msketch_widgets.core.symmetry import side_of, twin_name  # noqa: E402
 from timing import median_ms  # noqa: E402
@@ -72,8 +77,9 @@ def measured_sheets(model, r0, n, rng):
 
 
 def fit_sheets(model, sheets):
-    """(ms per fit array, fold-free count, |residual| Series per fitted sheet, warned count)."""
-    times, errors, ok, warned = [], [], 0, 0
+    """(ms per fit array, fold-free count, |residual| Series per fitted sheet, warned count,
+    mean |residual_sd| over all fitted rows)."""
+    times, errors, ok, warned, z = [], [], 0, 0, []
     for sheet in sheets:
         t0 = time.perf_counter()
         with warnings.catch_warnings(record=True) as caught:
@@ -87,8 +93,22 @@ def fit_sheets(model, sheets):
         warned += any("more than 3 SD" in str(w.message) for w in caught)
         ok += model.folded_faces().size == 0
         errors.append(res.set_index("parameter")["residual"].abs())
+        z.append(res["residual_sd"].abs().to_numpy())
         model.undo()
-    return np.array(times) * 1e3, ok, errors, warned
+    return np.array(times) * 1e3, ok, errors, warned, float(np.concatenate(z).mean())
+
+
+def floor_words(model, sheets):
+    """Words for the free-mesh floor of ``sheets`` (``inverse.free_floor``): the MAE (mm)
+    and mean |z| no fit can beat, the sheets' own inconsistency."""
+    res = [inverse.free_floor(model, inverse.read_sheet(model.reporter, s, symmetric=True))
+           for s in sheets]
+    sd = inverse.population(model.reporter)[1]
+    z = [r / sd[sorted(inverse.read_sheet(model.reporter, s, symmetric=True))]
+         for r, s in zip(res, sheets)]
+    return (f"free-mesh floor (best SD-weighted fit, landmarks free but symmetric): MAE "
+            f"{np.abs(np.concatenate(res)).mean():.3f} mm, mean |z| "
+            f"{np.abs(np.concatenate(z)).mean():.3f}")
 
 
 def mae_words(errs, dependent=()):
@@ -181,25 +201,26 @@ def main() -> None:
         rng = np.random.default_rng(1)
         sheets = [sheet_of(r0, rng.choice(len(r0), size=min(20, len(r0)), replace=False),
                            z_of, rng) for _ in range(args.sheets)]
-        t, ok, errs, warned = fit_sheets(model, sheets)
-        print(f"fit_measurements, 20-row sheets {label}: {np.median(t):.1f} ms per sheet "
-              f"({np.median(t) / base:.1f}x the plain edit; slowest {t.max():.0f} ms); fitted "
-              f"fold-free {ok}/{args.sheets}; warned > 3 SD: {warned}; "
-              f"{mae_words(errs, dependent)}; Wuhrer & Shu 2013: 1.74 mm (2 SD: 6.4, 4 SD: "
-              "15.5)")
+        t, ok, errs, warned, z = fit_sheets(model, sheets)
+        print(f"fit_measurements, 20-row sheets {label} (independent rows, so inconsistent): "
+              f"{np.median(t):.1f} ms per sheet ({np.median(t) / base:.1f}x the plain edit; "
+              f"slowest {t.max():.0f} ms); fitted fold-free {ok}/{args.sheets}; warned > 3 SD: "
+              f"{warned}; {mae_words(errs, dependent)}; mean |z| {z:.3f}; Wuhrer & Shu 2013: "
+              "1.74 mm (2 SD: 6.4, 4 SD: 15.5)")
+        print(f"  the same sheets' {floor_words(model, sheets)}")
 
     sheets = measured_sheets(model, r0, args.sheets, np.random.default_rng(3))
-    t, ok, errs, warned = fit_sheets(model, sheets)
+    t, ok, errs, warned, z = fit_sheets(model, sheets)
     print(f"fit_measurements, 20-row sheets measured on fitted figures (feasible: drawn within "
           f"2 SD, fitted, measured): {np.median(t):.1f} ms per sheet; fitted fold-free "
-          f"{ok}/{args.sheets}; {mae_words(errs, dependent)}")
+          f"{ok}/{args.sheets}; {mae_words(errs, dependent)}; mean |z| {z:.3f}")
 
     body = msk.Model("female", params="ansur2-body-female")
     people = real_people(args.sheets, seed=2)
     if people is None:
         print("real people: ANSUR II raw data not beside the checkout, skipped")
     else:
-        t, ok, errs, warned = fit_sheets(body, people)
+        t, ok, errs, warned, _ = fit_sheets(body, people)
         print(f"fit_measurements, {len(people)} ANSUR II women (all 37 rows each): "
               f"{np.median(t):.0f} ms per sheet; fold-free {ok}/{len(people)}; warned > 3 SD: "
               f"{warned}; {mae_words(errs)}; Wuhrer & Shu 2013 (real people): 1.10 mm")

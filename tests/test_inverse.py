@@ -329,3 +329,30 @@ def test_fit_to_a_mean_face_that_needs_the_lids_open():
     assert (res["residual_sd"].abs() <= 0.5).all(), res
     assert model.folded_faces().size == 0
     assert min(model.operations[-1]["lids"].values()) > 0, "the lids opened"
+
+
+def test_the_free_floor_of_an_inconsistent_sheet(model):
+    """sn–sts asked 3 mm longer than sn–ls + ls–sts: with the landmarks free the best
+    SD-weighted fit lays them on a line and shares the 3 mm as sd² (Lagrange); the fit of
+    the model cannot beat it. A sheet measured on the figure itself has no floor."""
+    rep = model.reporter
+    r = model.report().set_index("parameter")
+    rows = {p: inverse.rows_for(rep, p)[0] for p in
+            ("philtral_length", "upper_vermilion_height", "upper_lip_height")}
+    sn_ls, ls_sts = r.loc["philtral_length", "value"], r.loc["upper_vermilion_height", "value"]
+    sheet = {rows["philtral_length"]: sn_ls, rows["upper_vermilion_height"]: ls_sts,
+             rows["upper_lip_height"]: sn_ls + ls_sts + 3.0}
+    floor = dict(zip(sorted(sheet), inverse.free_floor(model, sheet)))
+    sd = {p: r.loc[p, "sd"] for p in rows}
+    share = 3.0 / sum(s ** 2 for s in sd.values())
+    assert floor[rows["philtral_length"]] == pytest.approx(share * sd["philtral_length"] ** 2,
+                                                           abs=0.02)
+    assert floor[rows["upper_vermilion_height"]] == pytest.approx(
+        share * sd["upper_vermilion_height"] ** 2, abs=0.02)
+    assert floor[rows["upper_lip_height"]] == pytest.approx(
+        -share * sd["upper_lip_height"] ** 2, abs=0.02)
+    fitted = model.fit_measurements({p: sheet[i] for p, i in rows.items()})
+    assert fitted["residual"].abs().sum() >= 3.0 - 0.02
+    model.undo()
+    own = {i: float(r["value"].iloc[i]) for i in range(0, len(r), 3)}
+    assert np.abs(inverse.free_floor(model, own)).max() < 1e-6

@@ -415,6 +415,44 @@ def _response(model, state, reps: np.ndarray, eyes, q: np.ndarray) -> np.ndarray
     return T.reshape(3 * len(names), len(q))
 
 
+def free_floor(model, targets: dict[int, float]) -> np.ndarray:
+    """(n_t,) residuals (the rows' units) of rows ``targets`` ({row index: value}, in
+    sorted row order) at the best SD-weighted least-squares fit by landmarks free of every
+    rule but symmetry: no mesh, eye sphere or volume, midline landmarks kept at their x,
+    twins mirrored when the model is symmetric (tangential rows on the current mesh). No
+    fit of the model can come closer: the error an inconsistent sheet imposes (sn–sts
+    longer than sn–ls + ls–sts). Gauss–Newton from the current landmarks
+    (``scipy.optimize.least_squares``)."""
+    from scipy.optimize import least_squares
+    rep, state = model.reporter, model.state
+    names = list(model.landmark_names)
+    index = {n: i for i, n in enumerate(names)}
+    columns = []            # the free coordinates: (n_lm·3,) each, what one unit moves
+    for i, n in enumerate(names):
+        side = side_of(n) if state.symmetric else "free"
+        if side == "r":
+            continue        # mirrors its left twin
+        for axis in range(3) if side is not None else (1, 2):
+            col = np.zeros(3 * len(names))
+            col[3 * i + axis] = 1.0
+            if side == "l":
+                col[3 * index[twin_name(n)] + axis] = -1.0 if axis == 0 else 1.0
+            columns.append(col)
+    R = np.array(columns).T                                  # (n_lm·3, n_free)
+    L0 = state.landmarks.ravel()
+    mesh = model.measurement_mesh(state)
+    rows = np.array(sorted(targets), dtype=np.intp)
+    goal = np.array([targets[i] for i in rows])
+    w = 1.0 / population(rep)[1][rows]
+
+    def at(u):
+        return jacobian(rep, (L0 + R @ u).reshape(-1, 3), mesh)
+
+    fit = least_squares(lambda u: w * (at(u)[0][rows] - goal), np.zeros(R.shape[1]),
+                        jac=lambda u: (w[:, None] * at(u)[1][rows]) @ R)
+    return at(fit.x)[0][rows] - goal
+
+
 def residuals(model, targets: dict[int, float]) -> pd.DataFrame:
     """Requested vs achieved per requested row (columns RESIDUAL_COLUMNS; residual in the
     row's unit, residual_sd in SDs)."""
