@@ -22,7 +22,7 @@ TESTS = Path(__file__).resolve().parent
 
 def deformer_arrays(d) -> dict:
     """name -> array of everything a Deformer holds (matrices, spheres, harness curves)."""
-    out = {"A": d.A, "L0": d.L0, "C0": d.C0, "V0": d.V0, "names": np.array(d.names),
+    out = {"A": d.A, "carry_cp": d.carry_cp, "L0": d.L0, "C0": d.C0, "V0": d.V0, "names": np.array(d.names),
            "index": np.array([d.index[n] for n in d.names])}
     for m in ("W", "field", "field_x", "helpers"):
         csr = getattr(d, m)
@@ -239,3 +239,6 @@ def test_the_key_names_what_the_build_depends_on(proto, tmp_path):
     other = tmp_path / "harness.csv"
     other.write_bytes(harness_table_path().read_bytes() + b"\n# a comment\n")
     assert cache.cache_key(proto, other)["harness_table"] != key["harness_table"]
+    from msketch_widgets.core.prototype import sha256_bytes
+    from msketch_widgets.core.segments import segments_table_path
+    assert key["segments_table"] == sha256_bytes(segments_table_path().read_bytes())

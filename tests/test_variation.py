@@ -146,22 +146,29 @@ def test_biharmonic_interpolation_reproduces_what_it_should():
 
 
 def test_a_local_move_costs_what_it_moves_and_equals_the_full_product(model):
-    """vertices() evaluates only the moved landmarks' and pushed control points' columns; the
-    result is the full product's (the skipped columns add exact zeros)."""
+    """vertices() evaluates only the moved groups', landmarks' and pushed control points'
+    columns; the result is the full product's (the skipped columns add exact zeros)."""
     d = model.deformer
     rng = np.random.default_rng(5)
-    for names in (["prn"], ["ps_l", "ch_r", "go_l"], d.names):   # ps_l: its eye sphere pushes
+    shift = np.array([3.0, 4.0, 5.0])   # every landmark shares it: every group moves
+    for names, common in ((["prn"], 0), (["ps_l", "ch_r", "go_l"], 0), (d.names, 0),
+                          (d.names, shift)):   # ps_l: its eye sphere pushes
         L = d.L0.copy()
         for n in names:
-            L[d.index[n]] += rng.normal(0, 2.0, 3)
+            L[d.index[n]] += common + rng.normal(0, 2.0, 3)
         L = d.constrain_landmarks(L, np.ones(2))
         D = np.zeros_like(d.C0)
         D[model.harness["brow_l"].cp] = rng.normal(0, 0.5, (len(model.harness["brow_l"].cp), 3))
         v = d.vertices(L, D, np.ones(2))
         dL = L - d.L0
-        linear = d.C0 + d.A @ dL + D
+        g = d.segments.group_translations(dL)
+        assert g.any() == (names is d.names)   # a body landmark is a group of its own
+        P = d.segments.P.toarray()
+        lm_vertex = model.prototype.landmarks["vertex"].to_numpy()
+        R = dL - P[lm_vertex] @ g
+        linear = d.C0 + d.carry_cp @ g + d.A @ R + D
         own = D + d.control_points(L, D, np.ones(2)) - linear
-        full = d.V0 + np.column_stack([(d.field_x + d.helpers) @ dL[:, 0],
-                                       (d.field + d.helpers) @ dL[:, 1:]]) + d.W @ own
+        full = d.V0 + P @ g + np.column_stack([(d.field_x + d.helpers) @ R[:, 0],
+                                               (d.field + d.helpers) @ R[:, 1:]]) + d.W @ own
         body = model.prototype.groups["body"]
         np.testing.assert_allclose(v[body], full[body], rtol=0, atol=1e-9)

@@ -3,12 +3,13 @@ read by every later process (about 10 ms instead of about 5 s of tracing, fittin
 solving).
 
 A cache file is an ``.npz`` of plain arrays, read with ``allow_pickle=False``: the harness's
-control points and curve layout, the cluster matrix ``A``, the wire matrix ``W`` and the
-landmark fields ``F`` and ``Fx`` as their CSR arrays, and ``meta``, one JSON text with the key, the
-curves' names and flags and a sha256 of every array. The key names everything the build depends on: the cache format, the package
-version and the source of ``core/``, the prototype's asset checksums, the bytes of the harness
-table and the numpy and scipy versions. A file whose key differs, or that fails its checksums
-or shapes, is rebuilt and rewritten, never trusted.
+control points and curve layout, the cluster matrix ``A``, the coarse layer along the curves
+``Pcp``, the wire matrix ``W`` and the landmark fields ``F`` and ``Fx`` as their CSR arrays,
+and ``meta``, one JSON text with the key, the curves' names and flags and a sha256 of every
+array. The key names everything the build depends on: the cache format, the package version
+and the source of ``core/``, the prototype's asset checksums, the bytes of the harness and
+segments tables and the numpy and scipy versions. A file whose key differs, or that fails its
+checksums or shapes, is rebuilt and rewritten, never trusted.
 
 The folder is ``$MSK_CACHE_DIR``, else ``$XDG_CACHE_HOME/msketch_widgets``, else
 ``~/.cache/msketch_widgets``; where it cannot be written, the deformer is built in memory.
@@ -30,8 +31,9 @@ from .errors import ExportError
 from .fileio import atomic_write
 from .harness import Curve, Harness, build_harness, harness_table_path
 from .prototype import Prototype, array_checksums, sha256_bytes
+from .segments import segments_for, segments_table_path
 
-FORMAT = 2
+FORMAT = 3
 _CORE = Path(__file__).resolve().parent
 
 
@@ -58,6 +60,7 @@ def cache_key(proto: Prototype, table: Path) -> dict:
     return {"format": FORMAT, "package": msketch_widgets.__version__,
             "code": code.hexdigest(), "prototype": proto.name, "assets": proto.checksum,
             "harness_table": sha256_bytes(Path(table).read_bytes()),
+            "segments_table": sha256_bytes(segments_table_path().read_bytes()),
             "numpy": np.__version__, "scipy": scipy.__version__}
 
 
@@ -93,7 +96,7 @@ def _pack(d: Deformer, key: dict) -> dict:
     arrays = {"control": h.control, "cp_twin": h.cp_twin,
               "cp": np.concatenate([c.cp for c in h.curves]),
               "landmark_u": np.concatenate([c.landmark_u for c in h.curves]),
-              "A": d.A}
+              "A": d.A, "Pcp": d.carry_cp}
     for name, m in (("W", d.W), ("F", d.field), ("Fx", d.field_x)):
         arrays.update({f"{name}_data": m.data, f"{name}_indices": m.indices,
                        f"{name}_indptr": m.indptr})
@@ -119,7 +122,8 @@ def _read(path: Path, key: dict, proto: Prototype) -> Deformer:
     n_cp = sum(c["n_control"] for c in curves)
     expected = {"control": ("f", (n_cp, 3)), "cp_twin": ("i", (n_cp,)), "cp": ("i", (n_cp,)),
                 "landmark_u": ("f", (sum(len(c["landmarks"]) for c in curves),)),
-                "A": ("f", (n_cp, len(proto.landmarks)))}
+                "A": ("f", (n_cp, len(proto.landmarks))),
+                "Pcp": ("f", (n_cp, len(segments_for(proto).names)))}
     for name in ("W", "F", "Fx"):
         nnz = len(arrays[f"{name}_data"])
         expected.update({f"{name}_data": ("f", (nnz,)), f"{name}_indices": ("i", (nnz,)),
@@ -144,7 +148,7 @@ def _read(path: Path, key: dict, proto: Prototype) -> Deformer:
     W, F, Fx = (_csr(arrays, name, (proto.n_vertices, cols)) for name, cols in
                 (("W", n_cp), ("F", len(proto.landmarks)), ("Fx", len(proto.landmarks))))
     return Deformer(proto, Harness(tuple(out), control, arrays["cp_twin"]), A=arrays["A"], W=W,
-                    field=F, field_x=Fx)
+                    field=F, field_x=Fx, carry_cp=arrays["Pcp"])
 
 
 def _csr(arrays: dict, name: str, shape: tuple) -> sp.csr_matrix:

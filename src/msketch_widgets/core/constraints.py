@@ -6,8 +6,10 @@ Declared as data in ``prototype/constraints.csv`` (one row per constraint, see i
   landmarks on the mirror plane x = 0, the soles at their height above the floor); a move
   off a plane is projected onto it. On by default, independent of the symmetry switch, and
   released per landmark (``State.released``, ``Model.set_plane_constraint``);
-- volumes: a limb landmark stays outside a tube round its bones (``prototype.joints``), as
-  the Deformer's sculpt spheres keep the face's landmarks out of the skull, eyes and teeth;
+- volumes: a limb landmark stays outside a tube round its bones (``prototype.joints``; the
+  tube follows the move all the limb's landmarks share, ``segments.shared_move``, so a limb
+  carried whole is not pushed), as the Deformer's sculpt spheres keep the face's landmarks
+  out of the skull, eyes and teeth;
 - the floor: no body vertex goes below ``axis = at``.
 
 ``Constraints`` applies the first two to landmark targets (``EditRules`` calls it for every
@@ -28,6 +30,7 @@ import numpy as np
 from .errors import EditError, PrototypeAssetError
 from .geometry import face_normals
 from .paths import prototype_table
+from .segments import shared_move
 from .symmetry import side_of
 
 MAX_MOVE_MM = 200.0        # a target farther than this from the landmark's rest position
@@ -167,13 +170,16 @@ class Constraints:
                         before: np.ndarray | None = None) -> np.ndarray:
         """(n_lm, 3) landmarks ``L`` with those inside a limb's tube pushed radially out onto
         it (away from the nearest bone point; a landmark on the bone goes out the way it
-        lies at ``rest``, the (n_lm, 3) rest landmarks). A tube whose landmarks are as in
-        ``before`` (a State's landmarks, which hold already) is skipped."""
+        lies at ``rest``, the (n_lm, 3) rest landmarks). A tube moves by the move its
+        landmarks share (``shared_move``: a limb translated whole is not pushed, one landmark
+        pushed into it is). A tube whose landmarks are as in ``before`` (a State's
+        landmarks, which hold already) is skipped."""
         for vol in self.volumes:
             p = L[vol.landmarks]
             if before is not None and np.array_equal(p, before[vol.landmarks]):
                 continue
-            q = nearest_on_polyline(p, vol.bones)
+            bones = vol.bones + shared_move(p - rest[vol.landmarks])
+            q = nearest_on_polyline(p, bones)
             rel = p - q
             d = np.linalg.norm(rel, axis=1)
             inside = d < vol.radius

@@ -1,8 +1,16 @@
 """The deformation chain: landmarks -> harness control points -> mesh (DESIGN.md, data flow).
 
-    CP  = C0 + A·(L − L0) + D        curves follow the landmark field along them
+    g   = minmod(ΔL), ΔL = L − L0    (n_groups, 3) the moves whole landmark groups share
+    R   = ΔL − P_L·g                 what the segments leave to the landmark fields
+    CP  = C0 + P_cp·g + A·R + D      curves follow the segments and the landmark field
     CP' = sculpt(CP)                 volume spheres push control points out
-    V   = V0 + (F + H)·(L − L0) + W·(D + CP' − CP)     per axis (F_x for x); H: helper parts
+    V   = V0 + P·g + (F + H)·R + W·(D + CP' − CP)     per axis (F_x for x); H: helper parts
+
+P (N × n_groups) is the coarse layer (``core/segments.py``): landmark groups translate joints,
+the prototype's skin weights carry them to the body, so a rigid translation of the landmarks
+moves the mesh rigidly; P_L and P_cp are its rows at the landmark vertices and at the body
+vertex nearest each control point. g is exactly 0 unless every landmark of a group moves the
+same way, and then P is skipped.
 
 F (N × n_landmarks, sparse) is the landmarks' biharmonic field over the body (Botsch & Sorkine
 2008; ``core/variational.py``): column j is 1 on landmark j's vertex, 0 on the other
@@ -30,6 +38,7 @@ import scipy.sparse as sp
 
 from .geometry import fit_sphere
 from .harness import Harness
+from .segments import segments_for
 from .symmetry import side_of, twin_name
 from .variational import bilaplacian, interpolation
 
@@ -86,13 +95,14 @@ class Deformer:
     ``A`` (n_cp, n_landmarks) float64, ``W`` (N, n_cp) CSR float64 and the landmark fields
     ``field``, ``field_x`` (N, n_landmarks) CSR float64, when all given, are the matrices a
     previous build of the same prototype and harness made (``core/cache.py``); otherwise
-    they are built here (about 4 s, mostly the bilaplacian's factorisations). Everything else
-    is cheap and always derived.
+    they are built here (about 4 s, mostly the bilaplacian's factorisations). So is
+    ``carry_cp`` (n_cp, n_groups) float64, the coarse layer along the curves (about 0.3 s).
+    Everything else is cheap and always derived.
     """
 
     def __init__(self, proto, harness: Harness, A: np.ndarray | None = None,
                  W: sp.csr_matrix | None = None, field: sp.csr_matrix | None = None,
-                 field_x: sp.csr_matrix | None = None):
+                 field_x: sp.csr_matrix | None = None, carry_cp: np.ndarray | None = None):
         self.proto = proto
         self.harness = harness
         self.names = list(proto.landmarks.index)
@@ -113,6 +123,10 @@ class Deformer:
             W = self._wire_matrix(reach, smoothing)
         self.A, self.W, self.field, self.field_x = A, W, field, field_x
         self.helpers = self._helper_matrix()
+        self.segments = segments_for(proto)
+        self._carry = _Columns(self.segments.P)
+        self._carry_landmarks = self.segments.P[proto.landmarks["vertex"].to_numpy()].toarray()
+        self.carry_cp = self._carry_matrix() if carry_cp is None else carry_cp
         # x (across the mirror plane) has its own field; y and z share one. Each is kept by
         # rows (CSR, for moves of many columns) and by columns (CSC, for a few: a local move
         # costs what it moves)
@@ -123,7 +137,7 @@ class Deformer:
             c, r = fit_sphere(proto.vertices[proto.groups[part]])
             self.eye_centre0[side], self.eye_radius0[side] = c, r
         self.spheres = self._spheres()
-        for a in (self.L0, self.A):
+        for a in (self.L0, self.A, self._carry_landmarks, self.carry_cp):
             a.setflags(write=False)
 
     # ---- precomputation ---------------------------------------------------------------
@@ -200,17 +214,32 @@ class Deformer:
                              shape=(len(self.V0), len(self.names)))
 
     def _cluster_matrix(self, F: np.ndarray) -> np.ndarray:
-        """(n_cp, n_landmarks): control-point displacement per unit landmark displacement.
+        """(n_cp, n_landmarks): control-point displacement per unit landmark displacement,
+        the landmark field F (n_body, n_landmarks) fitted along the curves
+        (``_along_curves``), entries below ``CLUSTER_CUTOFF`` dropped."""
+        A = self._along_curves(F, [self.index[twin_name(n)] for n in self.names])
+        A[np.abs(A) < CLUSTER_CUTOFF] = 0.0
+        return A
 
-        Each curve is the least-squares fit of its spline to the landmark field F (n_body,
-        n_landmarks) along it (at the body vertex nearest each of 400 samples), with the
-        landmark rows weighted 10⁴ (exact at the landmarks), so the curves move with the
-        surface they lie on; mirror twins' entries are averaged (exactly symmetric) and
-        entries below ``CLUSTER_CUTOFF`` dropped."""
+    def _carry_matrix(self) -> np.ndarray:
+        """(n_cp, n_groups) P_cp: control-point displacement per unit group translation, the
+        coarse layer P fitted along the curves (``_along_curves``), rows scaled to sum to 1
+        as P's do (the fit's damping leaves them 1 − 4e-7), so a translation is exact."""
+        names = self.segments.names
+        P = self.segments.P[self.proto.groups["body"]].toarray()
+        fit = self._along_curves(P, [names.index(twin_name(n)) for n in names])
+        return fit / fit.sum(axis=1, keepdims=True)
+
+    def _along_curves(self, F: np.ndarray, twin: list) -> np.ndarray:
+        """(n_cp, k): a body field F (n_body, k) carried to the control points. Each curve is
+        the least-squares fit of its spline to F along it (at the body vertex nearest each
+        of 400 samples), with the landmark rows weighted 10⁴ (exact at the landmarks), so
+        the curves move with the surface they lie on; mirror twins' entries (column
+        ``twin[j]`` of column j) are averaged (exactly symmetric)."""
         from scipy.spatial import cKDTree
 
         tree = cKDTree(self.V0[self.proto.groups["body"]])
-        A = np.zeros((len(self.C0), len(self.names)))
+        out = np.zeros((len(self.C0), F.shape[1]))
         for c in self.harness.curves:
             n_s = 400
             u = np.r_[np.linspace(0, 1, n_s, endpoint=not c.closed), c.landmark_u]
@@ -218,11 +247,8 @@ class Deformer:
             B = c.basis(u).toarray()
             _, k = tree.query(c.evaluate(u))
             lhs = B.T @ (weight[:, None] * B) + 1e-6 * np.eye(B.shape[1])
-            A[c.cp] = np.linalg.solve(lhs, B.T @ (weight[:, None] * F[k]))
-        twin = np.array([self.index[twin_name(n)] for n in self.names])
-        A = 0.5 * (A + A[self.harness.cp_twin][:, twin])
-        A[np.abs(A) < CLUSTER_CUTOFF] = 0.0
-        return A
+            out[c.cp] = np.linalg.solve(lhs, B.T @ (weight[:, None] * F[k]))
+        return 0.5 * (out + out[self.harness.cp_twin][:, twin])
 
     def _wire_matrix(self, reach: list, smoothing: sp.csr_matrix) -> sp.csr_matrix:
         """(N, n_cp) sparse W: how the body follows what moves a curve beyond the landmark
@@ -407,11 +433,16 @@ class Deformer:
         on = np.isin(vertex, vertex[[self.index[m] for m in names]])
         return np.flatnonzero(on)
 
-    def _sphere_now(self, s: Sphere, L: np.ndarray, eye_scale: np.ndarray):
+    def _sphere_now(self, s: Sphere, L: np.ndarray, eye_scale: np.ndarray, g: np.ndarray):
+        """(centre (3,) mm, radius mm) of sphere ``s`` for landmarks L, eye scales and group
+        translations g (n_groups, 3): an anchored centre follows its landmark, a fixed one
+        the mean segment translation of its control points."""
         centre, radius = s.centre, s.radius
         if s.anchor is not None:
             a = self.index[s.anchor]
             centre = centre + (L[a] - self.L0[a])
+        elif g.any():
+            centre = centre + self.carry_cp[s.cp].mean(axis=0) @ g
         if s.eye is not None:
             radius = radius * eye_scale["lr".index(s.eye)]
         return centre, radius
@@ -420,39 +451,61 @@ class Deformer:
         """(n_lm, 3) landmarks pushed out of the sculpt spheres of their curves, so a
         landmark never asks for a shape the volume forbids."""
         L = L.copy()
+        g = self.segments.group_translations(L - self.L0)
         for s in self.spheres:
-            centre, radius = self._sphere_now(s, L, eye_scale)
+            centre, radius = self._sphere_now(s, L, eye_scale, g)
             _push_out(L, s.landmarks, centre, radius)
         return L
 
     # ---- evaluation -----------------------------------------------------------------------
+    def _split(self, L: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g (n_groups, 3), R (n_lm, 3)) mm: the group translations of landmarks L and the
+        residual R = ΔL − P_L·g the landmark fields carry (R = ΔL where g = 0)."""
+        dL = L - self.L0
+        g = self.segments.group_translations(dL)
+        return g, (dL - self._carry_landmarks @ g if g.any() else dL)
+
+    def linear_control_points(self, L: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """(n_cp, 3) control points before sculpting, CP = C0 + P_cp·g + A·R + D, mm."""
+        g, R = self._split(L)
+        return self._linear(g, R, D)
+
+    def _linear(self, g: np.ndarray, R: np.ndarray, D: np.ndarray) -> np.ndarray:
+        cp = self.C0 + self.A @ R + D
+        return cp + self.carry_cp @ g if g.any() else cp
+
     def control_points(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
         """(n_cp, 3) deformed control points from landmarks L, offsets D and eye scales."""
-        return self._sculpted(self.C0 + self.A @ (L - self.L0) + D, L, eye_scale)
+        g, R = self._split(L)
+        return self._sculpted(self._linear(g, R, D), L, eye_scale, g)
 
-    def _sculpted(self, cp: np.ndarray, L: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
+    def _sculpted(self, cp: np.ndarray, L: np.ndarray, eye_scale: np.ndarray,
+                  g: np.ndarray) -> np.ndarray:
         """(n_cp, 3) control points ``cp`` pushed out of the sculpt spheres (in place)."""
         for s in self.spheres:
-            centre, radius = self._sphere_now(s, L, eye_scale)
+            centre, radius = self._sphere_now(s, L, eye_scale, g)
             _push_out(cp, s.cp, centre, radius)
         return cp
 
     def vertices(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
-        """(N, 3) deformed mesh vertices, mm: V0 + (F + H)·ΔL + W·(D + CP' − CP) (module doc),
-        evaluated on the columns of the landmarks and control points that moved only (the
-        others add exact zeros), so a local edit costs in proportion to what it moves."""
-        dL = L - self.L0
-        linear = self.C0 + self.A @ dL + D
-        own = D + (self._sculpted(linear.copy(), L, eye_scale) - linear)
+        """(N, 3) deformed mesh vertices, mm: V0 + P·g + (F + H)·R + W·(D + CP' − CP) (module
+        doc), evaluated on the columns of the groups, landmarks and control points that moved
+        only (the others add exact zeros), so a local edit costs in proportion to what it
+        moves."""
+        g, R = self._split(L)
+        linear = self._linear(g, R, D)
+        own = D + (self._sculpted(linear.copy(), L, eye_scale, g) - linear)
         across, along = self._by_landmarks
         v = self.V0.copy()
-        v[:, 0] += across @ dL[:, 0]
-        v[:, 1:] += along @ dL[:, 1:]
+        v[:, 0] += across @ R[:, 0]
+        v[:, 1:] += along @ R[:, 1:]
         v += self._wires @ own
+        if g.any():
+            v += self._carry @ g
         for side, part in EYE_PARTS.items():
             idx = self.proto.groups[part]
             c0 = self.eye_centre0[side]
-            shift = dL[self.index[f"en_{side}"]]
+            shift = L[self.index[f"en_{side}"]] - self.L0[self.index[f"en_{side}"]]
             v[idx] = c0 + shift + eye_scale["lr".index(side)] * (self.V0[idx] - c0)
         return v
 

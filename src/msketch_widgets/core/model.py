@@ -150,15 +150,15 @@ class Model:
     @_serialised
     def control_points_of(self, state: State, *, sculpted: bool = True) -> np.ndarray:
         """(n_cp, 3) harness control points of ``state``, mm (read-only, computed once per
-        State): CP' = sculpt(C0 + A·(L − L0) + D), or with ``sculpted=False`` the linear
-        CP = C0 + A·(L − L0) + D before the volume spheres push it out (DESIGN.md)."""
+        State): CP' = sculpt(CP), or with ``sculpted=False`` the linear CP = C0 + P_cp·g +
+        A·R + D before the volume spheres push it out (``core/deform.py``, DESIGN.md)."""
         d = self.deformer
 
         def compute():
             if sculpted:
                 cp = d.control_points(state.landmarks, state.offsets, state.eye_scale)
             else:
-                cp = d.C0 + d.A @ (state.landmarks - d.L0) + state.offsets
+                cp = d.linear_control_points(state.landmarks, state.offsets)
             cp.setflags(write=False)
             return cp
         return self._derived.get(state, "control_points" if sculpted else "linear_control_points",

@@ -1,0 +1,191 @@
+"""The coarse layer under the landmark fields: landmark groups move body segments (issue 11).
+
+The landmark fields (``core/deform.py``) fall to 0 at the edge of their curves' reach, so they
+are not a partition of unity and cannot carry a rigid motion: every landmark moved 50 mm
+forward left the median vertex 8 mm behind and 74 triangles turned over. The prototype's skin
+weights S (N, n_joints), rows summing to 1, can. Declared as data in
+``prototype/segments.csv``, groups of landmarks drive joints:
+
+    g_k = minmod_{i in group k} ΔL_i     (n_groups, 3): per axis 0 unless every landmark of
+                                         the group moves that way, then the smallest move
+    t   = T · g                          (n_joints, 3) joint translations
+    P   = S · T                          (N, n_groups) what a unit group translation does to
+                                         every vertex, a partition of unity like S
+
+``T`` is 1 on a group's joints and, on the joints no group names, the harmonic interpolation
+along the skeleton (a tree; edge weights 1 / bone length, so linear in length along a chain
+between two groups; a chain with no group beyond it takes its last group's value). The
+deformer adds P·g to the mesh and leaves the landmark fields only the residual ΔL − P_L·g, so
+a landmark still lands on its target and a pure translation is exact. The minmod is
+continuous and exactly 0 unless a whole group moves, so a local move leaves g = 0 and costs
+nothing here.
+"""
+from __future__ import annotations
+
+import csv
+import weakref
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.sparse.linalg import spsolve
+
+from .errors import PrototypeAssetError
+from .paths import prototype_table
+
+COLUMNS = ["name", "landmarks", "joints"]
+SUBTREE = "+"            # "joint+": the joint and every joint below it no other row names
+MIN_BONE_MM = 1.0        # bones shorter than this (coincident joints) weigh as 1 mm ones
+
+
+def segments_table_path() -> Path:
+    """The shipped segments table (beside the prototype assets' folder)."""
+    return prototype_table("segments.csv")
+
+
+def read_table(path: Path | None = None) -> list[dict]:
+    """The rows of the segments table, ``{s}`` rows expanded for both sides: dicts with
+    name, landmarks (list), joints (list, as written) and line; PrototypeAssetError naming
+    the file and line otherwise."""
+    path = Path(path) if path is not None else segments_table_path()
+    lines = [(i + 1, ln) for i, ln in enumerate(path.read_text().splitlines())
+             if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines or [c.strip() for c in lines[0][1].split(",")] != COLUMNS:
+        raise PrototypeAssetError(f"{path}: the header must be {','.join(COLUMNS)}")
+    rows = []
+    for (line, _), values in zip(lines[1:], csv.reader(ln for _, ln in lines[1:])):
+        if len(values) != len(COLUMNS):
+            raise PrototypeAssetError(f"{path}:{line}: {len(values)} columns, not "
+                                      f"{len(COLUMNS)}")
+        for column, value in zip(COLUMNS, values):
+            if not value.strip():
+                raise PrototypeAssetError(f"{path}:{line}: column {column}: empty")
+        sides = ("l", "r") if "{s}" in ",".join(values) else (None,)
+        for s in sides:
+            v = [x.replace("{s}", s).replace("{S}", s.upper()) if s else x for x in values]
+            rows.append({"name": v[0].strip(), "landmarks": v[1].split(),
+                         "joints": v[2].split(), "line": line})
+    return rows
+
+
+class Segments:
+    """The coarse layer of one prototype (module docstring), from the segments table
+    (default: the shipped one).
+
+    names : (n_groups,) group names; ``members`` : per group the landmark rows (k,) int.
+    T : (n_joints, n_groups) float64 joint translation per unit group translation.
+    P : (N, n_groups) CSR float64 vertex translation per unit group translation (S · T).
+    """
+
+    def __init__(self, proto, landmark_names: list, table: Path | None = None):
+        where = str(table or segments_table_path())
+        rows = read_table(table)
+        index = {n: i for i, n in enumerate(landmark_names)}
+        joints = list(proto.joints.index)
+        row_of = {n: i for i, n in enumerate(joints)}
+        parent = np.array([row_of.get(p, -1) for p in proto.joints["parent"]])
+        self.names = [r["name"] for r in rows]
+        self.members, owner = [], np.full(len(joints), -1)
+        subtrees = []
+        for k, r in enumerate(rows):
+            at = f"{where}:{r['line']}"
+            unknown = [n for n in r["landmarks"] if n not in index]
+            if unknown:
+                raise PrototypeAssetError(f"{at}: column landmarks: unknown landmark(s) "
+                                          f"{', '.join(unknown)}")
+            self.members.append(np.array([index[n] for n in r["landmarks"]], int))
+            for token in r["joints"]:
+                name = token.removesuffix(SUBTREE)
+                if name not in row_of:
+                    raise PrototypeAssetError(f"{at}: column joints: unknown joint {name!r}")
+                j = row_of[name]
+                if owner[j] >= 0:
+                    raise PrototypeAssetError(f"{at}: column joints: {name!r} is already "
+                                              f"in group {self.names[owner[j]]!r}")
+                owner[j] = k
+                if token.endswith(SUBTREE):
+                    subtrees.append((j, k))
+        named = owner >= 0
+        for j, k in subtrees:                       # "joint+": its unnamed descendants
+            for d in _descendants(parent, j, named):
+                if owner[d] < 0:
+                    owner[d] = k
+        seen = {}
+        for k, n in enumerate(self.names):
+            if n in seen:
+                raise PrototypeAssetError(f"{where}:{rows[k]['line']}: column name: group "
+                                          f"{n!r} is also on line {seen[n]}")
+            seen[n] = rows[k]["line"]
+        J0 = proto.joints[["x", "y", "z"]].to_numpy(float)
+        self.T = _tree_interpolation(parent, J0, owner, len(rows))
+        self.P = (sp.csr_matrix(proto.skin_weights) @ sp.csr_matrix(self.T)).tocsr()
+        self.P.eliminate_zeros()
+        self.T.setflags(write=False)
+
+    def group_translations(self, dL: np.ndarray) -> np.ndarray:
+        """(n_groups, 3) mm: per group and axis the move all its landmarks share, from the
+        landmark moves ``dL`` (n_lm, 3) mm (0 unless every one moves that way, then the
+        smallest)."""
+        return np.array([shared_move(dL[m]) for m in self.members]).reshape(-1, 3)
+
+    def joint_translations(self, dL: np.ndarray) -> np.ndarray:
+        """(n_joints, 3) mm the joints' translations T·g for landmark moves ``dL`` (n_lm, 3)."""
+        return self.T @ self.group_translations(dL)
+
+
+def shared_move(d: np.ndarray) -> np.ndarray:
+    """(3,) mm the move all of ``d`` (k, 3) mm share, per axis: 0 unless every one moves
+    that way, then the smallest (a minmod: continuous, 0 when only some move)."""
+    lo, hi = d.min(axis=0), d.max(axis=0)
+    return np.where(lo > 0, lo, np.where(hi < 0, hi, 0.0))
+
+
+def _descendants(parent: np.ndarray, j: int, stop: np.ndarray) -> list:
+    """Rows of the joints below joint ``j`` (not ``j`` itself), not descending into joints
+    where ``stop`` (n_joints,) bool is set, nor listing them."""
+    out, todo = [], [j]
+    while todo:
+        c = np.flatnonzero((parent == todo.pop()) & ~stop)
+        out.extend(c.tolist())
+        todo.extend(c.tolist())
+    return out
+
+
+def _tree_interpolation(parent: np.ndarray, J0: np.ndarray, owner: np.ndarray,
+                        n_groups: int) -> np.ndarray:
+    """(n_joints, n_groups) T: row j is the indicator of group ``owner[j]`` where j has one
+    (``owner`` (n_joints,) int, −1 for none), else the harmonic interpolation over the tree
+    ``parent`` (n_joints,) with edge weights 1 / bone length (``J0`` (n_joints, 3) mm); joints
+    with no grouped joint in reach stay 0."""
+    n = len(parent)
+    child = np.flatnonzero(parent >= 0)
+    length = np.linalg.norm(J0[child] - J0[parent[child]], axis=1)
+    w = 1.0 / np.maximum(length, MIN_BONE_MM)
+    A = sp.coo_matrix((np.r_[w, w], (np.r_[child, parent[child]], np.r_[parent[child], child])),
+                      shape=(n, n)).tocsr()
+    Lap = (sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A).tocsr()
+    T = np.zeros((n, n_groups))
+    fixed = np.flatnonzero(owner >= 0)
+    T[fixed, owner[fixed]] = 1.0
+    free = np.flatnonzero(owner < 0)
+    if free.size:
+        _, comp = connected_components(A[free][:, free], directed=False)
+        touches = np.asarray(A[free][:, fixed].sum(axis=1)).ravel() > 0
+        anchored = np.isin(comp, np.unique(comp[touches]))
+        free = free[anchored]
+    if free.size:
+        rhs = -(Lap[free][:, fixed] @ T[fixed])
+        T[free] = np.asarray(spsolve(Lap[free][:, free].tocsc(), rhs)).reshape(len(free), -1)
+    return T
+
+
+_SEGMENTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # prototype -> layer
+
+
+def segments_for(proto) -> Segments:
+    """The coarse layer of a prototype with the shipped table (built once, about 10 ms)."""
+    layer = _SEGMENTS.get(proto)
+    if layer is None:
+        layer = _SEGMENTS[proto] = Segments(proto, list(proto.landmarks.index))
+    return layer
