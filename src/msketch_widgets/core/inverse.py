@@ -16,6 +16,7 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
     min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
        + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
        + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
+       + γ·|M·C·(x + T·dq − L_base)|²                     segment groups move as one
        + λ·|S·(x + T·dq − L_base)|² + |Λ·(q + dq − q_base)|²   move as little as possible (mm²)
 
 with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``Λ`` (n_var,)
@@ -25,7 +26,12 @@ chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
 (per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each
 landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
 strain), nearest along the body surface (``surface_distances``: by straight distance the
-elbow's neighbours in the A pose were the waist's landmarks). Without ``σ`` a far request
+elbow's neighbours in the A pose were the waist's landmarks), and ``C`` (per axis, masked
+by ``M``: ``_group_deviations``) each landmark's move apart from its segment group's mean:
+the deformer's coarse layer (``core/segments.py``) carries only the move a whole group
+shares (the least of its landmarks'), so a head rising 120 mm whose lips a body sheet does
+not name kept its lips behind, the coarse layer rose 12 mm and the fields folded near the
+ear. Without ``σ`` a far request
 moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
 around it and sellion 7 mm past nasion (folded); with it the head rises as a whole. Each
 step is an edit made through the model's own path (``model.edit_for({"op":
@@ -77,6 +83,9 @@ EYE_SIZE_WEIGHT = 1e3   # per mm² of an eye's radius: its size changes last (th
                         # doubled the eyes and turned ex 45° in, then folded: 2 SD sheets
                         # (30, 3dfn-european-female) MAE 0.44 mm; 1e2: 0.28; 1e3: 0.20; 1e4: 0.25
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
+GROUP_WEIGHT = 1e-2   # per mm² of a landmark's move apart from its segment group's mean:
+                      # whole groups move, so the deformer's coarse layer carries them (30
+                      # ANSUR II women: MAE 8.7 -> 4.9 mm; 1e-3: 6.9, 1e-1: 5.3)
 ITERATIONS = 8
 STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
                                  # move weight of the landmarks it folds near
@@ -180,13 +189,17 @@ def solve(model, targets: dict[int, float], *, what: str):
                                     np.full(len(eyes.lids), MOVE_WEIGHT)]))
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
     GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
+    C, axes = _group_deviations(model)                          # (n_c, n_lm), (n_c, 3)
+    CT = ((C @ T.reshape(len(names), -1)).reshape(len(C), 3, -1) * axes[:, :, None]).reshape(
+        -1, len(q))                                             # (n_c·3, n_var)
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
         moved = (stiff[:, None] * (x - L0)).ravel()
         return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
                                np.sqrt(MOVE_WEIGHT) * moved, prior * (q - q0),
-                               np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel()])
+                               np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel(),
+                               np.sqrt(GROUP_WEIGHT) * (axes * (C @ (x - L0))).ravel()])
 
     def evaluate(dq):
         """(edit, x, q, v, cost) of the step ``dq`` from ``q``; None when an edit
@@ -225,7 +238,8 @@ def solve(model, targets: dict[int, float], *, what: str):
         Jv = J @ T
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
                        np.sqrt(MOVE_WEIGHT) * np.repeat(stiff, 3)[:, None] * T,
-                       np.diag(prior), np.sqrt(SMOOTH_WEIGHT) * GT])
+                       np.diag(prior), np.sqrt(SMOOTH_WEIGHT) * GT,
+                       np.sqrt(GROUP_WEIGHT) * CT])
         H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
         breach = None
         while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
@@ -265,6 +279,24 @@ PROBE_MM = 1e-3   # finite-difference step of the edit's response, mm
 EYE_RADIUS_MM = 12.0   # an eye scale's variable is the eye's radius change, about mm
 NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept alike
 STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
+
+
+def _group_deviations(model) -> tuple[np.ndarray, np.ndarray]:
+    """``(C, axes)``: C (n_c, n_lm) rows e_i − mean_k for each landmark i of each of the
+    deformer's segment groups k (``Deformer.segments``), and axes (n_c, 3) which axes count
+    (x not in a group with both sides: a symmetric widening is no group motion)."""
+    seg = model.deformer.segments
+    names = model.landmark_names
+    rows, axes = [], []
+    for members in seg.members:
+        sides = {side_of(names[i]) for i in members}
+        for i in members:
+            row = np.zeros(len(names))
+            row[members] -= 1.0 / len(members)
+            row[i] += 1.0
+            rows.append(row)
+            axes.append([0.0 if {"l", "r"} <= sides else 1.0, 1.0, 1.0])
+    return np.array(rows).reshape(-1, len(names)), np.array(axes).reshape(-1, 3)
 
 
 def _neighbour_differences(d: np.ndarray) -> np.ndarray:
