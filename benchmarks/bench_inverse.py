@@ -45,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import msketch_widgets as msk  # noqa: E402
 from msketch_widgets.core import inverse  # noqa: E402
-from msketch_widgets.core.sampling import correlations  # noqa: E402
+from msketch_widgets.core.sampling import correlations, sample_sheets  # noqa: E402
 from msketch_widgets.core.symmetry import side_of, twin_name  # noqa: E402
 from timing import median_ms  # noqa: E402
 
@@ -221,9 +221,13 @@ def main() -> None:
         print("real people: ANSUR II raw data not beside the checkout, skipped")
     else:
         t, ok, errs, warned, _ = fit_sheets(body, people)
+        within = sum(bool((e <= np.where(e.index.str.contains("_length"), 5.0, 4.0)).all())
+                     for e in errs)
         print(f"fit_measurements, {len(people)} ANSUR II women (all 37 rows each): "
-              f"{np.median(t):.0f} ms per sheet; fold-free {ok}/{len(people)}; warned > 3 SD: "
-              f"{warned}; {mae_words(errs)}; Wuhrer & Shu 2013 (real people): 1.10 mm")
+              f"{np.median(t):.0f} ms per sheet (slowest {t.max():.0f}); fold-free "
+              f"{ok}/{len(people)}; warned > 3 SD: {warned}; {mae_words(errs)}; women with "
+              f"every row within ISO 20685-1 (4 mm heights and breadths, 5 mm lengths): "
+              f"{within}/{len(errs)}; Wuhrer & Shu 2013 (real people): 1.10 mm")
 
     data = Path(__file__).resolve().parents[1] / "tests" / "data"
     for name in ("farkas2005-east-asian-male", "hk-chinese-3d-male"):
@@ -245,10 +249,19 @@ def main() -> None:
     values = np.array([s.report().set_index("parameter").loc[names, "value"].to_numpy()
                        for s in samples])
     dr = np.abs(np.corrcoef(values, rowvar=False) - known.to_numpy())
+    drawn = np.array([sh.set_index("parameter").loc[names, "value"].to_numpy() for sh in
+                      sample_sheets(samples[0].reporter, args.samples, seed=0)])
+    dr_drawn = np.abs(np.corrcoef(drawn, rowvar=False) - known.to_numpy())
+    mean, sd = (samples[0].report().set_index("parameter").loc[names, c].to_numpy()
+                for c in ("mean", "sd"))
+    off = 100 * (values.mean(axis=0) - mean) / mean
+    ratio = values.std(axis=0, ddof=1) / sd
     print(f"sample_models({args.samples}, ansur2-body-female): {ms:.0f} ms per sample; fold-"
           f"free {sum(s.folded_faces().size == 0 for s in samples)}/{args.samples}; fitted "
           f"figures' correlations vs ANSUR II: mean |dr| {dr.mean():.3f}, max {dr.max():.3f} "
-          f"(n = {args.samples}: sampling error ~{1 / np.sqrt(args.samples):.2f} near r = 0)")
+          f"(the drawn sheets' own, the sampling error at this n: {dr_drawn.mean():.3f}); "
+          f"rows' means {off.min():+.1f} … {off.max():+.1f} % off (goal 1 %), SDs × "
+          f"{ratio.min():.2f} … {ratio.max():.2f} (goal 0.95 … 1.05)")
 
 
 if __name__ == "__main__":

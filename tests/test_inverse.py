@@ -356,3 +356,18 @@ def test_the_free_floor_of_an_inconsistent_sheet(model):
     model.undo()
     own = {i: float(r["value"].iloc[i]) for i in range(0, len(r), 3)}
     assert np.abs(inverse.free_floor(model, own)).max() < 1e-6
+
+
+def test_a_taller_figure_moves_the_head_as_one_segment():
+    """Stature +100 mm with the body set: the head's landmarks the set does not name (the
+    lips, the nose) rise with it, so the deformer's coarse layer carries the whole head
+    (its shared move ≥ 90 mm; kept alike by neighbours only it was 6 mm, the fields took
+    the rest and the fit stopped 25 mm short), and nothing folds."""
+    model = msk.Model("female", params="ansur2-body-female")
+    r = model.report().set_index("parameter")
+    res = model.set_measurement("stature_l", r.loc["stature_l", "value"] + 100.0)
+    assert res["residual"].abs().max() < 0.05
+    seg = model.deformer.segments
+    shared = seg.group_translations(model.state.landmarks - model.deformer.L0)
+    assert shared[seg.names.index("head"), 1] >= 90.0
+    assert model.folded_faces().size == 0

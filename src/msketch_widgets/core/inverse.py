@@ -17,7 +17,7 @@ through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (norm
        + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
        + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
        + γ·|M·C·(x + T·dq − L_base)|²                     segment groups move as one
-       + λ·|S·(x + T·dq − L_base)|² + |Λ·(q + dq − q_base)|²   move as little as possible (mm²)
+       + λ·|S·(x + T·dq − L_base)|² + |Λ·(q + dq − q_base)|²   move little (mm²)
 
 with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``Λ`` (n_var,)
 √λ per variable but √``EYE_SIZE_WEIGHT`` for an eye's radius, ``J`` (n_rows,
@@ -48,11 +48,13 @@ turned it toward single landmarks (folds near nasion) and stalled: ANSUR II wome
 28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
 fold guard and undo hold.
 
-What stops a body fit short is the deformer: its landmark field does not carry a rigid
-motion (all landmarks moved 50 mm forward fold 74 triangles near go_l, the median vertex
-following 10 mm; forearm and hand moved 50 mm along the arm fold 12 near stylion_l; all
-landmarks scaled 1.04 about the floor fold 100 near ft_l), so a long limb or a tall person
-stays short of the sheet (the residual table says by how much).
+What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``; with the
+coarse layer and the group term 22 reach every row within 0.1 mm): a lengthened arm folds
+the elbow or wrist (``radiale``, ``stylion``: the forearm and hand translate, the upper arm's
+skin between them stretches; the prototype's acromion–radiale is 3.6 SD short, so a woman
+near the mean already asks +60 mm); a tall head with a longer ear folds at preaurale; and a
+target beyond ``constraints.MAX_MOVE_MM`` (200 mm) from rest is refused outright (a
+1822 mm woman asks 233 mm at the vertex). The residual table says by how much.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
