@@ -107,14 +107,6 @@ def _moves(model):
                 yield name, target
 
 
-def _carried(model, L):
-    """(N,) bool: the vertices the segments (core/segments.py) move for landmarks L."""
-    d = model.deformer
-    g = d.segments.group_translations(L - d.L0)
-    P = d.segments.P.tocsc()[:, np.flatnonzero(g.any(axis=1))]
-    return np.diff(P.tocsr().indptr) > 0
-
-
 def test_every_landmark_move_is_clean(model):
     """Both sides of every landmark, ±x, ±y, ±z: no flipped face, smooth, local, exact, undoable."""
     proto = model.prototype
@@ -157,9 +149,8 @@ def test_every_landmark_move_is_clean(model):
         touched = np.zeros(len(body), bool)
         for c in moved_curves:
             touched |= reach[c]
-        touched |= _carried(model, model.state.landmarks)[body]
         assert np.array_equal(v[body][~touched], v0[body][~touched]), \
-            f"{name}: vertices beyond every moved curve's dropoff and segment moved"
+            f"{name}: vertices beyond every moved curve's dropoff moved"
         model.undo()
         assert model.state is before
         assert np.array_equal(model.vertices, v0)

@@ -32,11 +32,11 @@ def test_shared_move_is_the_minmod_per_axis():
 def test_the_layer_is_a_partition_of_unity_and_mirror_symmetric(model):
     seg = model.deformer.segments
     np.testing.assert_allclose(seg.T.sum(axis=1), 1.0, atol=1e-12)
-    np.testing.assert_allclose(np.asarray(seg.P.sum(axis=1)).ravel(), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(model.deformer.carry.sum(axis=1)).ravel(), 1.0, atol=1e-12)
     assert (seg.T >= -1e-12).all()
     twin = [seg.names.index(n.replace("_l", "_r") if n.endswith("_l") else
                             n.replace("_r", "_l") if n.endswith("_r") else n) for n in seg.names]
-    P = seg.P.toarray()
+    P = model.deformer.carry.toarray()
     np.testing.assert_allclose(P[model.prototype.mirror][:, twin], P, atol=1e-12)
 
 
@@ -81,7 +81,7 @@ def test_forearm_and_hand_moved_along_the_arm_carry_the_hand(fresh, mm):
     model.move_landmarks(targets)                        # refused if it folded
     for n, p in targets.items():
         np.testing.assert_allclose(model.landmark_position(n), p, atol=1e-9)
-    hand = model.prototype.groups["body"][model.deformer.segments.P.toarray()[
+    hand = model.prototype.groups["body"][model.deformer.carry.toarray()[
         model.prototype.groups["body"], model.deformer.segments.names.index("hand_l")] > 0.999]
     assert hand.size > 100
     np.testing.assert_allclose(model.vertices[hand] - model.prototype.vertices[hand],
@@ -100,7 +100,7 @@ def test_a_single_head_landmark_or_a_partial_group_leaves_the_segments_still(fre
         g = d.segments.group_translations(edit.state.landmarks - d.L0)
         assert not g.any(), "a move that does not shift a whole group moves no segment"
         v = model.vertices_of(edit.state)
-        carried = np.diff(d.segments.P.tocsr().indptr) > 0
+        carried = np.diff(d.carry.indptr) > 0
         beyond = np.zeros(len(v0), bool)
         beyond[model.prototype.groups["body"]] = True
         for c in model.harness.curves:
@@ -127,27 +127,37 @@ def test_sculpt_spheres_eyes_and_teeth_follow_the_head(fresh):
 
 def _table(tmp_path, row):
     path = tmp_path / "segments.csv"
-    path.write_text("# test\nname,landmarks,joints\nhead,v g prn,head+\n" + row + "\n")
+    path.write_text("# test\nname,landmarks,joints,blend\nhead,v g prn,head+,0\n" + row + "\n")
     return path
 
 
 @pytest.mark.parametrize("row, message", [
-    ("arm_{s},acromion_{s} nosuch,upperarm01.{S}", r"segments.csv:4: column landmarks: "
-                                                   r"unknown landmark\(s\) nosuch"),
-    ("arm_{s},acromion_{s},upperarm01.{S} elbow.{S}", r"segments.csv:4: column joints: "
-                                                      r"unknown joint 'elbow.L'"),
-    ("torso,crotch,root head", r"segments.csv:4: column joints: 'head' is already in group "
-                               r"'head'"),
-    ("head,crotch,root", r"segments.csv:4: column name: group 'head' is also on line 3"),
-    ("torso,,root", r"segments.csv:4: column landmarks: empty"),
-    ("torso,crotch", r"segments.csv:4: 2 columns, not 3"),
+    ("arm_{s},acromion_{s} nosuch,upperarm01.{S},0", r"segments.csv:4: column landmarks: "
+                                                     r"unknown landmark\(s\) nosuch"),
+    ("arm_{s},acromion_{s},upperarm01.{S} elbow.{S},0", r"segments.csv:4: column joints: "
+                                                        r"unknown joint 'elbow.L'"),
+    ("torso,crotch,root head,0", r"segments.csv:4: column joints: 'head' is already in "
+                                 r"group 'head'"),
+    ("head,crotch,root,0", r"segments.csv:4: column name: group 'head' is also on line 3"),
+    ("torso,,root,0", r"segments.csv:4: column landmarks: empty"),
+    ("torso,crotch,root,wide", r"segments.csv:4: column blend: give a whole number of "
+                               r"rounds, not 'wide'"),
+    ("torso,crotch,root", r"segments.csv:4: 3 columns, not 4"),
 ])
 def test_bad_tables_are_refused_naming_file_line_and_value(model, tmp_path, row, message):
     with pytest.raises(msk.PrototypeAssetError, match=message):
         Segments(model.prototype, model.landmark_names, _table(tmp_path, row))
 
 
-def test_the_shipped_table_groups_every_body_landmark_once(model):
+def test_every_landmark_is_in_a_group_and_no_segment_has_one_landmark(model):
     rows = read_table()
-    names = [n for r in rows for n in r["landmarks"]]
-    assert len(names) == len(set(names)) == len(model.landmark_names)
+    assert {n for r in rows for n in r["landmarks"]} == set(model.landmark_names)
+    assert min(len(r["landmarks"]) for r in rows) >= 2   # a landmark alone is a local edit
+
+
+@pytest.mark.parametrize("name", ["radiale_l", "acromion_l", "tibiale_r", "crotch"])
+def test_a_body_landmark_moved_alone_moves_no_segment(model, name):
+    d = model.deformer
+    L = d.L0.copy()
+    L[d.index[name]] += [5.0, 5.0, 5.0]
+    assert not d.segments.group_translations(L - d.L0).any()

@@ -163,7 +163,7 @@ def test_a_local_move_costs_what_it_moves_and_equals_the_full_product(model):
         dL = L - d.L0
         g = d.segments.group_translations(dL)
         assert g.any() == (names is d.names)   # a body landmark is a group of its own
-        P = d.segments.P.toarray()
+        P = d.carry.toarray()
         lm_vertex = model.prototype.landmarks["vertex"].to_numpy()
         R = dL - P[lm_vertex] @ g
         linear = d.C0 + d.carry_cp @ g + d.A @ R + D

@@ -95,14 +95,16 @@ class Deformer:
     ``A`` (n_cp, n_landmarks) float64, ``W`` (N, n_cp) CSR float64 and the landmark fields
     ``field``, ``field_x`` (N, n_landmarks) CSR float64, when all given, are the matrices a
     previous build of the same prototype and harness made (``core/cache.py``); otherwise
-    they are built here (about 4 s, mostly the bilaplacian's factorisations). So is
-    ``carry_cp`` (n_cp, n_groups) float64, the coarse layer along the curves (about 0.3 s).
+    they are built here (about 4 s, mostly the bilaplacian's factorisations). So are the
+    coarse layer ``carry`` (N, n_groups) CSR float64 (P, ``core/segments.py``) and
+    ``carry_cp`` (n_cp, n_groups) float64, P along the curves (together about 0.35 s).
     Everything else is cheap and always derived.
     """
 
     def __init__(self, proto, harness: Harness, A: np.ndarray | None = None,
                  W: sp.csr_matrix | None = None, field: sp.csr_matrix | None = None,
-                 field_x: sp.csr_matrix | None = None, carry_cp: np.ndarray | None = None):
+                 field_x: sp.csr_matrix | None = None, carry: sp.csr_matrix | None = None,
+                 carry_cp: np.ndarray | None = None):
         self.proto = proto
         self.harness = harness
         self.names = list(proto.landmarks.index)
@@ -124,8 +126,9 @@ class Deformer:
         self.A, self.W, self.field, self.field_x = A, W, field, field_x
         self.helpers = self._helper_matrix()
         self.segments = segments_for(proto)
-        self._carry = _Columns(self.segments.P)
-        self._carry_landmarks = self.segments.P[proto.landmarks["vertex"].to_numpy()].toarray()
+        self.carry = self.segments.carry_matrix() if carry is None else carry
+        self._carry = _Columns(self.carry)
+        self._carry_landmarks = self.carry[proto.landmarks["vertex"].to_numpy()].toarray()
         self.carry_cp = self._carry_matrix() if carry_cp is None else carry_cp
         # x (across the mirror plane) has its own field; y and z share one. Each is kept by
         # rows (CSR, for moves of many columns) and by columns (CSC, for a few: a local move
@@ -226,7 +229,7 @@ class Deformer:
         coarse layer P fitted along the curves (``_along_curves``), rows scaled to sum to 1
         as P's do (the fit's damping leaves them 1 − 4e-7), so a translation is exact."""
         names = self.segments.names
-        P = self.segments.P[self.proto.groups["body"]].toarray()
+        P = self.carry[self.proto.groups["body"]].toarray()
         fit = self._along_curves(P, [names.index(twin_name(n)) for n in names])
         return fit / fit.sum(axis=1, keepdims=True)
 

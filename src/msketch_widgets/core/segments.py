@@ -9,12 +9,14 @@ weights S (N, n_joints), rows summing to 1, can. Declared as data in
     g_k = minmod_{i in group k} ΔL_i     (n_groups, 3): per axis 0 unless every landmark of
                                          the group moves that way, then the smallest move
     t   = T · g                          (n_joints, 3) joint translations
-    P   = S · T                          (N, n_groups) what a unit group translation does to
+    P   = blend(S · T)                   (N, n_groups) what a unit group translation does to
                                          every vertex, a partition of unity like S
 
 ``T`` is 1 on a group's joints and, on the joints no group names, the harmonic interpolation
 along the skeleton (a tree; edge weights 1 / bone length, so linear in length along a chain
-between two groups; a chain with no group beyond it takes its last group's value). The
+between two groups; a chain with no group beyond it takes its last group's value); blend
+averages P over mesh neighbours where a group asks for it (the ``blend`` column: the skin
+weights' blend at the elbow is too narrow for a forearm moved along the arm). The
 deformer adds P·g to the mesh and leaves the landmark fields only the residual ΔL − P_L·g, so
 a landmark still lands on its target and a pure translation is exact. The minmod is
 continuous and exactly 0 unless a whole group moves, so a local move leaves g = 0 and costs
@@ -33,8 +35,9 @@ from scipy.sparse.linalg import spsolve
 
 from .errors import PrototypeAssetError
 from .paths import prototype_table
+from .symmetry import twin_name
 
-COLUMNS = ["name", "landmarks", "joints"]
+COLUMNS = ["name", "landmarks", "joints", "blend"]
 SUBTREE = "+"            # "joint+": the joint and every joint below it no other row names
 MIN_BONE_MM = 1.0        # bones shorter than this (coincident joints) weigh as 1 mm ones
 
@@ -46,8 +49,8 @@ def segments_table_path() -> Path:
 
 def read_table(path: Path | None = None) -> list[dict]:
     """The rows of the segments table, ``{s}`` rows expanded for both sides: dicts with
-    name, landmarks (list), joints (list, as written) and line; PrototypeAssetError naming
-    the file and line otherwise."""
+    name, landmarks (list), joints (list, as written), blend (int) and line;
+    PrototypeAssetError naming the file and line otherwise."""
     path = Path(path) if path is not None else segments_table_path()
     lines = [(i + 1, ln) for i, ln in enumerate(path.read_text().splitlines())
              if ln.strip() and not ln.lstrip().startswith("#")]
@@ -61,11 +64,14 @@ def read_table(path: Path | None = None) -> list[dict]:
         for column, value in zip(COLUMNS, values):
             if not value.strip():
                 raise PrototypeAssetError(f"{path}:{line}: column {column}: empty")
+        if not values[3].strip().isdigit():
+            raise PrototypeAssetError(f"{path}:{line}: column blend: give a whole number of "
+                                      f"rounds, not {values[3].strip()!r}")
         sides = ("l", "r") if "{s}" in ",".join(values) else (None,)
         for s in sides:
             v = [x.replace("{s}", s).replace("{S}", s.upper()) if s else x for x in values]
             rows.append({"name": v[0].strip(), "landmarks": v[1].split(),
-                         "joints": v[2].split(), "line": line})
+                         "joints": v[2].split(), "blend": int(v[3]), "line": line})
     return rows
 
 
@@ -75,7 +81,7 @@ class Segments:
 
     names : (n_groups,) group names; ``members`` : per group the landmark rows (k,) int.
     T : (n_joints, n_groups) float64 joint translation per unit group translation.
-    P : (N, n_groups) CSR float64 vertex translation per unit group translation (S · T).
+    ``carry_matrix()`` builds P (about 60 ms; the deformer caches it).
     """
 
     def __init__(self, proto, landmark_names: list, table: Path | None = None):
@@ -117,17 +123,36 @@ class Segments:
                 raise PrototypeAssetError(f"{where}:{rows[k]['line']}: column name: group "
                                           f"{n!r} is also on line {seen[n]}")
             seen[n] = rows[k]["line"]
+        self._order = np.concatenate(self.members)     # members one after the other
+        self._starts = np.r_[0, np.cumsum([len(m) for m in self.members])[:-1]]
         J0 = proto.joints[["x", "y", "z"]].to_numpy(float)
         self.T = _tree_interpolation(parent, J0, owner, len(rows))
-        self.P = (sp.csr_matrix(proto.skin_weights) @ sp.csr_matrix(self.T)).tocsr()
-        self.P.eliminate_zeros()
         self.T.setflags(write=False)
+        self._skin = sp.csr_matrix(proto.skin_weights)
+        self._body_faces = proto.body_faces                 # over the first n_body vertices
+        self._n_body = len(proto.groups["body"])
+        self._rounds = np.array([r["blend"] for r in rows])
+        self._mirror = proto.mirror
+        self._twin = [self.names.index(twin_name(n)) for n in self.names]
+
+    def carry_matrix(self) -> sp.csr_matrix:
+        """(N, n_groups) P: every vertex's translation per unit group translation, mm/mm:
+        the skin weights times T, blended over the body (``_blended``) and made exactly
+        mirror-symmetric (the mesh's neighbourhoods are not quite); rows sum to 1."""
+        P = (self._skin @ sp.csr_matrix(self.T)).tocsr()
+        n = self._n_body
+        P = sp.vstack([_blended(P[:n], self._body_faces, self._rounds), P[n:]]).tocsr()
+        P = (0.5 * (P + P[self._mirror][:, self._twin])).tocsr()
+        P.eliminate_zeros()
+        return P
 
     def group_translations(self, dL: np.ndarray) -> np.ndarray:
-        """(n_groups, 3) mm: per group and axis the move all its landmarks share, from the
-        landmark moves ``dL`` (n_lm, 3) mm (0 unless every one moves that way, then the
-        smallest)."""
-        return np.array([shared_move(dL[m]) for m in self.members]).reshape(-1, 3)
+        """(n_groups, 3) mm: per group the move all its landmarks share (``shared_move``),
+        from the landmark moves ``dL`` (n_lm, 3) mm."""
+        d = dL[self._order]
+        lo = np.minimum.reduceat(d, self._starts, axis=0)
+        hi = np.maximum.reduceat(d, self._starts, axis=0)
+        return np.where(lo > 0, lo, np.where(hi < 0, hi, 0.0))
 
     def joint_translations(self, dL: np.ndarray) -> np.ndarray:
         """(n_joints, 3) mm the joints' translations T·g for landmark moves ``dL`` (n_lm, 3)."""
@@ -139,6 +164,30 @@ def shared_move(d: np.ndarray) -> np.ndarray:
     that way, then the smallest (a minmod: continuous, 0 when only some move)."""
     lo, hi = d.min(axis=0), d.max(axis=0)
     return np.where(lo > 0, lo, np.where(hi < 0, hi, 0.0))
+
+
+def _blended(P: sp.csr_matrix, faces: np.ndarray, rounds: np.ndarray) -> sp.csr_matrix:
+    """(n_body, n_groups) ``P`` averaged over mesh neighbours (each vertex with the vertices
+    it shares a triangle with, ``faces`` (F, 3)): round r averages the rows that only groups
+    with ``rounds`` (n_groups,) ≥ r move at first, so a group's blend stays within the limb
+    and never mixes in a group of no blend (an averaged shoulder carried the head's move into
+    the chest). Row-stochastic, so P stays a partition of unity; it widens the skin weights'
+    blend where one limb segment meets the next (MakeHuman's elbow blend is narrow enough
+    that a forearm moved 30 mm toward the shoulder folded it)."""
+    n = P.shape[0]
+    r, c = np.repeat(faces, 3, axis=1).ravel(), np.tile(faces, (1, 3)).ravel()
+    adjacency = sp.csr_matrix((np.ones(r.size), (r, c)), shape=(n, n))
+    adjacency.data[:] = 1.0
+    average = (sp.diags(1.0 / np.asarray(adjacency.sum(axis=1)).ravel()) @ adjacency).tocsr()
+    P = P.tocsr()
+    P.eliminate_zeros()
+    least = np.zeros(n, int)                  # per row the fewest rounds of its groups
+    has = np.diff(P.indptr) > 0
+    least[has] = np.minimum.reduceat(rounds[P.indices], P.indptr[:-1][has])
+    for k in range(1, int(rounds.max(initial=0)) + 1):
+        mask = (least >= k).astype(float)
+        P = (sp.diags(mask) @ average @ P + sp.diags(1.0 - mask) @ P).tocsr()
+    return P
 
 
 def _descendants(parent: np.ndarray, j: int, stop: np.ndarray) -> list:
@@ -184,7 +233,7 @@ _SEGMENTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # prototy
 
 
 def segments_for(proto) -> Segments:
-    """The coarse layer of a prototype with the shipped table (built once, about 10 ms)."""
+    """The coarse layer of a prototype with the shipped table (built once, about 5 ms)."""
     layer = _SEGMENTS.get(proto)
     if layer is None:
         layer = _SEGMENTS[proto] = Segments(proto, list(proto.landmarks.index))
