@@ -267,3 +267,21 @@ def test_helpers_follow_their_anchors(model):
     upper = proto.groups["teeth_upper"]
     assert np.array_equal(model.vertices[upper], proto.vertices[upper])
     model.undo()
+
+
+def test_eyelashes_follow_their_lid(model):
+    """A lid landmark moved: the lashes ride on the upper-lid curve wherever it goes."""
+    from scipy.spatial import cKDTree
+
+    d, proto = model.deformer, model.prototype
+    L = d.L0.copy()
+    L[d.index["ps_l"]] += [0.0, 1.5, 0.5]
+    D, eyes = np.zeros_like(d.C0), np.ones(2)
+    v = d.vertices(L, D, eyes)
+    lashes = proto.groups["eyelashes_l"]
+    assert np.abs(v[lashes] - proto.vertices[lashes]).max() > 0.5
+    c = model.harness["eye_upper_l"]
+    u = np.linspace(0, 1, 400)
+    rest = cKDTree(c.evaluate(u)).query(proto.vertices[lashes])
+    now = cKDTree(c.evaluate(u, d.control_points(L, D, eyes)[c.cp])).query(v[lashes])
+    np.testing.assert_allclose(now[0], rest[0], atol=0.2)   # (translated: the lid turns a bit)

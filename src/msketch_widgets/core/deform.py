@@ -8,9 +8,9 @@
 
 P (N × n_groups) is the coarse layer (``core/segments.py``): landmark groups translate joints,
 the prototype's skin weights carry them to the body, so a rigid translation of the landmarks
-moves the mesh rigidly; P_L and P_cp are its rows at the landmark vertices and at the body
-vertex nearest each control point. g is exactly 0 unless every landmark of a group moves the
-same way, and then P is skipped.
+moves the mesh rigidly; P_L is its rows at the landmark vertices and P_cp it fitted along
+each curve (as A is F). g is exactly 0 unless every landmark of a group moves the same way,
+and then P is skipped: a local move costs and moves what it did before.
 
 F (N × n_landmarks, sparse) is the landmarks' biharmonic field over the body (Botsch & Sorkine
 2008; ``core/variational.py``): column j is 1 on landmark j's vertex, 0 on the other
@@ -24,10 +24,10 @@ the field (the stroke offsets D, the sculpt spheres' pushes) moves the mesh thro
 wires W (Singh & Fiume 1998), one sparse matrix.
 
 Everything linear is precomputed once per prototype: F, F_x, A (n_cp × n_landmarks, dense,
-small) and W (N × n_cp, sparse); ``core/cache.py`` keeps them, with the harness, on disk between
-processes. Eyeballs move rigidly with their inner canthus (``en``) and scale about their
-centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes ride on the
-upper-lid curve.
+small), W (N × n_cp, sparse), P and P_cp; ``core/cache.py`` keeps them, with the harness, on
+disk between processes. Eyeballs move rigidly with their inner canthus (``en``) and scale
+about their centre; teeth and tongue follow the mean of their anchor landmarks; eyelashes
+ride on the upper-lid curve (its whole motion CP' − C0, so they follow the lid's landmarks).
 """
 from __future__ import annotations
 
@@ -125,6 +125,8 @@ class Deformer:
             W = self._wire_matrix(reach, smoothing)
         self.A, self.W, self.field, self.field_x = A, W, field, field_x
         self.helpers = self._helper_matrix()
+        self._lash_rows = np.concatenate([proto.groups[p] for p in LASH_CURVES])
+        self._lashes = self._lash_matrix()
         self.segments = segments_for(proto)
         self.carry = self.segments.carry_matrix() if carry is None else carry
         self._carry = _Columns(self.carry)
@@ -259,8 +261,8 @@ class Deformer:
         holds the mesh to the curve; where reaches overlap the fields are blended,
         W = Σ_c α_c G_c, by inverse distance under the wire falloff, α_c ∝ f_c / (d_c +
         EPS_MM) with f_c = (1 − (d_c/r_c)²)² (Σ_c α_c = 1), so crossing curves share a vertex
-        rather than move it twice. Body vertices only; the eyelashes ride on their lid
-        curves."""
+        rather than move it twice. Body vertices only (the eyelashes ride on their lid
+        curves: ``_lash_matrix``)."""
         n = len(self.V0)
         fields = self._curve_fields(reach, smoothing)
         weight = [wire_falloff(d, c.dropoff) / (d + EPS_MM) ** IDW_POWER
@@ -276,7 +278,7 @@ class Deformer:
         W = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(n, len(self.C0)))
         W.sum_duplicates()
-        return W + self._lash_matrix()
+        return W
 
     def _curve_fields(self, reach: list, smoothing: sp.csr_matrix):
         """Per curve (verts, d, G, cp): its reach's body vertices (k,), their distance to
@@ -372,7 +374,8 @@ class Deformer:
         return bound[near[inside]], d[inside], u[k[inside]]
 
     def _lash_matrix(self) -> sp.csr_matrix:
-        """Eyelash vertices follow the nearest point of their upper-lid curve exactly."""
+        """(k, n_cp) sparse: the eyelash vertices (``_lash_rows``) follow the nearest point
+        of their upper-lid curve exactly, V = V0 + (this)·(CP' − C0)."""
         from scipy.spatial import cKDTree
 
         n = len(self.V0)
@@ -386,7 +389,7 @@ class Deformer:
             rows.append(verts[b.row]), cols.append(c.cp[b.col]), vals.append(b.data)
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
                                                       np.concatenate(cols))),
-                             shape=(n, len(self.C0)))
+                             shape=(n, len(self.C0)))[self._lash_rows]
 
     def _helper_matrix(self) -> sp.csr_matrix:
         """(N, n_landmarks): rigid helper parts follow the mean of their anchor landmarks."""
@@ -492,12 +495,13 @@ class Deformer:
 
     def vertices(self, L: np.ndarray, D: np.ndarray, eye_scale: np.ndarray) -> np.ndarray:
         """(N, 3) deformed mesh vertices, mm: V0 + P·g + (F + H)·R + W·(D + CP' − CP) (module
-        doc), evaluated on the columns of the groups, landmarks and control points that moved
+        doc; eyes rigid with ``en``, eyelashes on their lid curve's CP'), evaluated on the columns of the groups, landmarks and control points that moved
         only (the others add exact zeros), so a local edit costs in proportion to what it
         moves."""
         g, R = self._split(L)
         linear = self._linear(g, R, D)
-        own = D + (self._sculpted(linear.copy(), L, eye_scale, g) - linear)
+        sculpted = self._sculpted(linear.copy(), L, eye_scale, g)
+        own = D + (sculpted - linear)
         across, along = self._by_landmarks
         v = self.V0.copy()
         v[:, 0] += across @ R[:, 0]
@@ -510,6 +514,7 @@ class Deformer:
             c0 = self.eye_centre0[side]
             shift = L[self.index[f"en_{side}"]] - self.L0[self.index[f"en_{side}"]]
             v[idx] = c0 + shift + eye_scale["lr".index(side)] * (self.V0[idx] - c0)
+        v[self._lash_rows] = self.V0[self._lash_rows] + self._lashes @ (sculpted - self.C0)
         return v
 
 
