@@ -107,14 +107,6 @@ def _moves(model):
                 yield name, target
 
 
-def _carried(model, L):
-    """(N,) bool: the vertices the segments (core/segments.py) move for landmarks L."""
-    d = model.deformer
-    g = d.segments.group_translations(L - d.L0)
-    P = d.segments.P.tocsc()[:, np.flatnonzero(g.any(axis=1))]
-    return np.diff(P.tocsr().indptr) > 0
-
-
 def test_every_landmark_move_is_clean(model):
     """Both sides of every landmark, ±x, ±y, ±z: no flipped face, smooth, local, exact, undoable."""
     proto = model.prototype
@@ -157,9 +149,8 @@ def test_every_landmark_move_is_clean(model):
         touched = np.zeros(len(body), bool)
         for c in moved_curves:
             touched |= reach[c]
-        touched |= _carried(model, model.state.landmarks)[body]
         assert np.array_equal(v[body][~touched], v0[body][~touched]), \
-            f"{name}: vertices beyond every moved curve's dropoff and segment moved"
+            f"{name}: vertices beyond every moved curve's dropoff moved"
         model.undo()
         assert model.state is before
         assert np.array_equal(model.vertices, v0)
@@ -276,3 +267,21 @@ def test_helpers_follow_their_anchors(model):
     upper = proto.groups["teeth_upper"]
     assert np.array_equal(model.vertices[upper], proto.vertices[upper])
     model.undo()
+
+
+def test_eyelashes_follow_their_lid(model):
+    """A lid landmark moved: the lashes ride on the upper-lid curve wherever it goes."""
+    from scipy.spatial import cKDTree
+
+    d, proto = model.deformer, model.prototype
+    L = d.L0.copy()
+    L[d.index["ps_l"]] += [0.0, 1.5, 0.5]
+    D, eyes = np.zeros_like(d.C0), np.ones(2)
+    v = d.vertices(L, D, eyes)
+    lashes = proto.groups["eyelashes_l"]
+    assert np.abs(v[lashes] - proto.vertices[lashes]).max() > 0.5
+    c = model.harness["eye_upper_l"]
+    u = np.linspace(0, 1, 400)
+    rest = cKDTree(c.evaluate(u)).query(proto.vertices[lashes])
+    now = cKDTree(c.evaluate(u, d.control_points(L, D, eyes)[c.cp])).query(v[lashes])
+    np.testing.assert_allclose(now[0], rest[0], atol=0.2)   # (translated: the lid turns a bit)
