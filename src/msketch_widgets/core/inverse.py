@@ -87,7 +87,9 @@ EYE_SIZE_WEIGHT = 1e3   # per mm² of an eye's radius: its size changes last (th
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
 GROUP_WEIGHT = 1e-2   # per mm² of a landmark's move apart from its segment group's mean:
                       # whole groups move, so the deformer's coarse layer carries them (30
-                      # ANSUR II women: MAE 8.7 -> 4.9 mm; 1e-3: 6.9, 1e-1: 5.3)
+                      # ANSUR II women: MAE 7.0 -> 3.9 mm; 3e-3: 4.3, 3e-2: 4.1). Measured
+                      # landmarks too (freed, 18 mm); the face sheets pay at 4 SD (MAE 3.2 ->
+                      # 4.6 mm; within 2 SD 0.20 -> 0.21)
 ITERATIONS = 8
 STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
                                  # move weight of the landmarks it folds near
