@@ -48,13 +48,13 @@ turned it toward single landmarks (folds near nasion) and stalled: ANSUR II wome
 28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
 fold guard and undo hold.
 
-What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``; with the
-coarse layer and the group term 22 reach every row within 0.1 mm): a lengthened arm folds
-the elbow or wrist (``radiale``, ``stylion``: the forearm and hand translate, the upper arm's
-skin between them stretches; the prototype's acromion–radiale is 3.6 SD short, so a woman
-near the mean already asks +60 mm); a tall head with a longer ear folds at preaurale; and a
-target beyond ``constraints.MAX_MOVE_MM`` (200 mm) from rest is refused outright (a
-1822 mm woman asks 233 mm at the vertex). The residual table says by how much.
+What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: with the
+coarse layer and the group term 27 have every row within ISO 20685-1): a target beyond
+``constraints.MAX_MOVE_MM`` (200 mm) from rest is refused outright (a 1822 mm woman asks
+233 mm at the vertex); a shorter lower leg puts heel vertices 0.0–0.6 mm under the floor
+(the guard refuses every step past a third of the way); a crotch raised 116 mm folds 4
+triangles beside it, and once stiffened there it stays 45 mm low. The residual table says
+by how much.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
