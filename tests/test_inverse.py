@@ -371,3 +371,22 @@ def test_a_taller_figure_moves_the_head_as_one_segment():
     shared = seg.group_translations(model.state.landmarks - model.deformer.L0)
     assert shared[seg.names.index("head"), 1] >= 90.0
     assert model.folded_faces().size == 0
+
+
+def test_population_body_sheets_are_fitted_within_iso_20685():
+    """20 sheets drawn from ANSUR II women (means, SDs, correlations): at least 15 fitted
+    with every row within ISO 20685-1's tolerance (4 mm heights and breadths, 5 mm segment
+    lengths; 16 measured: two stop where the heel would go under the floor, one at a fold
+    beside the crotch, one near the nose root), fold-free."""
+    from msketch_widgets.core.sampling import sample_sheets
+    model = msk.Model("female", params="ansur2-body-female")
+    within = 0
+    for sheet in sample_sheets(model.reporter, 20, seed=0):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            res = model.fit_measurements(sheet)
+        tolerance = np.where(res["parameter"].str.contains("_length"), 5.0, 4.0)
+        within += bool((res["residual"].abs() <= tolerance).all())
+        assert model.folded_faces().size == 0
+        model.undo()
+    assert within >= 15, within
