@@ -24,7 +24,7 @@ def deformer_arrays(d) -> dict:
     """name -> array of everything a Deformer holds (matrices, spheres, harness curves)."""
     out = {"A": d.A, "carry_cp": d.carry_cp, "L0": d.L0, "C0": d.C0, "V0": d.V0, "names": np.array(d.names),
            "index": np.array([d.index[n] for n in d.names])}
-    for m in ("W", "field", "field_x", "helpers", "carry"):
+    for m in ("W", "field", "field_x", "helpers", "carry", "lashes"):
         csr = getattr(d, m)
         out.update({f"{m}.data": csr.data, f"{m}.indices": csr.indices,
                     f"{m}.indptr": csr.indptr, f"{m}.shape": np.array(csr.shape)})

@@ -4,8 +4,8 @@ solving).
 
 A cache file is an ``.npz`` of plain arrays, read with ``allow_pickle=False``: the harness's
 control points and curve layout, the cluster matrix ``A``, the coarse layer along the curves
-``Pcp``, the wire matrix ``W``, the landmark fields ``F`` and ``Fx`` and the coarse layer
-``P`` as their CSR arrays,
+``Pcp``, the wire matrix ``W``, the landmark fields ``F`` and ``Fx``, the coarse layer ``P``
+and the eyelashes' ``Lash`` as their CSR arrays,
 and ``meta``, one JSON text with the key, the curves' names and flags and a sha256 of every
 array. The key names everything the build depends on: the cache format, the package version
 and the source of ``core/``, the prototype's asset checksums, the bytes of the harness and
@@ -98,7 +98,8 @@ def _pack(d: Deformer, key: dict) -> dict:
               "cp": np.concatenate([c.cp for c in h.curves]),
               "landmark_u": np.concatenate([c.landmark_u for c in h.curves]),
               "A": d.A, "Pcp": d.carry_cp}
-    for name, m in (("W", d.W), ("F", d.field), ("Fx", d.field_x), ("P", d.carry)):
+    for name, m in (("W", d.W), ("F", d.field), ("Fx", d.field_x), ("P", d.carry),
+                    ("Lash", d.lashes)):
         arrays.update({f"{name}_data": m.data, f"{name}_indices": m.indices,
                        f"{name}_indptr": m.indptr})
     curves = [{"name": c.name, "feature": c.feature, "view": c.view, "closed": c.closed,
@@ -125,7 +126,7 @@ def _read(path: Path, key: dict, proto: Prototype) -> Deformer:
                 "landmark_u": ("f", (sum(len(c["landmarks"]) for c in curves),)),
                 "A": ("f", (n_cp, len(proto.landmarks))),
                 "Pcp": ("f", (n_cp, len(segments_for(proto).names)))}
-    for name in ("W", "F", "Fx", "P"):
+    for name in ("W", "F", "Fx", "P", "Lash"):
         nnz = len(arrays[f"{name}_data"])
         expected.update({f"{name}_data": ("f", (nnz,)), f"{name}_indices": ("i", (nnz,)),
                          f"{name}_indptr": ("i", (proto.n_vertices + 1,))})
@@ -147,11 +148,11 @@ def _read(path: Path, key: dict, proto: Prototype) -> Deformer:
         out.append(Curve(c["name"], c["feature"], c["view"], c["closed"], c["dropoff"], own,
                          cp, tuple(c["landmarks"]), u, c["side"], c["twin"]))
     n_groups = len(segments_for(proto).names)
-    W, F, Fx, P = (_csr(arrays, name, (proto.n_vertices, cols)) for name, cols in
-                   (("W", n_cp), ("F", len(proto.landmarks)), ("Fx", len(proto.landmarks)),
-                    ("P", n_groups)))
+    W, F, Fx, P, lash = (_csr(arrays, name, (proto.n_vertices, cols)) for name, cols in
+                         (("W", n_cp), ("F", len(proto.landmarks)),
+                          ("Fx", len(proto.landmarks)), ("P", n_groups), ("Lash", n_cp)))
     return Deformer(proto, Harness(tuple(out), control, arrays["cp_twin"]), A=arrays["A"], W=W,
-                    field=F, field_x=Fx, carry=P, carry_cp=arrays["Pcp"])
+                    field=F, field_x=Fx, carry=P, carry_cp=arrays["Pcp"], lashes=lash)
 
 
 def _csr(arrays: dict, name: str, shape: tuple) -> sp.csr_matrix:

@@ -97,14 +97,16 @@ class Deformer:
     previous build of the same prototype and harness made (``core/cache.py``); otherwise
     they are built here (about 4 s, mostly the bilaplacian's factorisations). So are the
     coarse layer ``carry`` (N, n_groups) CSR float64 (P, ``core/segments.py``) and
-    ``carry_cp`` (n_cp, n_groups) float64, P along the curves (together about 0.35 s).
+    ``carry_cp`` (n_cp, n_groups) float64, P along the curves (together about 0.35 s), and
+    ``lashes`` (N, n_cp) CSR float64, the eyelashes on their lid curves (it needs the curves'
+    splines, which a cached deformer never imports).
     Everything else is cheap and always derived.
     """
 
     def __init__(self, proto, harness: Harness, A: np.ndarray | None = None,
                  W: sp.csr_matrix | None = None, field: sp.csr_matrix | None = None,
                  field_x: sp.csr_matrix | None = None, carry: sp.csr_matrix | None = None,
-                 carry_cp: np.ndarray | None = None):
+                 carry_cp: np.ndarray | None = None, lashes: sp.csr_matrix | None = None):
         self.proto = proto
         self.harness = harness
         self.names = list(proto.landmarks.index)
@@ -125,8 +127,9 @@ class Deformer:
             W = self._wire_matrix(reach, smoothing)
         self.A, self.W, self.field, self.field_x = A, W, field, field_x
         self.helpers = self._helper_matrix()
+        self.lashes = self._lash_matrix() if lashes is None else lashes
         self._lash_rows = np.concatenate([proto.groups[p] for p in LASH_CURVES])
-        self._lashes = self._lash_matrix()
+        self._lashes = self.lashes[self._lash_rows]
         self.segments = segments_for(proto)
         self.carry = self.segments.carry_matrix() if carry is None else carry
         self._carry = _Columns(self.carry)
@@ -374,8 +377,8 @@ class Deformer:
         return bound[near[inside]], d[inside], u[k[inside]]
 
     def _lash_matrix(self) -> sp.csr_matrix:
-        """(k, n_cp) sparse: the eyelash vertices (``_lash_rows``) follow the nearest point
-        of their upper-lid curve exactly, V = V0 + (this)·(CP' − C0)."""
+        """(N, n_cp) sparse: the eyelash vertices follow the nearest point of their upper-lid
+        curve exactly, V = V0 + (this)·(CP' − C0) on their rows (0 elsewhere)."""
         from scipy.spatial import cKDTree
 
         n = len(self.V0)
@@ -389,7 +392,7 @@ class Deformer:
             rows.append(verts[b.row]), cols.append(c.cp[b.col]), vals.append(b.data)
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
                                                       np.concatenate(cols))),
-                             shape=(n, len(self.C0)))[self._lash_rows]
+                             shape=(n, len(self.C0)))
 
     def _helper_matrix(self) -> sp.csr_matrix:
         """(N, n_landmarks): rigid helper parts follow the mean of their anchor landmarks."""

@@ -30,8 +30,6 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import spsolve
 
 from .errors import PrototypeAssetError
 from .paths import prototype_table
@@ -206,27 +204,42 @@ def _tree_interpolation(parent: np.ndarray, J0: np.ndarray, owner: np.ndarray,
     """(n_joints, n_groups) T: row j is the indicator of group ``owner[j]`` where j has one
     (``owner`` (n_joints,) int, −1 for none), else the harmonic interpolation over the tree
     ``parent`` (n_joints,) with edge weights 1 / bone length (``J0`` (n_joints, 3) mm); joints
-    with no grouped joint in reach stay 0."""
+    with no grouped joint in reach stay 0. Dense: a skeleton has a few hundred joints."""
     n = len(parent)
     child = np.flatnonzero(parent >= 0)
     length = np.linalg.norm(J0[child] - J0[parent[child]], axis=1)
     w = 1.0 / np.maximum(length, MIN_BONE_MM)
-    A = sp.coo_matrix((np.r_[w, w], (np.r_[child, parent[child]], np.r_[parent[child], child])),
-                      shape=(n, n)).tocsr()
-    Lap = (sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A).tocsr()
+    A = np.zeros((n, n))
+    A[child, parent[child]] = A[parent[child], child] = w
+    Lap = np.diag(A.sum(axis=1)) - A
     T = np.zeros((n, n_groups))
     fixed = np.flatnonzero(owner >= 0)
     T[fixed, owner[fixed]] = 1.0
-    free = np.flatnonzero(owner < 0)
+    free = np.flatnonzero((owner < 0) & _reaches_a_group(parent, owner))
     if free.size:
-        _, comp = connected_components(A[free][:, free], directed=False)
-        touches = np.asarray(A[free][:, fixed].sum(axis=1)).ravel() > 0
-        anchored = np.isin(comp, np.unique(comp[touches]))
-        free = free[anchored]
-    if free.size:
-        rhs = -(Lap[free][:, fixed] @ T[fixed])
-        T[free] = np.asarray(spsolve(Lap[free][:, free].tocsc(), rhs)).reshape(len(free), -1)
+        T[free] = np.linalg.solve(Lap[np.ix_(free, free)], -Lap[np.ix_(free, fixed)] @ T[fixed])
     return T
+
+
+def _reaches_a_group(parent: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """(n_joints,) bool: joints joined to a grouped joint through joints of no group (or
+    grouped themselves): a union-find over the tree's edges between ungrouped joints."""
+    root = np.arange(len(parent))
+
+    def find(j):
+        while root[j] != j:
+            root[j] = root[root[j]]
+            j = root[j]
+        return j
+
+    for j in np.flatnonzero(parent >= 0):
+        if owner[j] < 0 and owner[parent[j]] < 0:
+            root[find(j)] = find(parent[j])
+    touched = set()
+    for j in np.flatnonzero(parent >= 0):            # an edge between grouped and ungrouped
+        if (owner[j] < 0) != (owner[parent[j]] < 0):
+            touched.add(find(j if owner[j] < 0 else parent[j]))
+    return (owner >= 0) | np.array([find(j) in touched for j in range(len(parent))])
 
 
 _SEGMENTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # prototype -> layer
