@@ -89,10 +89,11 @@ def main() -> None:
     args = ap.parse_args()
     if args.before is not None:
         print(f"before ({args.before}):", flush=True)
-        env = {**os.environ, "PYTHONPATH": str(args.before.resolve() / "src"),
-               "MSK_CACHE_DIR": tempfile.mkdtemp(prefix="msk-before-")}
-        subprocess.run([sys.executable, __file__, "--prototype", args.prototype, "--repeat",
-                        str(args.repeat)], env=env, check=True)
+        with tempfile.TemporaryDirectory(prefix="msk-before-") as cache:
+            env = {**os.environ, "PYTHONPATH": str(args.before.resolve() / "src"),
+                   "MSK_CACHE_DIR": cache}
+            subprocess.run([sys.executable, __file__, "--prototype", args.prototype,
+                            "--repeat", str(args.repeat)], env=env, check=True)
         print("after (this checkout):", flush=True)
 
     import msketch_widgets as msk
