@@ -143,6 +143,8 @@ def _table(tmp_path, row):
     ("torso,crotch,root,wide", r"segments.csv:4: column blend: give a whole number of "
                                r"rounds, not 'wide'"),
     ("torso,crotch,root", r"segments.csv:4: 3 columns, not 4"),
+    ("arm_l,acromion_l radiale_l,upperarm01.L,0", r"segments.csv: group\(s\) arm_l without a "
+                                                  r"mirror twin"),
 ])
 def test_bad_tables_are_refused_naming_file_line_and_value(model, tmp_path, row, message):
     with pytest.raises(msk.PrototypeAssetError, match=message):

@@ -2,7 +2,7 @@
 
 The landmark fields (``core/deform.py``) fall to 0 at the edge of their curves' reach, so they
 are not a partition of unity and cannot carry a rigid motion: every landmark moved 50 mm
-forward left the median vertex 8 mm behind and 74 triangles turned over. The prototype's skin
+forward moved the median vertex 8 of the 50 mm and turned 74 triangles over. The prototype's skin
 weights S (N, n_joints), rows summing to 1, can. Declared as data in
 ``prototype/segments.csv``, groups of landmarks drive joints:
 
@@ -131,6 +131,10 @@ class Segments:
         self._n_body = len(proto.groups["body"])
         self._rounds = np.array([r["blend"] for r in rows])
         self._mirror = proto.mirror
+        missing = [n for n in self.names if twin_name(n) not in self.names]
+        if missing:
+            raise PrototypeAssetError(f"{where}: group(s) {', '.join(missing)} without a "
+                                      f"mirror twin (write one {{s}} row for both sides)")
         self._twin = [self.names.index(twin_name(n)) for n in self.names]
 
     def carry_matrix(self) -> sp.csr_matrix:
@@ -148,9 +152,8 @@ class Segments:
         """(n_groups, 3) mm: per group the move all its landmarks share (``shared_move``),
         from the landmark moves ``dL`` (n_lm, 3) mm."""
         d = dL[self._order]
-        lo = np.minimum.reduceat(d, self._starts, axis=0)
-        hi = np.maximum.reduceat(d, self._starts, axis=0)
-        return np.where(lo > 0, lo, np.where(hi < 0, hi, 0.0))
+        return _minmod(np.minimum.reduceat(d, self._starts, axis=0),
+                       np.maximum.reduceat(d, self._starts, axis=0))
 
     def joint_translations(self, dL: np.ndarray) -> np.ndarray:
         """(n_joints, 3) mm the joints' translations T·g for landmark moves ``dL`` (n_lm, 3)."""
@@ -160,7 +163,12 @@ class Segments:
 def shared_move(d: np.ndarray) -> np.ndarray:
     """(3,) mm the move all of ``d`` (k, 3) mm share, per axis: 0 unless every one moves
     that way, then the smallest (a minmod: continuous, 0 when only some move)."""
-    lo, hi = d.min(axis=0), d.max(axis=0)
+    return _minmod(d.min(axis=0), d.max(axis=0))
+
+
+def _minmod(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``lo`` where positive, ``hi`` where negative, else 0 (the smallest shared move, from
+    the least and greatest moves, any matching shapes)."""
     return np.where(lo > 0, lo, np.where(hi < 0, hi, 0.0))
 
 
@@ -215,31 +223,20 @@ def _tree_interpolation(parent: np.ndarray, J0: np.ndarray, owner: np.ndarray,
     T = np.zeros((n, n_groups))
     fixed = np.flatnonzero(owner >= 0)
     T[fixed, owner[fixed]] = 1.0
-    free = np.flatnonzero((owner < 0) & _reaches_a_group(parent, owner))
+    roots = _roots(parent)          # in a tree with a grouped joint every joint reaches one
+    free = np.flatnonzero((owner < 0) & np.isin(roots, roots[fixed]))
     if free.size:
         T[free] = np.linalg.solve(Lap[np.ix_(free, free)], -Lap[np.ix_(free, fixed)] @ T[fixed])
     return T
 
 
-def _reaches_a_group(parent: np.ndarray, owner: np.ndarray) -> np.ndarray:
-    """(n_joints,) bool: joints joined to a grouped joint through joints of no group (or
-    grouped themselves): a union-find over the tree's edges between ungrouped joints."""
-    root = np.arange(len(parent))
-
-    def find(j):
-        while root[j] != j:
-            root[j] = root[root[j]]
-            j = root[j]
-        return j
-
-    for j in np.flatnonzero(parent >= 0):
-        if owner[j] < 0 and owner[parent[j]] < 0:
-            root[find(j)] = find(parent[j])
-    touched = set()
-    for j in np.flatnonzero(parent >= 0):            # an edge between grouped and ungrouped
-        if (owner[j] < 0) != (owner[parent[j]] < 0):
-            touched.add(find(j if owner[j] < 0 else parent[j]))
-    return (owner >= 0) | np.array([find(j) in touched for j in range(len(parent))])
+def _roots(parent: np.ndarray) -> np.ndarray:
+    """(n_joints,) the root of each joint's tree (``parent`` (n_joints,), −1 at a root)."""
+    out = np.arange(len(parent))
+    for j in range(len(parent)):
+        while parent[out[j]] >= 0:
+            out[j] = parent[out[j]]
+    return out
 
 
 _SEGMENTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # prototype -> layer
