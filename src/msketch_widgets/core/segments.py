@@ -2,7 +2,7 @@
 
 The landmark fields (``core/deform.py``) fall to 0 at the edge of their curves' reach, so they
 are not a partition of unity and cannot carry a rigid motion: every landmark moved 50 mm
-forward left the median vertex 8 mm behind and 74 triangles turned over. The prototype's skin
+forward moved the median vertex 8 of the 50 mm and turned 74 triangles over. The prototype's skin
 weights S (N, n_joints), rows summing to 1, can. Declared as data in
 ``prototype/segments.csv``, groups of landmarks drive joints:
 
@@ -30,8 +30,6 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import spsolve
 
 from .errors import PrototypeAssetError
 from .paths import prototype_table
@@ -133,6 +131,10 @@ class Segments:
         self._n_body = len(proto.groups["body"])
         self._rounds = np.array([r["blend"] for r in rows])
         self._mirror = proto.mirror
+        missing = [n for n in self.names if twin_name(n) not in self.names]
+        if missing:
+            raise PrototypeAssetError(f"{where}: group(s) {', '.join(missing)} without a "
+                                      f"mirror twin (write one {{s}} row for both sides)")
         self._twin = [self.names.index(twin_name(n)) for n in self.names]
 
     def carry_matrix(self) -> sp.csr_matrix:
@@ -150,9 +152,8 @@ class Segments:
         """(n_groups, 3) mm: per group the move all its landmarks share (``shared_move``),
         from the landmark moves ``dL`` (n_lm, 3) mm."""
         d = dL[self._order]
-        lo = np.minimum.reduceat(d, self._starts, axis=0)
-        hi = np.maximum.reduceat(d, self._starts, axis=0)
-        return np.where(lo > 0, lo, np.where(hi < 0, hi, 0.0))
+        return _minmod(np.minimum.reduceat(d, self._starts, axis=0),
+                       np.maximum.reduceat(d, self._starts, axis=0))
 
     def joint_translations(self, dL: np.ndarray) -> np.ndarray:
         """(n_joints, 3) mm the joints' translations T·g for landmark moves ``dL`` (n_lm, 3)."""
@@ -162,7 +163,12 @@ class Segments:
 def shared_move(d: np.ndarray) -> np.ndarray:
     """(3,) mm the move all of ``d`` (k, 3) mm share, per axis: 0 unless every one moves
     that way, then the smallest (a minmod: continuous, 0 when only some move)."""
-    lo, hi = d.min(axis=0), d.max(axis=0)
+    return _minmod(d.min(axis=0), d.max(axis=0))
+
+
+def _minmod(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``lo`` where positive, ``hi`` where negative, else 0 (the smallest shared move, from
+    the least and greatest moves, any matching shapes)."""
     return np.where(lo > 0, lo, np.where(hi < 0, hi, 0.0))
 
 
@@ -206,27 +212,31 @@ def _tree_interpolation(parent: np.ndarray, J0: np.ndarray, owner: np.ndarray,
     """(n_joints, n_groups) T: row j is the indicator of group ``owner[j]`` where j has one
     (``owner`` (n_joints,) int, −1 for none), else the harmonic interpolation over the tree
     ``parent`` (n_joints,) with edge weights 1 / bone length (``J0`` (n_joints, 3) mm); joints
-    with no grouped joint in reach stay 0."""
+    with no grouped joint in reach stay 0. Dense: a skeleton has a few hundred joints."""
     n = len(parent)
     child = np.flatnonzero(parent >= 0)
     length = np.linalg.norm(J0[child] - J0[parent[child]], axis=1)
     w = 1.0 / np.maximum(length, MIN_BONE_MM)
-    A = sp.coo_matrix((np.r_[w, w], (np.r_[child, parent[child]], np.r_[parent[child], child])),
-                      shape=(n, n)).tocsr()
-    Lap = (sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A).tocsr()
+    A = np.zeros((n, n))
+    A[child, parent[child]] = A[parent[child], child] = w
+    Lap = np.diag(A.sum(axis=1)) - A
     T = np.zeros((n, n_groups))
     fixed = np.flatnonzero(owner >= 0)
     T[fixed, owner[fixed]] = 1.0
-    free = np.flatnonzero(owner < 0)
+    roots = _roots(parent)          # in a tree with a grouped joint every joint reaches one
+    free = np.flatnonzero((owner < 0) & np.isin(roots, roots[fixed]))
     if free.size:
-        _, comp = connected_components(A[free][:, free], directed=False)
-        touches = np.asarray(A[free][:, fixed].sum(axis=1)).ravel() > 0
-        anchored = np.isin(comp, np.unique(comp[touches]))
-        free = free[anchored]
-    if free.size:
-        rhs = -(Lap[free][:, fixed] @ T[fixed])
-        T[free] = np.asarray(spsolve(Lap[free][:, free].tocsc(), rhs)).reshape(len(free), -1)
+        T[free] = np.linalg.solve(Lap[np.ix_(free, free)], -Lap[np.ix_(free, fixed)] @ T[fixed])
     return T
+
+
+def _roots(parent: np.ndarray) -> np.ndarray:
+    """(n_joints,) the root of each joint's tree (``parent`` (n_joints,), −1 at a root)."""
+    out = np.arange(len(parent))
+    for j in range(len(parent)):
+        while parent[out[j]] >= 0:
+            out[j] = parent[out[j]]
+    return out
 
 
 _SEGMENTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()   # prototype -> layer
