@@ -144,13 +144,19 @@ def test_caricature_refuses_a_bad_factor(model):
         model.caricature("twice")
 
 
-def test_eye_rows_are_reached_through_the_eye_size_in_one_edit(model):
+def test_eye_rows_are_reached_through_the_lids_in_one_edit(model):
+    """A longer fissure: the outer canthus turns outward over the eyeball (the eye's size
+    changes last), both sides (symmetry on), in one edit."""
     r0 = model.report().set_index("parameter")
     before = model.state
     value = r0.loc["palpebral_fissure_length_l", "mean"] + 1.0
     res = model.set_measurement("palpebral_fissure_length_l", value)
     assert np.abs(res["residual"]).max() < 0.05
-    assert (model.state.eye_scale > before.eye_scale).all(), "both eyes grew (symmetry on)"
+    assert model.operations[-1]["lids"]["ex_l"] > 1.0, "the canthus turned outward"
+    assert np.abs(model.state.eye_scale - 1).max() < 0.01
+    names = list(model.landmark_names)
+    ex_l, ex_r = (model.state.landmarks[names.index(n)] for n in ("ex_l", "ex_r"))
+    assert np.allclose(ex_r, ex_l * [-1, 1, 1])
     assert model.folded_faces().size == 0
     model.undo()                                  # one edit: one undo
     assert model.state is before and not model.can_undo
@@ -190,15 +196,16 @@ def test_normalise_reaches_the_mean_fold_free(sets):
     assert model.folded_faces().size == 0
 
 
-def test_a_fit_with_the_eye_size_replays_from_its_session(model, tmp_path):
+def test_a_fit_with_the_eyes_replays_from_its_session(model, tmp_path):
     r0 = model.report().set_index("parameter")
     model.fit_measurements({"outercanthal_width": r0.loc["outercanthal_width", "mean"] + 3,
                             "nasal_height": r0.loc["nasal_height", "mean"]})
+    op = model.operations[-1]
+    assert "eye_scale" in op and "lids" in op
     model.save_session(tmp_path / "fit.json")
     again = msk.Model.load_session(tmp_path / "fit.json")
     assert np.array_equal(again.state.landmarks, model.state.landmarks)
     assert np.array_equal(again.state.eye_scale, model.state.eye_scale)
-    assert not np.array_equal(model.state.eye_scale, np.ones(2))
 
 
 def test_fit_to_the_mean_face_of_a_population_not_shipped():
@@ -242,3 +249,144 @@ def test_normalise_male_body_carries_folding_steps_elsewhere():
     z = _z(model)
     assert (z.abs() <= 0.25).all(), z[z.abs() > 0.25]
     assert model.folded_faces().size == 0
+
+
+def _visible_fissure(model, vertices, x) -> float:
+    """mm of the eyeball seen from the front along the vertical line at ``x`` through the
+    left eye (rays along −z, 0.1 mm apart; the eyelashes left out: thin strands)."""
+    import trimesh
+    proto = model.prototype
+    c = model.deformer.eye_centre0["l"]
+    keep = np.concatenate([proto.face_groups[p] for p in ("body", "eye_l")])
+    centres = vertices[proto.faces[keep]].mean(axis=1)
+    keep = keep[(np.abs(centres[:, :2] - c[:2]) < 25).all(axis=1)]
+    mesh = trimesh.Trimesh(vertices, proto.faces[keep], process=False)
+    ys = np.arange(c[1] - 12, c[1] + 12, 0.1)
+    origins = np.column_stack([np.full(len(ys), x), ys, np.full(len(ys), c[2] + 60)])
+    hit, ray, tri = mesh.ray.intersects_location(origins, np.tile([0.0, 0, -1], (len(ys), 1)))
+    eye = set(proto.face_groups["eye_l"].tolist())
+    first = {}
+    for h, r, t in zip(hit, ray, tri):
+        if r not in first or h[2] > first[r][0]:
+            first[r] = (h[2], keep[t] in eye)
+    return 0.1 * sum(seen for _, seen in first.values())
+
+
+def test_a_lid_opening_rotates_the_lids_over_the_eye_and_opens_the_fissure(tmp_path):
+    """``move_landmarks`` with ``lids``: ps and pi turn over the eyeball (their distance to
+    its centre kept), ps–pi grows 4 mm, nothing folds, and the fissure one sees between the
+    lids grows with it (0.25 mm more; with the crease held, 0.6 mm less: ps slid up the
+    lid skin, the lid's edge behind)."""
+    model = msk.Model("male")
+    names = list(model.landmark_names)
+    ix = {n: names.index(n) for n in ("en_l", "ps_l", "pi_l", "ps_r", "pi_r")}
+    L0 = model.state.landmarks
+    centre = model.deformer.eye_centre0["l"]
+    height = lambda L: np.linalg.norm(L[ix["ps_l"]] - L[ix["pi_l"]])    # noqa: E731
+    seen0 = _visible_fissure(model, model.vertices, L0[ix["ps_l"], 0])
+    edit = model.edit_for({"op": "move_landmarks", "lids": {"ps_l": 8.0, "pi_l": 8.0},
+                           "targets": {"en_l": L0[ix["en_l"]].tolist()}})
+    model.apply(edit)
+    L = model.state.landmarks
+    assert height(L) - height(L0) > 3.5
+    for n in ("ps_l", "pi_l"):
+        assert abs(np.linalg.norm(L[ix[n]] - centre) - np.linalg.norm(L0[ix[n]] - centre)) < 1e-9
+    assert L[ix["ps_l"], 1] > L0[ix["ps_l"], 1] and L[ix["pi_l"], 1] < L0[ix["pi_l"], 1]
+    assert np.allclose(L[ix["ps_r"]], L[ix["ps_l"]] * [-1, 1, 1])     # symmetry on
+    assert model.folded_faces().size == 0
+    seen = _visible_fissure(model, model.vertices, L0[ix["ps_l"], 0])
+    assert abs((seen - seen0) - (height(L) - height(L0))) < 0.35, (seen0, seen)
+    model.save_session(tmp_path / "lids.json")
+    again = msk.Model.load_session(tmp_path / "lids.json")
+    assert np.array_equal(again.state.landmarks, L)
+    half = model.partial(edit, 0.5)
+    assert half.operation["lids"] == {"ps_l": 4.0, "pi_l": 4.0}
+    assert height(L0) < height(half.state.landmarks) < height(L)
+
+
+@pytest.mark.parametrize("lids, words", [({"en_l": 5}, "not a lid landmark"),
+                                         ({"ps_l": 50}, "outside"),
+                                         ({"pi_r": "wide"}, "must be a number"),
+                                         (["ps_l"], "dict")])
+def test_a_bad_lid_opening_is_refused(model, lids, words):
+    before = model.state
+    en = model.state.landmarks[list(model.landmark_names).index("en_l")].tolist()
+    with pytest.raises(msk.EditError, match=words):
+        model.edit_for({"op": "move_landmarks", "targets": {"en_l": en}, "lids": lids})
+    assert model.state is before
+
+
+def test_fit_to_a_mean_face_that_needs_the_lids_open():
+    """Hong Kong Chinese men (tests/data): ps–pi 3.9 SD above the prototype's, en–ex within
+    0.5 SD. Through the eye size alone ex–en went 1.6 SD long and ps–pi stayed 2.2 SD short
+    (0 of 6 rows within 0.5 SD); the lid openings carry ps–pi: every row within 0.5 SD,
+    fold-free."""
+    path = Path(__file__).parent / "data" / "hk-chinese-3d-male.csv"
+    model = msk.Model("male", params=str(path))
+    r = model.report().set_index("parameter")
+    assert r.loc["palpebral_fissure_height_l", "z"] < -3
+    res = model.fit_measurements(dict(zip(r.index, r["mean"])))
+    assert (res["residual_sd"].abs() <= 0.5).all(), res
+    assert model.folded_faces().size == 0
+    assert min(model.operations[-1]["lids"].values()) > 0, "the lids opened"
+
+
+def test_the_free_floor_of_an_inconsistent_sheet(model):
+    """sn–sts asked 3 mm longer than sn–ls + ls–sts: with the landmarks free the best
+    SD-weighted fit lays them on a line and shares the 3 mm as sd² (Lagrange); the fit of
+    the model cannot beat it. A sheet measured on the figure itself has no floor."""
+    rep = model.reporter
+    r = model.report().set_index("parameter")
+    rows = {p: inverse.rows_for(rep, p)[0] for p in
+            ("philtral_length", "upper_vermilion_height", "upper_lip_height")}
+    sn_ls, ls_sts = r.loc["philtral_length", "value"], r.loc["upper_vermilion_height", "value"]
+    sheet = {rows["philtral_length"]: sn_ls, rows["upper_vermilion_height"]: ls_sts,
+             rows["upper_lip_height"]: sn_ls + ls_sts + 3.0}
+    floor = dict(zip(sorted(sheet), inverse.free_floor(model, sheet)))
+    sd = {p: r.loc[p, "sd"] for p in rows}
+    share = 3.0 / sum(s ** 2 for s in sd.values())
+    assert floor[rows["philtral_length"]] == pytest.approx(share * sd["philtral_length"] ** 2,
+                                                           abs=0.02)
+    assert floor[rows["upper_vermilion_height"]] == pytest.approx(
+        share * sd["upper_vermilion_height"] ** 2, abs=0.02)
+    assert floor[rows["upper_lip_height"]] == pytest.approx(
+        -share * sd["upper_lip_height"] ** 2, abs=0.02)
+    fitted = model.fit_measurements({p: sheet[i] for p, i in rows.items()})
+    assert fitted["residual"].abs().sum() >= 3.0 - 0.02
+    model.undo()
+    own = {i: float(r["value"].iloc[i]) for i in range(0, len(r), 3)}
+    assert np.abs(inverse.free_floor(model, own)).max() < 1e-6
+
+
+def test_a_taller_figure_moves_the_head_as_one_segment():
+    """Stature +100 mm with the body set: the head's landmarks the set does not name (the
+    lips, the nose) rise with it, so the deformer's coarse layer carries the whole head
+    (its shared move ≥ 90 mm; kept alike by neighbours only it was 6 mm, the fields took
+    the rest and the fit stopped 25 mm short), and nothing folds."""
+    model = msk.Model("female", params="ansur2-body-female")
+    r = model.report().set_index("parameter")
+    res = model.set_measurement("stature_l", r.loc["stature_l", "value"] + 100.0)
+    assert res["residual"].abs().max() < 0.05
+    seg = model.deformer.segments
+    shared = seg.group_translations(model.state.landmarks - model.deformer.L0)
+    assert shared[seg.names.index("head"), 1] >= 90.0
+    assert model.folded_faces().size == 0
+
+
+def test_population_body_sheets_are_fitted_within_iso_20685():
+    """20 sheets drawn from ANSUR II women (means, SDs, correlations): at least 15 fitted
+    with every row within ISO 20685-1's tolerance (4 mm heights and breadths, 5 mm segment
+    lengths; 16 measured: two stop where the heel would go under the floor, one at a fold
+    beside the crotch, one near the nose root), fold-free."""
+    from msketch_widgets.core.sampling import sample_sheets
+    model = msk.Model("female", params="ansur2-body-female")
+    within = 0
+    for sheet in sample_sheets(model.reporter, 20, seed=0):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            res = model.fit_measurements(sheet)
+        tolerance = np.where(res["parameter"].str.contains("_length"), 5.0, 4.0)
+        within += bool((res["residual"].abs() <= tolerance).all())
+        assert model.folded_faces().size == 0
+        model.undo()
+    assert within >= 15, within

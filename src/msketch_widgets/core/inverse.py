@@ -5,22 +5,33 @@ requested positions (n_rep, 3) mm of every landmark, one per group that moves to
 (coincident landmarks, mirrored twins when symmetric; the eye landmarks of an ``en`` only
 follow it: moved alone along the eyeball they fold the lids), and, when the report uses an
 eye landmark, the eyes' sizes (as radii, mm: ``EYE_RADIUS_MM`` × scale; one for both eyes
-when they mirror), which the same edit sets. ``T`` (n_lm·3, n_var) is what the edit does to
+when they mirror), which the same edit sets, and when it uses a lid landmark (ps, pi), that
+lid's opening (the edit's ``lids``: the lid turned over the eyeball; as mm of arc on a
+sphere of ``EYE_RADIUS_MM``): with the lids only riding the eye, ps–pi changed with the
+eye's size alone (Hong Kong Chinese men: ps–pi 2.2 SD short, ex–en 1.6 SD long; with the
+openings every row within 0.1 SD). ``T`` (n_lm·3, n_var) is what the edit does to
 every landmark per unit of ``q`` (the eye sphere, planes and volumes included), probed
 through ``model.edit_for``. Damped Gauss–Newton: each step ``dq`` solves (normal equations)
 
     min  W·Σ_t ((v_t + J_t·T·dq − target_t) / sd_t)²     requested rows (z units)
        + μ·Σ_o ((v_o + J_o·T·dq − v0_o) / sd_o)²         every other row held softly
        + σ·|G·(x + T·dq − L_base)|²                       near landmarks move alike
-       + λ·|S·(x + T·dq − L_base)|² + λ·|q + dq − q_base|²   move as little as possible (mm²)
+       + γ·|M·C·(x + T·dq − L_base)|²                     segment groups move as one
+       + λ·|S·(x + T·dq − L_base)|² + |Λ·(q + dq − q_base)|²   move little (mm²)
 
-with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``J`` (n_rows,
+with ``S`` (n_lm,) a weight per landmark (1 until a step folds near it), ``Λ`` (n_var,)
+√λ per variable but √``EYE_SIZE_WEIGHT`` for an eye's radius, ``J`` (n_rows,
 n_lm·3) the Jacobian of the report values (``Reporter.gradients``, the quotients by the
 chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
 (per axis: ``D`` (n_edges, n_lm) of ``_neighbour_differences``) the differences of each
 landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
 strain), nearest along the body surface (``surface_distances``: by straight distance the
-elbow's neighbours in the A pose were the waist's landmarks). Without ``σ`` a far request
+elbow's neighbours in the A pose were the waist's landmarks), and ``C`` (per axis, masked
+by ``M``: ``_group_deviations``) each landmark's move apart from its segment group's mean:
+the deformer's coarse layer (``core/segments.py``) carries only the move a whole group
+shares (the least of its landmarks'), so a head rising 120 mm whose lips a body sheet does
+not name kept its lips behind, the coarse layer rose 12 mm and the fields folded near the
+ear. Without ``σ`` a far request
 moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
 around it and sellion 7 mm past nasion (folded); with it the head rises as a whole. Each
 step is an edit made through the model's own path (``model.edit_for({"op":
@@ -37,11 +48,13 @@ turned it toward single landmarks (folds near nasion) and stalled: ANSUR II wome
 28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
 fold guard and undo hold.
 
-What stops a body fit short is the deformer: its landmark field does not carry a rigid
-motion (all landmarks moved 50 mm forward fold 74 triangles near go_l, the median vertex
-following 10 mm; forearm and hand moved 50 mm along the arm fold 12 near stylion_l; all
-landmarks scaled 1.04 about the floor fold 100 near ft_l), so a long limb or a tall person
-stays short of the sheet (the residual table says by how much).
+What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: with the
+coarse layer and the group term 27 have every row within ISO 20685-1): a target beyond
+``constraints.MAX_MOVE_MM`` (200 mm) from rest is refused outright (a 1822 mm woman asks
+233 mm at the vertex); a shorter lower leg puts heel vertices 0.0–0.6 mm under the floor
+(the guard refuses every step past a third of the way); a crotch raised 116 mm folds 4
+triangles beside it, and once stiffened there it stays 45 mm low. The residual table says
+by how much.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
@@ -50,6 +63,7 @@ from __future__ import annotations
 
 import functools
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +71,7 @@ import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .edits import EYE_SCALES
+from .edits import EYE_SCALES, LID_LANDMARKS, MAX_LID_DEG
 from .errors import EditError
 from .symmetry import side_of, twin_name
 
@@ -66,7 +80,16 @@ WARN_Z = 3.0      # targets beyond mean ± 3 SD are fitted with a warning
 TARGET_WEIGHT = 1e4   # W: requested rows against held rows (z units)
 HOLD_WEIGHT = 1.0     # μ
 MOVE_WEIGHT = 1e-5    # λ, per mm²
+EYE_SIZE_WEIGHT = 1e3   # per mm² of an eye's radius: its size changes last (the lids and
+                        # the canthi first). At λ the first step of an inconsistent sheet
+                        # doubled the eyes and turned ex 45° in, then folded: 2 SD sheets
+                        # (30, 3dfn-european-female) MAE 0.44 mm; 1e2: 0.28; 1e3: 0.20; 1e4: 0.25
 SMOOTH_WEIGHT = 1e-3  # σ, per mm² of difference between neighbouring landmarks' moves
+GROUP_WEIGHT = 1e-2   # per mm² of a landmark's move apart from its segment group's mean:
+                      # whole groups move, so the deformer's coarse layer carries them (30
+                      # ANSUR II women: MAE 7.0 -> 3.9 mm; 3e-3: 4.3, 3e-2: 4.1). Measured
+                      # landmarks too (freed, 18 mm); the face sheets pay at 4 SD (MAE 3.2 ->
+                      # 4.6 mm; within 2 SD 0.20 -> 0.21)
 ITERATIONS = 8
 STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
                                  # move weight of the landmarks it folds near
@@ -163,17 +186,24 @@ def solve(model, targets: dict[int, float], *, what: str):
     reps = _representatives(model, base, np.ones(len(names), bool))
     eyes = _eye_variables(model, base, used)
     D = _neighbour_differences(surface_distances(model.prototype))  # (n_edges, n_lm)
-    q0 = np.concatenate([L0[reps].ravel(), EYE_RADIUS_MM * base.eye_scale[eyes[0]]])
-    q = q0.copy()                              # (n_rep·3 + n_eye,) the variables, mm
+    q0 = _variables(base, reps, eyes, np.zeros(len(eyes.lids)))
+    q = q0.copy()                              # (n_rep·3 + n_eye + n_lid,) the variables, mm
+    prior = np.sqrt(np.concatenate([np.full(3 * len(reps), MOVE_WEIGHT),   # (n_var,)
+                                    np.full(len(eyes.first), EYE_SIZE_WEIGHT),
+                                    np.full(len(eyes.lids), MOVE_WEIGHT)]))
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
     GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
+    C, axes = _group_deviations(model)                          # (n_c, n_lm), (n_c, 3)
+    CT = ((C @ T.reshape(len(names), -1)).reshape(len(C), 3, -1) * axes[:, :, None]).reshape(
+        -1, len(q))                                             # (n_c·3, n_var)
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
         moved = (stiff[:, None] * (x - L0)).ravel()
         return np.concatenate([w_t * (v[t_idx] - t_val), w_o * (v[held] - v0[held]),
-                               np.sqrt(MOVE_WEIGHT) * moved, np.sqrt(MOVE_WEIGHT) * (q - q0),
-                               np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel()])
+                               np.sqrt(MOVE_WEIGHT) * moved, prior * (q - q0),
+                               np.sqrt(SMOOTH_WEIGHT) * (D @ (x - L0)).ravel(),
+                               np.sqrt(GROUP_WEIGHT) * (axes * (C @ (x - L0))).ravel()])
 
     def evaluate(dq):
         """(edit, x, q, v, cost) of the step ``dq`` from ``q``; None when an edit
@@ -183,7 +213,7 @@ def solve(model, targets: dict[int, float], *, what: str):
         except EditError:           # a step past what an edit allows
             return None
         x_t = trial.state.landmarks
-        q_t = np.concatenate([x_t[reps].ravel(), EYE_RADIUS_MM * trial.state.eye_scale[eyes[0]]])
+        q_t = _variables(trial.state, reps, eyes, _lid_arcs(trial.operation, eyes))
         v_t = rep.finals(rep.measurements(x_t, model.measurement_mesh(trial.state)))[
             rep.reported]
         r_t = residual(x_t, v_t, q_t)
@@ -212,7 +242,8 @@ def solve(model, targets: dict[int, float], *, what: str):
         Jv = J @ T
         A = np.vstack([w_t[:, None] * Jv[t_idx], w_o[:, None] * Jv[held],
                        np.sqrt(MOVE_WEIGHT) * np.repeat(stiff, 3)[:, None] * T,
-                       np.sqrt(MOVE_WEIGHT) * np.eye(len(q)), np.sqrt(SMOOTH_WEIGHT) * GT])
+                       np.diag(prior), np.sqrt(SMOOTH_WEIGHT) * GT,
+                       np.sqrt(GROUP_WEIGHT) * CT])
         H, g = A.T @ A, -A.T @ residual(x, v, q)        # normal equations
         breach = None
         while True:     # Levenberg–Marquardt: damp a step that does not lower the cost
@@ -254,6 +285,24 @@ NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept 
 STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
 
 
+def _group_deviations(model) -> tuple[np.ndarray, np.ndarray]:
+    """``(C, axes)``: C (n_c, n_lm) rows e_i − mean_k for each landmark i of each of the
+    deformer's segment groups k (``Deformer.segments``), and axes (n_c, 3) which axes count
+    (x not in a group with both sides: a symmetric widening is no group motion)."""
+    seg = model.deformer.segments
+    names = model.landmark_names
+    rows, axes = [], []
+    for members in seg.members:
+        sides = {side_of(names[i]) for i in members}
+        for i in members:
+            row = np.zeros(len(names))
+            row[members] -= 1.0 / len(members)
+            row[i] += 1.0
+            rows.append(row)
+            axes.append([0.0 if {"l", "r"} <= sides else 1.0, 1.0, 1.0])
+    return np.array(rows).reshape(-1, len(names)), np.array(axes).reshape(-1, 3)
+
+
 def _neighbour_differences(d: np.ndarray) -> np.ndarray:
     """(n_edges, n_lm) rows (e_i − e_j)·STRAIN_MM / d_ij for each landmark ``i`` and its
     ``NEIGHBOURS`` nearest landmarks ``j`` by ``d`` (n_lm, n_lm) mm: the moves of near
@@ -286,32 +335,66 @@ def surface_distances(prototype) -> np.ndarray:
     return dijkstra(graph, directed=False, indices=at)[:, at]
 
 
-def _eye_variables(model, state, used: np.ndarray) -> tuple[np.ndarray, list[list[int]]]:
-    """``(first, sides)``: the eye scale each variable reads (index 0 left, 1 right) and the
-    eyes it sets, one variable for both eyes when they mirror; none unless the report uses
-    an eye landmark that only follows its ``en`` (their distances change with the size)."""
+@dataclass(frozen=True)
+class _EyeVariables:
+    """The eye variables of a solve: ``first`` (n_eye,) the eye scale each size variable
+    reads (0 left, 1 right), ``sides`` the eyes each sets; ``lids`` the lid landmarks
+    (``LID_LANDMARKS``) whose opening each lid variable sets (mm of arc on a sphere of
+    ``EYE_RADIUS_MM``: the lid's travel over the eye), their twins mirroring them."""
+
+    first: np.ndarray
+    sides: list
+    lids: list
+
+
+def _eye_variables(model, state, used: np.ndarray) -> _EyeVariables:
+    """The eye sizes (one for both eyes when they mirror) unless the report uses no eye
+    landmark that only follows its ``en`` (their distances change with the size), and a
+    lid opening for each lid landmark the report uses (one per mirrored pair): ps–pi
+    cannot change while the lids ride the eye unmoved, and moved freely they folded."""
     names = model.landmark_names
     eye_rows = [n for i, n in enumerate(names) if used[i] and n[:-2] in EYE_FOLLOWERS]
+    mirrored = state.symmetric and "eye" not in state.asymmetric
+    lids = sorted({n[:-1] + "l" if mirrored else n for n in eye_rows if n[:-2] in LID_LANDMARKS})
     if not eye_rows:
-        return np.zeros(0, np.intp), []
-    if state.symmetric and "eye" not in state.asymmetric:
-        return np.array([0], np.intp), [[0, 1]]
-    return np.array([0, 1], np.intp), [[0], [1]]
+        return _EyeVariables(np.zeros(0, np.intp), [], lids)
+    if mirrored:
+        return _EyeVariables(np.array([0], np.intp), [[0, 1]], lids)
+    return _EyeVariables(np.array([0, 1], np.intp), [[0], [1]], lids)
 
 
 EYE_FOLLOWERS = ("ex", "ps", "pi", "crease")   # on the eye sphere, following their en
 
 
-def _operation(model, state, reps, eyes, q) -> dict:
-    """The ``move_landmarks`` record for variables ``q`` (n_rep·3 + n_eye,)."""
+def _variables(state, reps, eyes: _EyeVariables, lids: np.ndarray) -> np.ndarray:
+    """(n_rep·3 + n_eye + n_lid,) the variables of ``state``: the positions of landmarks
+    ``reps``, the eyes' radii, and the lid openings ``lids`` (n_lid,) mm of arc (not a
+    State's: each edit's own, from its base)."""
+    return np.concatenate([state.landmarks[reps].ravel(),
+                           EYE_RADIUS_MM * state.eye_scale[eyes.first], lids])
+
+
+def _lid_arcs(operation: dict, eyes: _EyeVariables) -> np.ndarray:
+    """(n_lid,) the lid openings of ``eyes.lids``, mm of arc, in a ``move_landmarks``
+    record of ``_operation``."""
+    return np.radians([operation["lids"][n] for n in eyes.lids]) * EYE_RADIUS_MM
+
+
+def _operation(model, state, reps, eyes: _EyeVariables, q) -> dict:
+    """The ``move_landmarks`` record for variables ``q`` (n_rep·3 + n_eye + n_lid,)."""
     names = model.landmark_names
     P = q[:3 * len(reps)].reshape(-1, 3)
     op = {"op": "move_landmarks", "targets": {names[i]: p.tolist() for i, p in zip(reps, P)}}
-    if len(eyes[0]):
+    n_eye = len(eyes.first)
+    if n_eye:
         es = state.eye_scale.astype(float).copy()
-        for value, sides in zip(q[3 * len(reps):] / EYE_RADIUS_MM, eyes[1]):
+        for value, sides in zip(q[3 * len(reps):][:n_eye] / EYE_RADIUS_MM, eyes.sides):
             es[sides] = np.clip(value, *EYE_SCALES)
         op["eye_scale"] = es.tolist()
+    if eyes.lids:
+        arcs = q[3 * len(reps) + n_eye:]
+        op["lids"] = {n: float(np.clip(np.degrees(a / EYE_RADIUS_MM), -MAX_LID_DEG,
+                                       MAX_LID_DEG)) for n, a in zip(eyes.lids, arcs)}
     return op
 
 
@@ -366,6 +449,44 @@ def _response(model, state, reps: np.ndarray, eyes, q: np.ndarray) -> np.ndarray
         dq[v] = PROBE_MM
         T[:, :, v] = moved_by(dq)
     return T.reshape(3 * len(names), len(q))
+
+
+def free_floor(model, targets: dict[int, float]) -> np.ndarray:
+    """(n_t,) residuals (the rows' units) of rows ``targets`` ({row index: value}, in
+    sorted row order) at the best SD-weighted least-squares fit by landmarks free of every
+    rule but symmetry: no mesh, eye sphere or volume, midline landmarks kept at their x,
+    twins mirrored when the model is symmetric (tangential rows on the current mesh). No
+    fit of the model can come closer: the error an inconsistent sheet imposes (sn–sts
+    longer than sn–ls + ls–sts). Gauss–Newton from the current landmarks
+    (``scipy.optimize.least_squares``)."""
+    from scipy.optimize import least_squares
+    rep, state = model.reporter, model.state
+    names = list(model.landmark_names)
+    index = {n: i for i, n in enumerate(names)}
+    columns = []            # the free coordinates: (n_lm·3,) each, what one unit moves
+    for i, n in enumerate(names):
+        side = side_of(n) if state.symmetric else "free"
+        if side == "r":
+            continue        # mirrors its left twin
+        for axis in range(3) if side is not None else (1, 2):
+            col = np.zeros(3 * len(names))
+            col[3 * i + axis] = 1.0
+            if side == "l":
+                col[3 * index[twin_name(n)] + axis] = -1.0 if axis == 0 else 1.0
+            columns.append(col)
+    R = np.array(columns).T                                  # (n_lm·3, n_free)
+    L0 = state.landmarks.ravel()
+    mesh = model.measurement_mesh(state)
+    rows = np.array(sorted(targets), dtype=np.intp)
+    goal = np.array([targets[i] for i in rows])
+    w = 1.0 / population(rep)[1][rows]
+
+    def at(u):
+        return jacobian(rep, (L0 + R @ u).reshape(-1, 3), mesh)
+
+    fit = least_squares(lambda u: w * (at(u)[0][rows] - goal), np.zeros(R.shape[1]),
+                        jac=lambda u: (w[:, None] * at(u)[1][rows]) @ R)
+    return at(fit.x)[0][rows] - goal
 
 
 def residuals(model, targets: dict[int, float]) -> pd.DataFrame:
