@@ -23,7 +23,9 @@ Two reproductions, each one undoable edit per step through the public API:
 ``reproduce_by_landmarks`` moves every landmark whose vertex the target moves to where the
 target puts that vertex; ``reproduce_by_strokes`` draws up to two strokes with the
 SketchTool, each along the target's own profile of the harness curve that is furthest
-from it in that curve's view (``stroke_plan``).
+from it in that curve's view and whose anchor the target leaves within the tool's reach
+(``stroke_plan``); with ``depth_view`` the second draws the first's section again in the
+canonical view that shows what the first could not (its depth).
 """
 from __future__ import annotations
 
@@ -349,78 +351,124 @@ def _gap(model, target: ShapeTarget, curve, u) -> np.ndarray:
                                     curve.view), axis=-1)
 
 
-def stroke_plan(model, target: ShapeTarget, skip=()) -> StrokeStep | None:
+def stroke_plan(model, target: ShapeTarget, skip=(),
+                reach: float | None = None) -> StrokeStep | None:
     """The next stroke: the harness curve (two landmarks or more, not in ``skip``) whose
     current shape is furthest, in its own view's plane (rms), from the target's profile,
     over the span of landmarks around its most-moved part, from the span's stiller end (the
-    anchor); None when no curve is 0.5 mm off."""
+    anchor); None when no curve is 0.5 mm off. The anchor stays put (thesis §7.2), so a
+    curve whose anchor the target moves further than the tool's ``reach`` (mm; the
+    SketchTool's default when None) cannot be drawn along the target's profile: such a
+    curve is passed over (a horizontal hip scale moves both ends of the hip and flank curves
+    34 and 30 mm; the outer leg curve, anchored on the floor, carries it)."""
+    from .sketch.tool import REACH_MM
+
+    reach = REACH_MM if reach is None else float(reach)
     u = GRID
-    best = None
+    ranked = []
     for c in model.harness.curves:
         if len(c.landmarks) < 2 or c.name in skip:
             continue
         r = _gap(model, target, c, u)
         rms = float(np.sqrt(np.mean(r ** 2)))
-        if rms >= 0.5 and (best is None or rms > best[0]):
-            best = (rms, c, r)
-    if best is None:
-        return None
-    rms, c, r = best
-    span = _span(c, r, u)
-    if span is None:
-        return None
-    u_span = _section_u(c, *span)
-    i, j = span if span[0] <= span[1] or not c.closed else (span[0], span[1] + len(c.landmarks))
-    names = [c.landmarks[k % len(c.landmarks)] for k in range(min(i, j), max(i, j) + 1)]
-    if _gap(model, target, c, u_span[-1:])[0] < _gap(model, target, c, u_span[:1])[0]:
-        u_span, names = u_span[::-1], names[::-1]
-    return StrokeStep(c.name, c.view, tuple(names), rms, u=u_span)
+        if rms >= 0.5:
+            ranked.append((rms, c, r))
+    for rms, c, r in sorted(ranked, key=lambda x: -x[0]):
+        span = _span(c, r, u)
+        if span is None:
+            continue
+        u_span = _section_u(c, *span)
+        i, j = span if span[0] <= span[1] or not c.closed else (span[0],
+                                                                 span[1] + len(c.landmarks))
+        names = [c.landmarks[k % len(c.landmarks)] for k in range(min(i, j), max(i, j) + 1)]
+        ends = _gap(model, target, c, u_span[[0, -1]])
+        if ends[1] < ends[0]:
+            u_span, names = u_span[::-1], names[::-1]
+        if ends.min() <= reach:
+            return StrokeStep(c.name, c.view, tuple(names), rms, u=u_span)
+    return None
 
 
 def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
-                         tool_options: dict | None = None) -> list[StrokeStep]:
+                         tool_options: dict | None = None,
+                         depth_view: bool = False) -> list[StrokeStep]:
     """Up to ``strokes`` highlight + sketch pairs with the public SketchTool, each planned by
     ``stroke_plan`` on the model as it is: highlight along the curve's current section
     (through its landmarks) in the curve's view, then sketch the target's profile of that
     section from its anchor (with symmetry on, the twin curve follows and is not drawn
     again). When the highlight does not select the span's landmarks on
     that curve, the span is selected by name (``tool.select``), as a user would. A refused
-    stroke is recorded (``StrokeStep.error``) and its curve not tried again."""
-    from .sketch import SketchTool
-    from .sketch.strokes import polyline_distance
+    stroke is recorded (``StrokeStep.error``) and its curve not tried again.
 
+    ``depth_view``: when the target moves a drawn section along the view's depth (rms ≥
+    0.5 mm, what that stroke cannot show), the next stroke draws the same section in the
+    canonical view that shows that depth (``view_showing_depth``: profile after front)."""
     steps: list[StrokeStep] = []
     _symmetry_for(model, target)
     tried: set = set()
+    reach = (tool_options or {}).get("reach")
+    step = None
     while len(steps) < strokes:
-        step = stroke_plan(model, target, skip=tried)
-        if step is None:
-            break
-        c = model.harness[step.curve]
-        tried.add(c.name)
-        if model.state.symmetric:  # the twin curve follows the edit
-            tried.add(c.twin)
-        tool = SketchTool(model, view=step.view, **(tool_options or {}))
-        now = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
-        goal = V.project(target_profile(model, target, c, step.u), step.view)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                try:
-                    step.selected = tuple(tool.highlight(now))
-                except MSketchError:
-                    step.selected = ()
-                if tool.curve != c.name or set(step.selected) != set(step.names):
-                    step.picked = "names"
-                    step.selected = tuple(tool.select(step.names))
-                if set(step.selected) != set(step.names):
-                    raise MSketchError(f"the tool selected {', '.join(step.selected)} for "
-                                       f"{', '.join(step.names)}")
-                tool.sketch(goal)
-            except MSketchError as exc:
-                step.error = str(exc)
-        step.warnings = tuple(str(w.message) for w in caught)
-        drawn = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
-        step.fit = float(np.sqrt(np.mean(polyline_distance(drawn, goal) ** 2)))
-        steps.append(step)
+        if depth_view and step is not None and step.error is None \
+                and _depth_gap(model, target, step) >= 0.5:
+            c = model.harness[step.curve]
+            step = StrokeStep(c.name, view_showing_depth(step.view, c), step.names,
+                              step.residual, u=step.u)
+        else:
+            step = stroke_plan(model, target, skip=tried, reach=reach)
+            if step is None:
+                break
+            tried.add(step.curve)
+            if model.state.symmetric:  # the twin curve follows the edit
+                tried.add(model.harness[step.curve].twin)
+        steps.append(_draw(model, target, step, tool_options))
     return steps
+
+
+def view_showing_depth(view: str, curve) -> str:
+    """The canonical view whose plane holds ``view``'s depth axis: the side view of the
+    curve's side (left on the midline) after a front, back, top or bottom view; the front
+    after a side view."""
+    if V.plane_name(view) == "zy":
+        return "front"
+    return "right" if curve.evaluate(GRID)[:, 0].mean() < -1.0 else "left"
+
+
+def _depth_gap(model, target: ShapeTarget, step: StrokeStep) -> float:
+    """rms mm, along ``step.view``'s depth, from the drawn section to the target's profile."""
+    c = model.harness[step.curve]
+    now = c.evaluate(step.u, model.control_points[c.cp])
+    off = target_profile(model, target, c, step.u) - now
+    return float(np.sqrt(np.mean(off[:, V.depth_axis(step.view)] ** 2)))
+
+
+def _draw(model, target: ShapeTarget, step: StrokeStep, tool_options) -> StrokeStep:
+    """``step`` drawn with the SketchTool (highlight or select, then the target's profile);
+    fills in selected, picked, error, warnings and fit."""
+    from .sketch import SketchTool
+    from .sketch.strokes import polyline_distance
+
+    c = model.harness[step.curve]
+    tool = SketchTool(model, view=step.view, **(tool_options or {}))
+    now = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
+    goal = V.project(target_profile(model, target, c, step.u), step.view)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            try:
+                step.selected = tuple(tool.highlight(now))
+            except MSketchError:
+                step.selected = ()
+            if tool.curve != c.name or set(step.selected) != set(step.names):
+                step.picked = "names"
+                step.selected = tuple(tool.select(step.names))
+            if set(step.selected) != set(step.names):
+                raise MSketchError(f"the tool selected {', '.join(step.selected)} for "
+                                   f"{', '.join(step.names)}")
+            tool.sketch(goal)
+        except MSketchError as exc:
+            step.error = str(exc)
+    step.warnings = tuple(str(w.message) for w in caught)
+    drawn = V.project(c.evaluate(step.u, model.control_points[c.cp]), step.view)
+    step.fit = float(np.sqrt(np.mean(polyline_distance(drawn, goal) ** 2)))
+    return step
