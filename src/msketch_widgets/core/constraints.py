@@ -33,7 +33,8 @@ from .paths import prototype_table
 from .segments import shared_move
 from .symmetry import side_of
 
-MAX_MOVE_MM = 200.0        # a target farther than this from the landmark's rest position
+MAX_MOVE_MM = 300.0        # a target farther than this from the landmark's rest position
+# is refused: the vertex of a woman 4 SD taller than ANSUR II's mean is ~290 mm from rest
 BISECTION_STEPS = 8        # safe_fraction: the fraction to 1/256
 AXES = {"x": 0, "y": 1, "z": 2}
 KINDS = ("plane", "volume", "floor")

@@ -50,8 +50,8 @@ fold guard and undo hold.
 
 What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: with the
 coarse layer and the group term 27 have every row within ISO 20685-1): a target beyond
-``constraints.MAX_MOVE_MM`` (200 mm) from rest is refused outright (a 1822 mm woman asks
-233 mm at the vertex); a shorter lower leg puts heel vertices 0.0–0.6 mm under the floor
+``constraints.MAX_MOVE_MM`` from rest is refused outright (it was 200 mm, and a 1822 mm
+woman asks 233 mm at the vertex: raised to 300 mm); a shorter lower leg puts heel vertices 0.0–0.6 mm under the floor
 (the guard refuses every step past a third of the way); a crotch raised 116 mm folds 4
 triangles beside it, and once stiffened there it stays 45 mm low. The residual table says
 by how much.
