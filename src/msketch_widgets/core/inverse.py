@@ -89,7 +89,9 @@ GROUP_WEIGHT = 1e-2   # per mm² of a landmark's move apart from its segment gro
                       # whole groups move, so the deformer's coarse layer carries them (30
                       # ANSUR II women: MAE 7.0 -> 3.9 mm; 3e-3: 4.3, 3e-2: 4.1). Measured
                       # landmarks too (freed, 18 mm); the face sheets pay at 4 SD (MAE 3.2 ->
-                      # 4.6 mm; within 2 SD 0.20 -> 0.21)
+                      # 4.6 mm) until the term was kept to groups a request reaches beyond
+                      # (30 sheets of 3dfn-european-female at 4 SD: 4.64 -> 3.21 mm; 2 SD:
+                      # 0.213 -> 0.202 mm; the ANSUR II women unchanged)
 ITERATIONS = 8
 STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
                                  # move weight of the landmarks it folds near
@@ -193,9 +195,10 @@ def solve(model, targets: dict[int, float], *, what: str):
                                     np.full(len(eyes.lids), MOVE_WEIGHT)]))
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
     GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
-    C, axes = _group_deviations(model)                          # (n_c, n_lm), (n_c, 3)
-    CT = ((C @ T.reshape(len(names), -1)).reshape(len(C), 3, -1) * axes[:, :, None]).reshape(
-        -1, len(q))                                             # (n_c·3, n_var)
+    requested = np.abs(J0[t_idx]).reshape(len(t_idx), len(names), 3).sum(axis=(0, 2)) > 0
+    C, axes = _group_deviations(model, requested)               # (n_c, n_lm), (n_c, 3)
+    CT = ((C @ T.reshape(len(names), -1)).reshape(len(C), 3, len(q)) * axes[:, :, None]
+          ).reshape(-1, len(q))                                             # (n_c·3, n_var)
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
@@ -285,14 +288,21 @@ NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept 
 STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
 
 
-def _group_deviations(model) -> tuple[np.ndarray, np.ndarray]:
+def _group_deviations(model, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(C, axes)``: C (n_c, n_lm) rows e_i − mean_k for each landmark i of each of the
-    deformer's segment groups k (``Deformer.segments``), and axes (n_c, 3) which axes count
-    (x not in a group with both sides: a symmetric widening is no group motion)."""
+    deformer's segment groups k (``Deformer.segments``) that the request reaches beyond
+    (some landmark of ``requested`` (n_lm,) bool, those the requested rows measure, is not
+    in it), and axes (n_c, 3) which axes count (x not in a group with both sides: a
+    symmetric widening is no group motion). A request within one group (a face sheet: the
+    head) changes that group's shape, not its place."""
     seg = model.deformer.segments
     names = model.landmark_names
     rows, axes = [], []
     for members in seg.members:
+        inside = np.zeros(len(names), bool)
+        inside[members] = True
+        if not (requested & ~inside).any():
+            continue
         sides = {side_of(names[i]) for i in members}
         for i in members:
             row = np.zeros(len(names))
@@ -300,7 +310,7 @@ def _group_deviations(model) -> tuple[np.ndarray, np.ndarray]:
             row[i] += 1.0
             rows.append(row)
             axes.append([0.0 if {"l", "r"} <= sides else 1.0, 1.0, 1.0])
-    return np.array(rows).reshape(-1, len(names)), np.array(axes).reshape(-1, 3)
+    return np.array(rows).reshape(-1, len(names)), np.array(axes, float).reshape(-1, 3)
 
 
 def _neighbour_differences(d: np.ndarray) -> np.ndarray:
