@@ -390,3 +390,37 @@ def test_population_body_sheets_are_fitted_within_iso_20685():
         assert model.folded_faces().size == 0
         model.undo()
     assert within >= 15, within
+
+
+def test_a_face_sheet_reshapes_the_head_without_holding_it_as_one_segment(model):
+    """The group term holds a landmark near its segment group's mean move only for groups
+    a request reaches beyond: a face sheet (head landmarks only) leaves the head free to
+    change shape, a body sheet holds it. Two 20-row sheets at 4 SD: MAE 1.53 mm (2.78 with
+    the head held; 30 sheets in bench_inverse: 4.64 -> 3.21), fold-free."""
+    names = model.landmark_names
+    seg = model.deformer.segments
+    head = np.zeros(len(names), bool)
+    head[seg.members[seg.names.index("head")]] = True
+    C, _ = inverse._group_deviations(model, head)
+    assert not (np.abs(C[:, head]) > 0).any() and len(C)
+    body = head.copy()
+    body[names.index("cervicale")] = True
+    C, _ = inverse._group_deviations(model, body)
+    assert (np.abs(C[:, head]) > 0).any()
+
+    r0 = model.report()
+    rng = np.random.default_rng(1)
+    errors = []
+    for _ in range(2):
+        rows = rng.choice(len(r0), size=20, replace=False)
+        z = {}
+        sheet = {r0.parameter[i]: float(r0["mean"][i] + z.setdefault(
+            inverse.twin_name(r0.parameter[i]) if inverse.side_of(r0.parameter[i]) == "r"
+            else r0.parameter[i], 4.0 * rng.choice((-1.0, 1.0))) * r0.sd[i]) for i in rows}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            res = model.fit_measurements(sheet)
+        errors.append(res["residual"].abs().to_numpy())
+        assert model.folded_faces().size == 0
+        model.undo()
+    assert np.concatenate(errors).mean() < 2.0, np.concatenate(errors).mean()

@@ -27,12 +27,14 @@ chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
 landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
 strain), nearest along the body surface (``surface_distances``: by straight distance the
 elbow's neighbours in the A pose were the waist's landmarks), and ``C`` (per axis, masked
-by ``M``: ``_group_deviations``) each landmark's move apart from its segment group's mean:
-the deformer's coarse layer (``core/segments.py``) carries only the move a whole group
-shares (the least of its landmarks'), so a head rising 120 mm whose lips a body sheet does
-not name kept its lips behind, the coarse layer rose 12 mm and the fields folded near the
-ear. Without ``σ`` a far request
-moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
+by ``M``: ``_group_deviations``) each landmark's move apart from its segment group's mean,
+for the groups the request reaches beyond (a face sheet reshapes the head, it does not move
+it). The deformer's coarse layer (``core/segments.py``) carries a group's rigid translation
+exactly and fold-free (P, a partition of unity), but only the move all of the group's
+landmarks share (per axis the least), and the landmark fields carry the rest: a head rising
+120 mm whose lips a body sheet does not name kept its lips behind, so the coarse layer rose
+12 mm and the fields folded near the ear; with the term the head rises as one. Without
+``σ`` a far request moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
 around it and sellion 7 mm past nasion (folded); with it the head rises as a whole. Each
 step is an edit made through the model's own path (``model.edit_for({"op":
 "move_landmarks", …})``) and the next starts from the landmarks it gave. A step that does
@@ -48,13 +50,16 @@ turned it toward single landmarks (folds near nasion) and stalled: ANSUR II wome
 28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
 fold guard and undo hold.
 
-What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: with the
-coarse layer and the group term 27 have every row within ISO 20685-1): a target beyond
-``constraints.MAX_MOVE_MM`` from rest is refused outright (it was 200 mm, and a 1822 mm
-woman asks 233 mm at the vertex: raised to 300 mm); a shorter lower leg puts heel vertices 0.0–0.6 mm under the floor
-(the guard refuses every step past a third of the way); a crotch raised 116 mm folds 4
-triangles beside it, and once stiffened there it stays 45 mm low. The residual table says
-by how much.
+What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: MAE
+0.83 mm, 27 with every row within ISO 20685-1, none folded): a 1822 mm woman (233 mm taller
+than the prototype) stops 32 mm short in stature, her steps folding near the crotch and
+suprasternale (cut and stiffened there); a crotch raised 116 mm folds 4 triangles beside it,
+and once stiffened there it stays 45 mm low; a shorter lower leg puts heel vertices 0.0–0.6
+mm under the floor (the guard refuses every step past a third of the way). Stiffening a
+folding landmark's move apart from its group instead of its whole move (so its group still
+carries it) was measured: 28 of 30 within ISO but the tall woman 44 mm short; both: the
+same 28, MAE 1.21 mm; neither kept. Targets beyond ``constraints.MAX_MOVE_MM`` (300 mm)
+from rest are refused. The residual table says by how much a fit fell short.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
