@@ -244,6 +244,12 @@ def solve(model, targets: dict[int, float], *, what: str):
     index = {n: i for i, n in enumerate(names)}
     x, state, edit, v, J = L0, base, None, v0, J0
     cost, damping, stiffened = float(residual(x, v, q) @ residual(x, v, q)), 0.0, 0
+    if _spans_groups(model, requested):   # first the whole figure, stretched about the floor
+        trial = evaluate(_stretch_step(J0, v0, t_idx, t_val, sd, L0, reps, len(q)))
+        if trial is not None and trial[-1] < cost and model.breach(trial[0]) is None:
+            edit, x, q, v, cost = trial
+            state = edit.state
+            J = jacobian(rep, x, model.measurement_mesh(state))[1]
     for _ in range(ITERATIONS):
         if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
             break
@@ -291,6 +297,29 @@ PROBE_MM = 1e-3   # finite-difference step of the edit's response, mm
 EYE_RADIUS_MM = 12.0   # an eye scale's variable is the eye's radius change, about mm
 NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept alike
 STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
+
+
+def _spans_groups(model, requested: np.ndarray) -> bool:
+    """Whether the landmarks ``requested`` (n_lm,) bool reach beyond every one of the
+    deformer's segment groups (a body sheet; a face sheet lies within the head)."""
+    return all((requested & ~np.isin(np.arange(len(requested)), m)).any()
+               for m in model.deformer.segments.members)
+
+
+def _stretch_step(J, v, t_idx, t_val, sd, L, reps, n_var) -> np.ndarray:
+    """(n_var,) the variables' change that stretches the figure vertically about the floor
+    (y = 0) by the factor whose linearised values best meet the targets ``t_val`` at rows
+    ``t_idx`` (SD-weighted least squares; ``J`` (n_rows, n_lm·3), ``v`` (n_rows,) at
+    landmarks ``L`` (n_lm, 3) mm): a tall woman's heights need the whole body longer, which
+    the fit's steps, each cut at its first fold, reached only in part."""
+    vertical = np.zeros_like(L)
+    vertical[:, 1] = L[:, 1]
+    u = (J[t_idx] @ vertical.ravel()) / sd[t_idx]        # d z / d stretch
+    r = (v[t_idx] - t_val) / sd[t_idx]
+    stretch = -float(u @ r) / max(float(u @ u), 1e-12)
+    dq = np.zeros(n_var)
+    dq[:3 * len(reps)] = (stretch * vertical[reps]).ravel()
+    return dq
 
 
 def _group_deviations(model, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
