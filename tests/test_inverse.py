@@ -424,3 +424,27 @@ def test_a_face_sheet_reshapes_the_head_without_holding_it_as_one_segment(model)
         assert model.folded_faces().size == 0
         model.undo()
     assert np.concatenate(errors).mean() < 2.0, np.concatenate(errors).mean()
+
+
+@pytest.mark.parametrize("z, mae, outside", [(3.0, 5.0, 8), (-2.5, 10.0, 16)])
+def test_a_tall_or_short_woman_is_first_stretched_whole(z, mae, outside):
+    """ANSUR II women of stature z SD with every other row at its mean given that stature
+    (the shipped correlations): the fit first stretches the whole figure about the floor,
+    so the heights are reached without the steps folding on the way. Measured: z = +3 MAE
+    3.7 mm, 5 rows outside ISO 20685-1 (without the stretch 7.9 mm, 22 rows); z = −2.5 6.2
+    mm, 13 rows (18.6 mm, 22 rows); fold-free."""
+    import re
+    from msketch_widgets.core.sampling import correlations
+    model = msk.Model("female", params="ansur2-body-female")
+    r = model.report()
+    given = correlations("ansur2-body-female")["stature_{s}"] * z
+    sheet = {p: float(m + sd * given[re.sub(r"_[lr]$", "_{s}", p)])
+             for p, m, sd in zip(r.parameter, r["mean"], r["sd"])}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        res = model.fit_measurements(sheet)
+    error = res["residual"].abs()
+    tolerance = np.where(res["parameter"].str.contains("_length"), 5.0, 4.0)
+    assert error.mean() < mae, error.mean()
+    assert (error > tolerance).sum() <= outside, res[error > tolerance]
+    assert model.folded_faces().size == 0

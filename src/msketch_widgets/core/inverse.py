@@ -245,7 +245,9 @@ def solve(model, targets: dict[int, float], *, what: str):
     x, state, edit, v, J = L0, base, None, v0, J0
     cost, damping, stiffened = float(residual(x, v, q) @ residual(x, v, q)), 0.0, 0
     if _spans_groups(model, requested):   # first the whole figure, stretched about the floor
-        trial = evaluate(_stretch_step(J0, v0, t_idx, t_val, sd, L0, reps, len(q)))
+        goal = v0.copy()
+        goal[t_idx] = t_val
+        trial = evaluate(_stretch_step(J0, v0, goal, sd, L0, reps, len(q)))
         if trial is not None and trial[-1] < cost and model.breach(trial[0]) is None:
             edit, x, q, v, cost = trial
             state = edit.state
@@ -306,17 +308,17 @@ def _spans_groups(model, requested: np.ndarray) -> bool:
                for m in model.deformer.segments.members)
 
 
-def _stretch_step(J, v, t_idx, t_val, sd, L, reps, n_var) -> np.ndarray:
+def _stretch_step(J, v, goal, sd, L, reps, n_var) -> np.ndarray:
     """(n_var,) the variables' change that stretches the figure vertically about the floor
-    (y = 0) by the factor whose linearised values best meet the targets ``t_val`` at rows
-    ``t_idx`` (SD-weighted least squares; ``J`` (n_rows, n_lm·3), ``v`` (n_rows,) at
-    landmarks ``L`` (n_lm, 3) mm): a tall woman's heights need the whole body longer, which
-    the fit's steps, each cut at its first fold, reached only in part."""
+    (y = 0) by the factor whose linearised values best meet ``goal`` (n_rows,): the
+    requested rows' targets, the other rows' values (each row by its SD ``sd``; ``J``
+    (n_rows, n_lm·3) and ``v`` (n_rows,) at landmarks ``L`` (n_lm, 3) mm). A tall woman's
+    heights need the whole body longer, which steps cut at their first fold reached only in
+    part; one height asked alone stretches the figure little, the rows it holds pulling back."""
     vertical = np.zeros_like(L)
     vertical[:, 1] = L[:, 1]
-    u = (J[t_idx] @ vertical.ravel()) / sd[t_idx]        # d z / d stretch
-    r = (v[t_idx] - t_val) / sd[t_idx]
-    stretch = -float(u @ r) / max(float(u @ u), 1e-12)
+    u = (J @ vertical.ravel()) / sd                  # d z / d stretch, per row
+    stretch = -float(u @ ((v - goal) / sd)) / max(float(u @ u), 1e-12)
     dq = np.zeros(n_var)
     dq[:3 * len(reps)] = (stretch * vertical[reps]).ravel()
     return dq
