@@ -50,16 +50,24 @@ turned it toward single landmarks (folds near nasion) and stalled: ANSUR II wome
 28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
 fold guard and undo hold.
 
+A request that reaches beyond every segment group (a body sheet) first tries the whole
+figure stretched vertically about the floor (``_stretch_step``: the factor that best fits
+every row, the unrequested at their values), kept when it lowers the cost fold-free: a
+stretch of ×1.15 folds nothing, while steps cut at their first fold took a tall woman
+only part of the way (30 ANSUR II women: MAE 0.83 → 0.51 mm; the 1822 mm woman 32 → 9 mm
+short in stature; 200 samples of the body set: SDs × 0.90–1.04 → 0.93–1.07).
+
 What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: MAE
-0.83 mm, 27 with every row within ISO 20685-1, none folded): a 1822 mm woman (233 mm taller
-than the prototype) stops 32 mm short in stature, her steps folding near the crotch and
-suprasternale (cut and stiffened there); a crotch raised 116 mm folds 4 triangles beside it,
-and once stiffened there it stays 45 mm low; a shorter lower leg puts heel vertices 0.0–0.6
-mm under the floor (the guard refuses every step past a third of the way). Stiffening a
-folding landmark's move apart from its group instead of its whole move (so its group still
-carries it) was measured: 28 of 30 within ISO but the tall woman 44 mm short; both: the
-same 28, MAE 1.21 mm; neither kept. Targets beyond ``constraints.MAX_MOVE_MM`` (300 mm)
-from rest are refused. The residual table says by how much a fit fell short.
+0.51 mm, 27 with every row within ISO 20685-1, none folded): a crotch raised 116 mm folds
+4 triangles beside it (the crotch's skin follows the thighs, whose shared move is the knee's
+38 mm), and once stiffened there it stays 45 mm low; a shorter lower leg puts heel vertices
+0.0–0.6 mm under the floor (the guard refuses every step past a third of the way; that
+woman ends 10–12 mm off at the shoulder and waist); the 1822 mm woman still ends 9 mm short
+in stature. Before the stretch, stiffening a folding landmark's move apart from its group
+instead of its whole move (so its group still carries it) was measured: 28 of 30 within ISO
+but the tall woman 44 mm short (32 before); both: the same 28, MAE 1.21 mm; neither kept.
+Targets beyond ``constraints.MAX_MOVE_MM`` (300 mm) from rest are refused. The residual
+table says by how much a fit fell short.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
