@@ -8,7 +8,8 @@ prints, on the female prototype:
 * sym (symmetric target), moved (body vertices it moves), ring (vertices in its 5 cm
   ring), lm (landmarks whose vertex it moves: what (a) can see);
 * (a) landmarks: ``reproduce_by_landmarks`` (every landmark the target moves, moved to the
-  target; symmetry off for a one-sided target): fraction recovered, spill (rms mm in the 5 cm
+  target; symmetry off for a one-sided target, the planes of landmarks it moves off them
+  released): fraction recovered, spill (rms mm in the 5 cm
   ring), folded faces, warnings raised;
 * the same-run reference for (a): a plain biharmonic solve on the body (cotangent Laplacian
   of the rest mesh, potpourri3d; every landmark vertex a handle at the target), its fraction
@@ -35,6 +36,7 @@ prints, on the female prototype:
 Goals (issue 11): mean (a) ≥ 0.65, mean (b) ≥ 0.65, worst spill ≤ 1 mm rms, no folds.
 ``--reach-scale 1.5:body,joint`` runs it all with those curves' dropoffs scaled (the shipped
 table untouched).
+A target that moves the feet is scored standing on the floor (``targets.grounded``).
 Targets: by default the test fixture (``tests/data/targets.npz``, allowed folders only);
 ``--all`` every target of the allowed folders; ``--held-out`` adds the held-out folders in a
 separate table (never used for tests or tuning). Both read the anny wheel through
@@ -304,7 +306,11 @@ def print_two_views(rows: list[dict]) -> None:
 
 def run(title: str, model, targets: dict, reference) -> None:
     t0 = time.perf_counter()
-    rows = [evaluate(model, t, reference) for t in targets.values()]
+    standing = {n: T.grounded(model.prototype, t) for n, t in targets.items()}
+    moved_feet = [n for n in targets if standing[n] is not targets[n]]
+    print(f"grounded (the target moves the feet; shifted to stand on the floor): "
+          f"{len(moved_feet)} {' '.join(moved_feet)}")
+    rows = [evaluate(model, t, reference) for t in standing.values()]
     print_table(title, rows)
     print_two_views(rows)
     print(f"({time.perf_counter() - t0:.1f} s)")

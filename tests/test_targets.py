@@ -193,6 +193,44 @@ def test_a_one_sided_target_is_reproduced_with_symmetry_off(model):
     restart(model)
 
 
+def test_a_target_that_moves_the_feet_is_scored_standing(model):
+    """Shins 30 mm longer as MakeHuman makes them (the feet go under the floor): refused as
+    it is, reproduced grounded (the body above the shins 30 mm higher, soles on the floor)."""
+    proto = model.prototype
+    body = proto.groups["body"]
+    v = proto.vertices.copy()
+    v[body, 1] -= 30.0 * (1.0 - np.clip(v[body, 1] / 450.0, 0.0, 1.0))
+    longer_shins = target_of(model, v)
+    standing = T.grounded(proto, longer_shins)
+    floor = proto.vertices[body, 1].min()
+    assert standing.positions(proto)[body, 1].min() == pytest.approx(floor, abs=1e-9)
+    lift = standing.displacement(proto) - longer_shins.displacement(proto)
+    assert np.allclose(lift, (0.0, 30.0, 0.0))        # the same shape, moved up
+    assert T.grounded(proto, standing) is standing
+    restart(model)
+    with pytest.raises(MSketchError, match="floor"):
+        T.reproduce_by_landmarks(model, longer_shins)
+    assert not model.state.released and not model.can_undo     # nothing left behind
+    T.reproduce_by_landmarks(model, standing)
+    got = T.score(model, standing)
+    assert got.recovered > 0.6 and got.folded == 0
+    assert np.asarray(model.vertices)[body, 1].min() >= floor - 1e-6
+    restart(model)
+
+
+def test_a_sideways_shift_releases_the_midline(model):
+    """Every vertex 20 mm to the left: the midline landmarks leave x = 0, so their plane is
+    released (as for a deviated nose) and the whole figure follows."""
+    proto = model.prototype
+    target = target_of(model, proto.vertices + (20.0, 0.0, 0.0))
+    restart(model)
+    T.reproduce_by_landmarks(model, target)
+    assert {"sn", "omphalion", "crotch"} <= model.state.released
+    got = T.score(model, target)
+    assert got.recovered > 0.99 and got.folded == 0
+    restart(model)
+
+
 # ---- today's reproductions of the fixture -------------------------------------------------
 def test_landmark_reproduction_of_the_fixture_keeps_its_floor(model, fixture):
     fractions = []

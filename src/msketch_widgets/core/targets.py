@@ -7,6 +7,11 @@ keeps its hm08 index in ``Prototype.source_index`` (the body is hm08 0–13379, 
 unchanged) and offsets are × 100 mm; offsets of dropped vertices are ignored. The
 prototypes are exactly left-right symmetric, and so is a MakeHuman target unless it is
 one-sided (``l-ear-…``) or a sideways shift (``…-trans-in``): ``ShapeTarget.symmetric``.
+A leg-length target moves the feet and leaves the trunk (MakeHuman stands the figure on the
+ground afterwards); the editor keeps the figure on the floor (soles plane, floor guard), so
+``grounded`` shifts such a target vertically until its lowest body vertex is where the
+prototype's is: the same shape, standing (``upperlegs-height-incr``: the soles 103.7 mm under
+the floor, so the landmark move was refused; grounded, (a) 0 → 0.86).
 
 Scores of a reproduction, over the body only (V model vertices, V0 the prototype's, T the
 target's offsets, VT = V0 + T; |x| a vertex's displacement length, rms_S the root mean
@@ -74,6 +79,20 @@ class ShapeTarget:
         """True when the offsets mirror onto themselves (x = 0) within 1 µm."""
         d = self.displacement(proto)
         return bool(np.abs(d[proto.mirror] * MIRROR - d).max(initial=0.0) < SYMMETRY_TOL_MM)
+
+
+def grounded(proto, target: ShapeTarget) -> ShapeTarget:
+    """``target`` standing on the prototype's floor: when it moves the body's lowest point
+    (by 1 µm or more), every prototype vertex shifted by the same height so that point is
+    at the rest body's lowest height; otherwise ``target`` itself."""
+    body = proto.groups["body"]
+    shift = proto.vertices[body, 1].min() - target.positions(proto)[body, 1].min()
+    if abs(shift) < SYMMETRY_TOL_MM:
+        return target
+    d = target.displacement(proto)
+    d[:, 1] += shift
+    moving = np.flatnonzero(np.any(d != 0, axis=1))
+    return ShapeTarget(target.name, moving.astype(np.int32), d[moving])
 
 
 # ---- reading -------------------------------------------------------------------------------
@@ -224,18 +243,43 @@ def landmark_targets(model, target: ShapeTarget) -> dict[str, np.ndarray]:
             if np.any(d[vertex[n]] != 0)}
 
 
+def _release_planes(model, moves: dict) -> int:
+    """Release the plane of every landmark the move would leave off its target (a landmark
+    whose target is off its plane: a torso shifted sideways moves the midline, one leg
+    shortened lifts a sole), as a user would for a deviated nose: one edit each. Returns
+    how many were released."""
+    index = {n: i for i, n in enumerate(model.landmark_names)}
+    proposed = model.edit_for({"op": "move_landmarks", "targets": moves}).state.landmarks
+    released = 0
+    for name, goal in moves.items():
+        if np.abs(proposed[index[name]] - goal).max() > SYMMETRY_TOL_MM:
+            try:
+                model.set_plane_constraint(name, False)
+                released += 1
+            except MSketchError:      # on no plane: held by something else (a volume)
+                pass
+    return released
+
+
 def reproduce_by_landmarks(model, target: ShapeTarget) -> tuple:
-    """Move the landmarks to the target (one edit; symmetry set by the target), applied even
-    if it folds (``folds="warn"``: the folds are counted by ``score``, not hidden by a
-    refusal). Returns the warnings' messages; an edit the model refuses for another reason
+    """Move the landmarks to the target (one edit; symmetry set by the target, the planes of
+    landmarks the target moves off them released first), applied even if it folds
+    (``folds="warn"``: the folds are counted by ``score``, not hidden by a refusal).
+    Returns the warnings' messages; an edit the model refuses for another reason
     (MSketchError) propagates, unchanged model."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         _symmetry_for(model, target)
         moves = landmark_targets(model, target)
         if moves:
-            model.apply(model.edit_for({"op": "move_landmarks", "targets": moves}),
-                        folds="warn")
+            released = _release_planes(model, moves)
+            try:
+                model.apply(model.edit_for({"op": "move_landmarks", "targets": moves}),
+                            folds="warn")
+            except MSketchError:
+                for _ in range(released):
+                    model.undo()
+                raise
     return tuple(str(w.message) for w in caught)
 
 
