@@ -231,6 +231,24 @@ def test_a_sideways_shift_releases_the_midline(model):
     restart(model)
 
 
+def test_strokes_lift_a_sole_the_target_lifts(model):
+    """The left foot 30 mm higher (a shorter left shin): the strokes release the sole's plane
+    and the drawn leg takes the foot up."""
+    proto = model.prototype
+    body = proto.groups["body"]
+    v = proto.vertices.copy()
+    left = body[v[body, 0] > 0]
+    v[left, 1] += 30.0 * (1.0 - np.clip(v[left, 1] / 450.0, 0.0, 1.0))
+    target = target_of(model, v)
+    restart(model)
+    T.reproduce_by_strokes(model, target)
+    assert "floor_l" in model.state.released and "floor_r" not in model.state.released
+    assert model.landmark_position("floor_l")[1] > 10.0
+    got = T.score(model, target)
+    assert got.recovered > 0.3 and got.folded == 0
+    restart(model)
+
+
 # ---- today's reproductions of the fixture -------------------------------------------------
 def test_landmark_reproduction_of_the_fixture_keeps_its_floor(model, fixture):
     fractions = []

@@ -24,7 +24,8 @@ square over a vertex set S):
     ring R      body vertices not in S within RING_MM (straight line, at rest) of one in S
     spill       rms_R |V − V0|, mm: the target leaves R where it was, so 0 is exact
 
-Two reproductions, each one undoable edit per step through the public API:
+Two reproductions, each one undoable edit per step through the public API (the planes of
+landmarks the target moves off them released first, as a user would):
 ``reproduce_by_landmarks`` moves every landmark whose vertex the target moves to where the
 target puts that vertex; ``reproduce_by_strokes`` draws up to two strokes with the
 SketchTool, each along the target's own profile of the harness curve that is furthest
@@ -442,13 +443,19 @@ def reproduce_by_strokes(model, target: ShapeTarget, strokes: int = 2,
     section from its anchor (with symmetry on, the twin curve follows and is not drawn
     again). When the highlight does not select the span's landmarks on
     that curve, the span is selected by name (``tool.select``), as a user would. A refused
-    stroke is recorded (``StrokeStep.error``) and its curve not tried again.
+    stroke is recorded (``StrokeStep.error``) and its curve not tried again. The planes of
+    landmarks the target moves off them are released first, as for ``reproduce_by_landmarks``
+    (one shin shorter: the stroke down the outer leg lifts its sole; held, the sole stayed
+    and the knee took the move, spill 11.2 → 3.5 mm rms).
 
     ``depth_view``: when the target moves a drawn section along the view's depth (rms ≥
     0.5 mm, what that stroke cannot show), the next stroke draws the same section in the
     canonical view that shows that depth (``view_showing_depth``: profile after front)."""
     steps: list[StrokeStep] = []
     _symmetry_for(model, target)
+    moves = landmark_targets(model, target)
+    if moves:
+        _release_planes(model, moves)
     tried: set = set()
     reach = (tool_options or {}).get("reach")
     step = None
