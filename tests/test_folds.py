@@ -126,6 +126,26 @@ def test_a_folding_sketch_gets_its_fold_free_part_with_a_warning(model, tmp_path
     assert np.array_equal(loaded.vertices, model.vertices)
 
 
+def test_a_lower_ankle_keeps_the_heel_on_the_floor(model):
+    """sphyrion 20 mm lower (a shorter lower leg, as fits of short women ask): the landmark
+    fields pushed two heel vertices 0.9 mm under the floor and the edit was refused; now the
+    heel rests on the floor, sphyrion on its target, nothing turned over, and only vertices
+    the deformation put under the floor changed."""
+    target = model.landmark_position("sphyrion_l") + [0.0, -20.0, 0.0]
+    edit = model.edit_for(move(model, "sphyrion_l", [0.0, -20.0, 0.0]))
+    s = edit.state
+    raw = model.deformer.vertices(s.landmarks, s.offsets, s.eye_scale)
+    model.apply(edit)
+    body = model.prototype.groups["body"]
+    V = model.vertices
+    assert V[body, 1].min() == 0.0
+    lifted = np.flatnonzero((V != raw).any(axis=1))
+    assert lifted.size >= 2 and (raw[lifted, 1] < 0).all()
+    assert np.array_equal(V[lifted, [0]], raw[lifted, [0]])
+    assert np.allclose(model.landmark_position("sphyrion_l"), target)
+    assert model.folded_faces().size == 0
+
+
 def test_the_floor_holds(model):
     state = model.state
     with pytest.raises(msk.EditError, match=r"under the floor \(y = 0\)"):

@@ -10,7 +10,12 @@ Declared as data in ``prototype/constraints.csv`` (one row per constraint, see i
   tube follows the move all the limb's landmarks share, ``segments.shared_move``, so a limb
   carried whole is not pushed), as the Deformer's sculpt spheres keep the face's landmarks
   out of the skull, eyes and teeth;
-- the floor: no body vertex goes below ``axis = at``.
+- the floor: no body vertex goes below ``axis = at``. ``FloorContact`` makes that part of
+  the deformation where the landmarks stay above it: the landmark fields overshoot a little
+  near the soles (a sphyrion lowered 20 mm put two heel vertices 0.9 mm under, a fit of a
+  short lower leg 0.3 mm), and the vertices they push under are set on the floor, as a sole
+  pressed on it. A landmark vertex sits on its landmark and is never lifted, so a landmark
+  moved under the floor still puts the body under it, which the guard refuses.
 
 ``Constraints`` applies the first two to landmark targets (``EditRules`` calls it for every
 State it makes). ``Guards.breach`` checks the mesh an edit gives: body triangles it turns
@@ -201,6 +206,32 @@ def check_reach(name: str, p: np.ndarray, rest: np.ndarray, what: str) -> None:
     if d > MAX_MOVE_MM:
         raise EditError(f"{what}: the target is {d:.4g} mm from {name!r}'s rest position; "
                         f"a landmark moves at most {MAX_MOVE_MM:g} mm from it")
+
+
+# ---- the floor, part of the deformation ---------------------------------------------------
+class FloorContact:
+    """``lifted(V)``: (N, 3) vertices ``V`` with the body vertices the deformation put under the
+    floor (``floor`` (axis, at) mm, or None: no floor) set on it, landmark vertices excepted
+    (module docstring). ``V`` itself when none is under, so a shape above the floor costs one
+    comparison per body vertex."""
+
+    def __init__(self, proto, floor: tuple | None):
+        self.floor = floor
+        n_body = len(proto.groups["body"])                     # the first n_body vertices
+        liftable = np.ones(n_body, bool)
+        liftable[proto.landmarks["vertex"].to_numpy()] = False
+        self._liftable = liftable
+
+    def lifted(self, V: np.ndarray) -> np.ndarray:
+        if self.floor is None:
+            return V
+        axis, at = self.floor
+        under = np.flatnonzero((V[:len(self._liftable), axis] < at) & self._liftable)
+        if not under.size:
+            return V
+        V = V.copy()
+        V[under, axis] = at
+        return V
 
 
 # ---- guards on the mesh -------------------------------------------------------------------------

@@ -33,7 +33,7 @@ from .cache import load_deformer
 from .checks import real_number
 from .deform import Deformer
 from .edits import Edit, EditRules, State
-from .constraints import Breach, safe_fraction
+from .constraints import Breach, FloorContact, safe_fraction
 from .relax import FoldRelaxation
 from .errors import EditError, FoldWarning, MeasurementError, MSketchError, SessionError
 from .prototype import Prototype, load_prototype
@@ -92,6 +92,7 @@ class Model:
         self.landmark_names = list(self.deformer.names)
         self._rules = EditRules(self.deformer, prototype)
         self._relaxation = FoldRelaxation(prototype, self._rules.guards)
+        self._floor = FloorContact(prototype, self._rules.constraints.floor)
         self._params_spec = params
         self._reporter = Reporter(params, self.landmark_names)
         self._k = self._check_k(k)
@@ -126,7 +127,8 @@ class Model:
     @_serialised
     def vertices_of(self, state: State) -> np.ndarray:
         """(N, 3) mesh vertices of ``state``, mm (read-only; computed once per State): the
-        deformation, with the few triangles it would turn over relaxed (``core/relax.py``)."""
+        deformation, vertices it pushes under the floor set on it (``FloorContact``) and the
+        few triangles it would turn over relaxed (``core/relax.py``)."""
         return self._geometry(state)[0]
 
     def _geometry(self, state: State) -> tuple[np.ndarray, np.ndarray]:
@@ -138,9 +140,9 @@ class Model:
         return self._derived.get(state, "vertices", compute)
 
     def _relaxed(self, state: State) -> tuple[np.ndarray, np.ndarray]:
-        """``FoldRelaxation.relaxed`` of ``state``'s deformation (not cached)."""
-        return self._relaxation.relaxed(
-            self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale))
+        """``FoldRelaxation.relaxed`` of ``state``'s deformation on the floor (not cached)."""
+        return self._relaxation.relaxed(self._floor.lifted(
+            self.deformer.vertices(state.landmarks, state.offsets, state.eye_scale)))
 
     @property
     def control_points(self) -> np.ndarray:
