@@ -23,6 +23,25 @@ def test_midline_landmarks_are_projected_onto_the_mirror_plane(model, symmetric)
     assert model.landmark_position("prn").tolist() == [0.0, p[1], p[2]]
 
 
+def test_the_mirror_plane_holds_a_segment_shifted_sideways_whole(model):
+    """Every head landmark 20 mm sideways (symmetry off, as MakeHuman's torso-trans-in asks):
+    the midline plane holds the head's midline landmarks, and so the head, so the bilateral
+    ones stay too. They used to move while the midline was projected back: the face torn,
+    109 triangles turned over. A sideways move the head's landmarks do not all share (one
+    eye) still moves."""
+    model.set_symmetry(False)
+    seg = model.deformer.segments
+    head = [model.landmark_names[i] for i in seg.members[seg.names.index("head")]]
+    L = {n: model.landmark_position(n) for n in head}
+    model.apply(model.edit_for({"op": "move_landmarks",
+                                "targets": {n: p + [20.0, 0.0, 0.0] for n, p in L.items()}}),
+                folds="warn")
+    assert all(np.allclose(model.landmark_position(n), p, rtol=0, atol=1e-9) for n, p in L.items())
+    assert model.folded_faces().size == 0
+    model.move_landmark("en_l", L["en_l"] + [2.0, 0.0, 0.0])
+    assert model.landmark_position("en_l")[0] == L["en_l"][0] + 2.0
+
+
 def test_a_midline_landmark_can_be_released_and_held_again(model, tmp_path):
     model.set_plane_constraint("prn", False)             # a deviated nose
     p = model.landmark_position("prn") + [4.0, 0.0, 0.0]

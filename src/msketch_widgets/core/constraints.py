@@ -35,7 +35,7 @@ import numpy as np
 from .errors import EditError, PrototypeAssetError
 from .geometry import face_normals
 from .paths import prototype_table
-from .segments import shared_move
+from .segments import segments_for, shared_move
 from .symmetry import side_of
 
 MAX_MOVE_MM = 300.0        # a target farther than this from the landmark's rest position
@@ -160,9 +160,30 @@ class Constraints:
                 self.volumes.append(Volume(row["name"], lm, bones,
                                            np.maximum(inscribed - float(at), 0.0)))
 
-    def on_planes(self, targets: dict, released: frozenset) -> dict:
+        segments = segments_for(proto)
+        # per segment group holding plane landmarks: (member names, {axis: held names})
+        self._held_groups = []
+        for members in segments.members:
+            group = [names[i] for i in members]
+            axes: dict[int, list] = {}
+            for n in group:
+                if n in self._hold:
+                    axes.setdefault(self._hold[n][0], []).append(n)
+            if axes:
+                self._held_groups.append((group, axes))
+        self._index = index
+
+    def on_planes(self, targets: dict, released: frozenset,
+                  current: np.ndarray | None = None) -> dict:
         """{name: (3,) mm} ``targets`` projected onto their planes (names in ``released``
-        and names on no plane as given)."""
+        and names on no plane as given). With ``current`` (n_lm, 3) mm, the landmarks the
+        targets move from, a segment group (``core/segments.py``) holding a landmark on a
+        plane first loses the move along that plane's axis all its landmarks share
+        (``shared_move``; a landmark not in ``targets`` does not move): the plane holding the
+        head's midline holds the head, so a head shifted sideways whole stays, where its
+        midline landmarks were projected and its bilateral ones moved (torn)."""
+        if current is not None:
+            targets = self._held_segments(targets, released, current)
         out = {}
         for name, p in targets.items():
             hold = self._hold.get(name)
@@ -170,6 +191,25 @@ class Constraints:
                 p = p.copy()
                 p[hold[0]] = hold[1]
             out[name] = p
+        return out
+
+    def _held_segments(self, targets: dict, released: frozenset,
+                       current: np.ndarray) -> dict:
+        """``targets`` less, per segment group holding a plane landmark not ``released``,
+        the move along the plane's axis all the group's landmarks share (``on_planes``)."""
+        out = dict(targets)
+        for group, axes in self._held_groups:
+            held = [a for a, on in axes.items() if any(n not in released for n in on)]
+            if not held or not all(n in out for n in group):
+                continue
+            rows = [self._index[n] for n in group]
+            shared = shared_move(np.array([out[n] for n in group]) - current[rows])
+            if not shared[held].any():
+                continue
+            step = np.zeros(3)
+            step[held] = shared[held]
+            for n in group:
+                out[n] = out[n] - step
         return out
 
     def outside_volumes(self, L: np.ndarray, rest: np.ndarray,

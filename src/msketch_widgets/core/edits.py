@@ -187,7 +187,7 @@ class EditRules:
                 twin = twin_name(name)
                 if twin != name and twin not in targets:
                     todo[twin] = p * MIRROR
-        return self.constraints.on_planes(todo, state.released)
+        return self.constraints.on_planes(todo, state.released, state.landmarks)
 
     def _moved(self, state: State, targets: dict[str, np.ndarray]) -> State:
         """A new State with landmarks moved to ``targets`` plus what follows them: coincident
