@@ -90,6 +90,18 @@ def test_a_limb_landmark_cannot_be_pushed_inside_the_limb(model, name):
                           p + 3.0 * along / np.linalg.norm(along))
 
 
+def test_a_lowered_shoulder_is_not_pushed_out_of_the_arm_tube(model):
+    """acromion and radiale 40 mm lower, the forearm 10 mm (a body fit's shorter upper body):
+    the upper arm's joints carry the tube down with the shoulder, so acromion lands on its
+    target. The tube used to follow the move the whole arm shares (10 mm), and pushed
+    acromion 13.5 mm outward (a biacromial breadth 27 mm too wide)."""
+    drops = {"acromion_l": 40.0, "radiale_l": 40.0, "stylion_l": 10.0, "dactylion_l": 10.0}
+    targets = {n: model.landmark_position(n) - [0.0, dy, 0.0] for n, dy in drops.items()}
+    state = model.propose(targets)
+    got = state.landmarks[model._rules.index("acromion_l")]
+    assert np.allclose(got, targets["acromion_l"], rtol=0, atol=1e-9)
+
+
 def test_the_rest_shape_satisfies_every_constraint(model):
     L0 = model.deformer.L0
     c = model._rules.constraints

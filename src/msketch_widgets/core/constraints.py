@@ -7,8 +7,8 @@ Declared as data in ``prototype/constraints.csv`` (one row per constraint, see i
   off a plane is projected onto it. On by default, independent of the symmetry switch, and
   released per landmark (``State.released``, ``Model.set_plane_constraint``);
 - volumes: a limb landmark stays outside a tube round its bones (``prototype.joints``; the
-  tube follows the move all the limb's landmarks share, ``segments.shared_move``, so a limb
-  carried whole is not pushed), as the Deformer's sculpt spheres keep the face's landmarks
+  bones follow the joints the coarse layer moves, ``core/segments.py``, so a limb carried
+  whole is not pushed), as the Deformer's sculpt spheres keep the face's landmarks
   out of the skull, eyes and teeth;
 - the floor: no body vertex goes below ``axis = at``. ``FloorContact`` makes that part of
   the deformation where the landmarks stay above it: the landmark fields overshoot a little
@@ -93,12 +93,14 @@ class Plane:
 @dataclass(frozen=True)
 class Volume:
     """Landmarks ``landmarks`` (k,) stay at least ``radius`` (k,) mm from the polyline
-    ``bones`` (m, 3) mm (the rest skeleton's joints)."""
+    ``bones`` (m, 3) mm (the rest skeleton's joints, rows ``joints`` (m,) of
+    ``prototype.joints``)."""
 
     name: str
     landmarks: np.ndarray
     bones: np.ndarray
     radius: np.ndarray
+    joints: np.ndarray
 
 
 def nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -158,9 +160,10 @@ class Constraints:
                 axis = nearest_on_polyline(L0[lm], bones)                 # (k, 3)
                 inscribed = np.sqrt(((body[None] - axis[:, None]) ** 2).sum(axis=2).min(axis=1))
                 self.volumes.append(Volume(row["name"], lm, bones,
-                                           np.maximum(inscribed - float(at), 0.0)))
+                                           np.maximum(inscribed - float(at), 0.0),
+                                           proto.joints.index.get_indexer(joints)))
 
-        segments = segments_for(proto)
+        self._segments = segments = segments_for(proto)
         # per segment group holding plane landmarks: (member names, {axis: held names})
         self._held_groups = []
         for members in segments.members:
@@ -216,15 +219,19 @@ class Constraints:
                         before: np.ndarray | None = None) -> np.ndarray:
         """(n_lm, 3) landmarks ``L`` with those inside a limb's tube pushed radially out onto
         it (away from the nearest bone point; a landmark on the bone goes out the way it
-        lies at ``rest``, the (n_lm, 3) rest landmarks). A tube moves by the move its
-        landmarks share (``shared_move``: a limb translated whole is not pushed, one landmark
-        pushed into it is). A tube whose landmarks are as in ``before`` (a State's
-        landmarks, which hold already) is skipped."""
+        lies at ``rest``, the (n_lm, 3) rest landmarks). A tube's bones move with the joints
+        the segments carry them by (``Segments.joint_translations`` of ``L``: a limb
+        translated whole is not pushed, nor an acromion lowered with its upper arm; one
+        landmark pushed into the limb is). A tube whose landmarks are as in ``before`` (a
+        State's landmarks, which hold already) is skipped."""
+        joints = None
         for vol in self.volumes:
             p = L[vol.landmarks]
             if before is not None and np.array_equal(p, before[vol.landmarks]):
                 continue
-            bones = vol.bones + shared_move(p - rest[vol.landmarks])
+            if joints is None:
+                joints = self._segments.joint_translations(L - rest)
+            bones = vol.bones + joints[vol.joints]
             q = nearest_on_polyline(p, bones)
             rel = p - q
             d = np.linalg.norm(rel, axis=1)
