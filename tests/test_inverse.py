@@ -374,10 +374,11 @@ def test_a_taller_figure_moves_the_head_as_one_segment():
 
 
 def test_population_body_sheets_are_fitted_within_iso_20685():
-    """20 sheets drawn from ANSUR II women (means, SDs, correlations): at least 17 fitted
+    """20 sheets drawn from ANSUR II women (means, SDs, correlations): at least 18 fitted
     with every row within ISO 20685-1's tolerance (4 mm heights and breadths, 5 mm segment
-    lengths; 18 measured: one stops at a fold beside the crotch, one near the nose root; the
-    two whose heel went under the floor, refused, now rest it on the floor), fold-free."""
+    lengths; 19 measured: one stops at a fold near the nose root; the two whose heel went
+    under the floor, refused, now rest it on it; the crotch fold went with the hip joint
+    interpolated, prototype/segments.csv), fold-free."""
     from msketch_widgets.core.sampling import sample_sheets
     model = msk.Model("female", params="ansur2-body-female")
     within = 0
@@ -389,4 +390,4 @@ def test_population_body_sheets_are_fitted_within_iso_20685():
         within += bool((res["residual"].abs() <= tolerance).all())
         assert model.folded_faces().size == 0
         model.undo()
-    assert within >= 17, within
+    assert within >= 18, within
