@@ -127,6 +127,14 @@ def test_a_cut_header_or_a_damaged_line_is_a_session_error(proto, tmp_path):
         msk.Model.recover(bad)
     with pytest.raises(msk.SessionError, match="limit=3"):
         msk.Model.recover(path, limit=3)
+    # a params record whose checksum is damaged (here: too long for a file name) is refused by
+    # the header's rule, not an OSError from the cache folder
+    at = next(i for i, line in enumerate(lines) if b'"params"' in line and i > 0)
+    record = json.loads(lines[at])
+    record["params"][0]["sha256"] = "0" * 300
+    bad.write_bytes(b"\n".join(lines[:at] + [json.dumps(record).encode()] + lines[at + 1:]))
+    with pytest.raises(msk.SessionError, match=rf"record {at + 1}: params\[0\].*sha256"):
+        msk.Model.recover(bad)
     with pytest.raises(msk.SessionError, match="is a folder"):
         msk.Model.recover(tmp_path)
 

@@ -35,8 +35,9 @@ from typing import Callable
 
 from .errors import MSketchError, SessionError
 from .fileio import atomic_write
-from .session import (check_header, check_limit, check_operation, check_prototype, decode,
-                      parameter_spec, parameter_spec_of, parse_json, prototype_name, read_bytes)
+from .session import (check_header, check_limit, check_operation, check_params_records,
+                      check_prototype, decode, parameter_spec, parameter_spec_of, parse_json,
+                      prototype_name, read_bytes)
 
 JOURNAL_FORMAT = "msketch-journal"
 JOURNAL_VERSION = 1
@@ -219,6 +220,7 @@ def replay(model, records: list, where: str, *, journal: bool = True, first: int
                     raise SessionError(f"k must be a number, not {rec['k']!r}")
                 model.k = rec["k"]
             elif "params" in rec:
+                check_params_records(rec["params"], f"{where}: {what} {i}")
                 model.params = parameter_spec_of(rec["params"], where)
             elif "pose" in rec:
                 model.pose(rec["pose"])

@@ -217,17 +217,24 @@ def check_header(data: dict, where: str) -> None:
             raise SessionError(f"{where}: 'params' must be a set name or path, or a list of "
                                f"them, not {params!r:.80}")
     else:
-        if not isinstance(params, list) or not params:
-            raise SessionError(f"{where}: 'params' must be a non-empty list of parameter-set "
-                               "records")
-        for i, rec in enumerate(params):
-            if not (isinstance(rec, dict) and all(isinstance(rec.get(f), str)
-                                                  for f in ("name", "sha256", "text"))):
-                raise SessionError(f"{where}: params[{i}] must be {{'name', 'sha256', "
-                                   f"'text'}} strings, not {rec!r:.80}")
-            if _sha256(rec["text"]) != rec["sha256"]:
-                raise SessionError(f"{where}: params[{i}] ({rec['name']!r}): its text does "
-                                   "not match its sha256 (edited or damaged)")
+        check_params_records(params, where)
+
+
+def check_params_records(params, where: str) -> None:
+    """SessionError naming ``where`` unless ``params`` is a non-empty list of version-2
+    parameter-set records ({'name', 'sha256', 'text'} strings, each text matching its
+    sha256): a session header's, or a journal's params record."""
+    if not isinstance(params, list) or not params:
+        raise SessionError(f"{where}: 'params' must be a non-empty list of parameter-set "
+                           "records")
+    for i, rec in enumerate(params):
+        if not (isinstance(rec, dict) and all(isinstance(rec.get(f), str)
+                                              for f in ("name", "sha256", "text"))):
+            raise SessionError(f"{where}: params[{i}] must be {{'name', 'sha256', "
+                               f"'text'}} strings, not {rec!r:.80}")
+        if _sha256(rec["text"]) != rec["sha256"]:
+            raise SessionError(f"{where}: params[{i}] ({rec['name']!r}): its text does "
+                               "not match its sha256 (edited or damaged)")
 
 
 def _real(value) -> bool:
