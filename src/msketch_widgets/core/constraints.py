@@ -7,10 +7,15 @@ Declared as data in ``prototype/constraints.csv`` (one row per constraint, see i
   off a plane is projected onto it. On by default, independent of the symmetry switch, and
   released per landmark (``State.released``, ``Model.set_plane_constraint``);
 - volumes: a limb landmark stays outside a tube round its bones (``prototype.joints``; the
-  tube follows the move all the limb's landmarks share, ``segments.shared_move``, so a limb
-  carried whole is not pushed), as the Deformer's sculpt spheres keep the face's landmarks
+  bones follow the joints the coarse layer moves, ``core/segments.py``, so a limb carried
+  whole is not pushed), as the Deformer's sculpt spheres keep the face's landmarks
   out of the skull, eyes and teeth;
-- the floor: no body vertex goes below ``axis = at``.
+- the floor: no body vertex goes below ``axis = at``. ``FloorContact`` makes that part of
+  the deformation where the landmarks stay above it: the landmark fields overshoot a little
+  near the soles (a sphyrion lowered 20 mm put two heel vertices 0.9 mm under, a fit of a
+  short lower leg 0.3 mm), and the vertices they push under are set on the floor, as a sole
+  pressed on it. A landmark vertex sits on its landmark and is never lifted, so a landmark
+  moved under the floor still puts the body under it, which the guard refuses.
 
 ``Constraints`` applies the first two to landmark targets (``EditRules`` calls it for every
 State it makes). ``Guards.breach`` checks the mesh an edit gives: body triangles it turns
@@ -30,7 +35,7 @@ import numpy as np
 from .errors import EditError, PrototypeAssetError
 from .geometry import face_normals
 from .paths import prototype_table
-from .segments import shared_move
+from .segments import segments_for, shared_move
 from .symmetry import side_of
 
 MAX_MOVE_MM = 300.0        # a target farther than this from the landmark's rest position
@@ -88,12 +93,14 @@ class Plane:
 @dataclass(frozen=True)
 class Volume:
     """Landmarks ``landmarks`` (k,) stay at least ``radius`` (k,) mm from the polyline
-    ``bones`` (m, 3) mm (the rest skeleton's joints)."""
+    ``bones`` (m, 3) mm (the rest skeleton's joints, rows ``joints`` (m,) of
+    ``prototype.joints``)."""
 
     name: str
     landmarks: np.ndarray
     bones: np.ndarray
     radius: np.ndarray
+    joints: np.ndarray
 
 
 def nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -153,11 +160,33 @@ class Constraints:
                 axis = nearest_on_polyline(L0[lm], bones)                 # (k, 3)
                 inscribed = np.sqrt(((body[None] - axis[:, None]) ** 2).sum(axis=2).min(axis=1))
                 self.volumes.append(Volume(row["name"], lm, bones,
-                                           np.maximum(inscribed - float(at), 0.0)))
+                                           np.maximum(inscribed - float(at), 0.0),
+                                           proto.joints.index.get_indexer(joints)))
 
-    def on_planes(self, targets: dict, released: frozenset) -> dict:
+        self._segments = segments = segments_for(proto)
+        # per segment group holding plane landmarks: (member names, {axis: held names})
+        self._held_groups = []
+        for members in segments.members:
+            group = [names[i] for i in members]
+            axes: dict[int, list] = {}
+            for n in group:
+                if n in self._hold:
+                    axes.setdefault(self._hold[n][0], []).append(n)
+            if axes:
+                self._held_groups.append((group, axes))
+        self._index = index
+
+    def on_planes(self, targets: dict, released: frozenset,
+                  current: np.ndarray | None = None) -> dict:
         """{name: (3,) mm} ``targets`` projected onto their planes (names in ``released``
-        and names on no plane as given)."""
+        and names on no plane as given). With ``current`` (n_lm, 3) mm, the landmarks the
+        targets move from, a segment group (``core/segments.py``) holding a landmark on a
+        plane first loses the move along that plane's axis all its landmarks share
+        (``shared_move``; a landmark not in ``targets`` does not move): the plane holding the
+        head's midline holds the head, so a head shifted sideways whole stays, where its
+        midline landmarks were projected and its bilateral ones moved (torn)."""
+        if current is not None:
+            targets = self._held_segments(targets, released, current)
         out = {}
         for name, p in targets.items():
             hold = self._hold.get(name)
@@ -167,19 +196,42 @@ class Constraints:
             out[name] = p
         return out
 
+    def _held_segments(self, targets: dict, released: frozenset,
+                       current: np.ndarray) -> dict:
+        """``targets`` less, per segment group holding a plane landmark not ``released``,
+        the move along the plane's axis all the group's landmarks share (``on_planes``)."""
+        out = dict(targets)
+        for group, axes in self._held_groups:
+            held = [a for a, on in axes.items() if any(n not in released for n in on)]
+            if not held or not all(n in out for n in group):
+                continue
+            rows = [self._index[n] for n in group]
+            shared = shared_move(np.array([out[n] for n in group]) - current[rows])
+            if not shared[held].any():
+                continue
+            step = np.zeros(3)
+            step[held] = shared[held]
+            for n in group:
+                out[n] = out[n] - step
+        return out
+
     def outside_volumes(self, L: np.ndarray, rest: np.ndarray,
                         before: np.ndarray | None = None) -> np.ndarray:
         """(n_lm, 3) landmarks ``L`` with those inside a limb's tube pushed radially out onto
         it (away from the nearest bone point; a landmark on the bone goes out the way it
-        lies at ``rest``, the (n_lm, 3) rest landmarks). A tube moves by the move its
-        landmarks share (``shared_move``: a limb translated whole is not pushed, one landmark
-        pushed into it is). A tube whose landmarks are as in ``before`` (a State's
-        landmarks, which hold already) is skipped."""
+        lies at ``rest``, the (n_lm, 3) rest landmarks). A tube's bones move with the joints
+        the segments carry them by (``Segments.joint_translations`` of ``L``: a limb
+        translated whole is not pushed, nor an acromion lowered with its upper arm; one
+        landmark pushed into the limb is). A tube whose landmarks are as in ``before`` (a
+        State's landmarks, which hold already) is skipped."""
+        joints = None
         for vol in self.volumes:
             p = L[vol.landmarks]
             if before is not None and np.array_equal(p, before[vol.landmarks]):
                 continue
-            bones = vol.bones + shared_move(p - rest[vol.landmarks])
+            if joints is None:
+                joints = self._segments.joint_translations(L - rest)
+            bones = vol.bones + joints[vol.joints]
             q = nearest_on_polyline(p, bones)
             rel = p - q
             d = np.linalg.norm(rel, axis=1)
@@ -201,6 +253,32 @@ def check_reach(name: str, p: np.ndarray, rest: np.ndarray, what: str) -> None:
     if d > MAX_MOVE_MM:
         raise EditError(f"{what}: the target is {d:.4g} mm from {name!r}'s rest position; "
                         f"a landmark moves at most {MAX_MOVE_MM:g} mm from it")
+
+
+# ---- the floor, part of the deformation ---------------------------------------------------
+class FloorContact:
+    """``lifted(V)``: (N, 3) vertices ``V`` with the body vertices the deformation put under the
+    floor (``floor`` (axis, at) mm, or None: no floor) set on it, landmark vertices excepted
+    (module docstring). ``V`` itself when none is under, so a shape above the floor costs one
+    comparison per body vertex."""
+
+    def __init__(self, proto, floor: tuple | None):
+        self.floor = floor
+        n_body = len(proto.groups["body"])                     # the first n_body vertices
+        liftable = np.ones(n_body, bool)
+        liftable[proto.landmarks["vertex"].to_numpy()] = False
+        self._liftable = liftable
+
+    def lifted(self, V: np.ndarray) -> np.ndarray:
+        if self.floor is None:
+            return V
+        axis, at = self.floor
+        under = np.flatnonzero((V[:len(self._liftable), axis] < at) & self._liftable)
+        if not under.size:
+            return V
+        V = V.copy()
+        V[under, axis] = at
+        return V
 
 
 # ---- guards on the mesh -------------------------------------------------------------------------
