@@ -427,13 +427,13 @@ def test_a_face_sheet_reshapes_the_head_without_holding_it_as_one_segment(model)
     assert np.concatenate(errors).mean() < 2.0, np.concatenate(errors).mean()
 
 
-@pytest.mark.parametrize("z, mae, outside", [(3.0, 5.0, 8), (-2.5, 10.0, 16)])
-def test_a_tall_or_short_woman_is_first_stretched_whole(z, mae, outside):
+@pytest.mark.parametrize("z", [3.0, -2.5])
+def test_a_tall_or_short_woman_is_reached(z):
     """ANSUR II women of stature z SD with every other row at its mean given that stature
-    (the shipped correlations): the fit first stretches the whole figure about the floor,
-    so the heights are reached without the steps folding on the way. Measured: z = +3 MAE
-    3.7 mm, 5 rows outside ISO 20685-1 (without the stretch 7.9 mm, 22 rows); z = −2.5 6.2
-    mm, 13 rows (18.6 mm, 22 rows); fold-free."""
+    (the shipped correlations) are reached fold-free, every row within 0.5 mm (measured:
+    MAE 0.02 mm, worst 0.08 mm, with or without the stretch since the floor contact; before
+    it, the stretch took z = +3 from MAE 7.9 mm, 22 rows outside ISO 20685-1, to 3.7 mm, 5
+    rows, and z = −2.5 from 18.6 mm, 22 rows, to 6.2 mm, 13 rows)."""
     import re
     from msketch_widgets.core.sampling import correlations
     model = msk.Model("female", params="ansur2-body-female")
@@ -444,8 +444,5 @@ def test_a_tall_or_short_woman_is_first_stretched_whole(z, mae, outside):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         res = model.fit_measurements(sheet)
-    error = res["residual"].abs()
-    tolerance = np.where(res["parameter"].str.contains("_length"), 5.0, 4.0)
-    assert error.mean() < mae, error.mean()
-    assert (error > tolerance).sum() <= outside, res[error > tolerance]
+    assert res["residual"].abs().max() < 0.5, res
     assert model.folded_faces().size == 0

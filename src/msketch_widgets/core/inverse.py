@@ -54,20 +54,17 @@ A request that reaches beyond every segment group (a body sheet) first tries the
 figure stretched vertically about the floor (``_stretch_step``: the factor that best fits
 every row, the unrequested at their values), kept when it lowers the cost fold-free: a
 stretch of ×1.15 folds nothing, while steps cut at their first fold took a tall woman
-only part of the way (30 ANSUR II women: MAE 0.83 → 0.51 mm; the 1822 mm woman 32 → 9 mm
-short in stature; 200 samples of the body set: SDs × 0.90–1.04 → 0.93–1.07).
+only part of the way (30 ANSUR II women, ``benchmarks/bench_inverse.py``, with the floor
+contact and the hip joint of the coarse layer: MAE 0.93 → 0.13 mm, 29 of 30 with every row
+within ISO 20685-1 in both; the 1822 mm woman 58 → 4 mm short in stature).
 
-What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: MAE
-0.51 mm, 27 with every row within ISO 20685-1, none folded): a crotch raised 116 mm folds
-4 triangles beside it (the crotch's skin follows the thighs, whose shared move is the knee's
-38 mm), and once stiffened there it stays 45 mm low; a shorter lower leg puts heel vertices
-0.0–0.6 mm under the floor (the guard refuses every step past a third of the way; that
-woman ends 10–12 mm off at the shoulder and waist); the 1822 mm woman still ends 9 mm short
-in stature. Before the stretch, stiffening a folding landmark's move apart from its group
-instead of its whole move (so its group still carries it) was measured: 28 of 30 within ISO
-but the tall woman 44 mm short (32 before); both: the same 28, MAE 1.21 mm; neither kept.
-Targets beyond ``constraints.MAX_MOVE_MM`` (300 mm) from rest are refused. The residual
-table says by how much a fit fell short.
+What still stops a body fit short: that woman (233 mm taller than the prototype) ends with
+her biacromial breadth 9.7 mm and iliocristale height 6.6 mm off. Before the stretch (and
+the floor contact), stiffening a folding landmark's move apart from its group instead of
+its whole move (so its group still carries it) was measured: 28 of 30 within ISO but the
+tall woman 44 mm short (32 before); both: the same 28, MAE 1.21 mm; neither kept. Targets
+beyond ``constraints.MAX_MOVE_MM`` (300 mm) from rest are refused. The residual table says
+by how much a fit fell short.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
