@@ -56,7 +56,8 @@ every row, the unrequested at their values), kept when it lowers the cost fold-f
 stretch of ×1.15 folds nothing, while steps cut at their first fold took a tall woman
 only part of the way (30 ANSUR II women, ``benchmarks/bench_inverse.py``, with the floor
 contact and the hip joint of the coarse layer: MAE 0.93 → 0.13 mm, 29 of 30 with every row
-within ISO 20685-1 in both; the 1822 mm woman 58 → 4 mm short in stature).
+within ISO 20685-1 in both; the 1822 mm woman 58 → 4 mm short in stature; 1,000 samples of
+the body set: SDs × 0.93–1.01 → 0.94–1.01, correlations' mean |dr| 0.021 → 0.018).
 
 What still stops a body fit short: that woman (233 mm taller than the prototype) ends with
 her biacromial breadth 9.7 mm and iliocristale height 6.6 mm off. Before the stretch (and
