@@ -27,12 +27,14 @@ chain rule) at the landmarks ``x`` the last step's edit gave, and ``G``
 landmark's move from its ``NEIGHBOURS`` nearest landmarks' per ``STRAIN_MM`` apart (a
 strain), nearest along the body surface (``surface_distances``: by straight distance the
 elbow's neighbours in the A pose were the waist's landmarks), and ``C`` (per axis, masked
-by ``M``: ``_group_deviations``) each landmark's move apart from its segment group's mean:
-the deformer's coarse layer (``core/segments.py``) carries only the move a whole group
-shares (the least of its landmarks'), so a head rising 120 mm whose lips a body sheet does
-not name kept its lips behind, the coarse layer rose 12 mm and the fields folded near the
-ear. Without ``σ`` a far request
-moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
+by ``M``: ``_group_deviations``) each landmark's move apart from its segment group's mean,
+for the groups the request reaches beyond (a face sheet reshapes the head, it does not move
+it). The deformer's coarse layer (``core/segments.py``) carries a group's rigid translation
+exactly and fold-free (P, a partition of unity), but only the move all of the group's
+landmarks share (per axis the least), and the landmark fields carry the rest: a head rising
+120 mm whose lips a body sheet does not name kept its lips behind, so the coarse layer rose
+12 mm and the fields folded near the ear; with the term the head rises as one. Without
+``σ`` a far request moved the requested landmarks alone: normalise to ANSUR II raised tragion 54 mm past the ear
 around it and sellion 7 mm past nasion (folded); with it the head rises as a whole. Each
 step is an edit made through the model's own path (``model.edit_for({"op":
 "move_landmarks", …})``) and the next starts from the landmarks it gave. A step that does
@@ -48,13 +50,22 @@ turned it toward single landmarks (folds near nasion) and stalled: ANSUR II wome
 28 mm MAE, normalise to ANSUR II men at |z| 3.7. The caller applies the last edit (``model.apply``):
 fold guard and undo hold.
 
-What stops a body fit short (30 ANSUR II women, ``benchmarks/bench_inverse.py``: with the
-coarse layer and the group term 27 have every row within ISO 20685-1): a target beyond
-``constraints.MAX_MOVE_MM`` from rest is refused outright (it was 200 mm, and a 1822 mm
-woman asks 233 mm at the vertex: raised to 300 mm); a shorter lower leg puts heel vertices 0.0–0.6 mm under the floor
-(the guard refuses every step past a third of the way); a crotch raised 116 mm folds 4
-triangles beside it, and once stiffened there it stays 45 mm low. The residual table says
-by how much.
+A request that reaches beyond every segment group (a body sheet) first tries the whole
+figure stretched vertically about the floor (``_stretch_step``: the factor that best fits
+every row, the unrequested at their values), kept when it lowers the cost fold-free: a
+stretch of ×1.15 folds nothing, while steps cut at their first fold took a tall woman
+only part of the way (30 ANSUR II women, ``benchmarks/bench_inverse.py``, with the floor
+contact and the hip joint of the coarse layer: MAE 0.93 → 0.13 mm, 29 of 30 with every row
+within ISO 20685-1 in both; the 1822 mm woman 58 → 4 mm short in stature; 1,000 samples of
+the body set: SDs × 0.93–1.01 → 0.94–1.01, correlations' mean |dr| 0.021 → 0.018).
+
+What still stops a body fit short: that woman (233 mm taller than the prototype) ends with
+her biacromial breadth 9.7 mm and iliocristale height 6.6 mm off. Before the stretch (and
+the floor contact), stiffening a folding landmark's move apart from its group instead of
+its whole move (so its group still carries it) was measured: 28 of 30 within ISO but the
+tall woman 44 mm short (32 before); both: the same 28, MAE 1.21 mm; neither kept. Targets
+beyond ``constraints.MAX_MOVE_MM`` (300 mm) from rest are refused. The residual table says
+by how much a fit fell short.
 
 Plausible range: a target more than ``MAX_Z`` SDs from its row's mean is refused
 (EditError); more than ``WARN_Z`` is fitted with a ``UserWarning``.
@@ -89,7 +100,9 @@ GROUP_WEIGHT = 1e-2   # per mm² of a landmark's move apart from its segment gro
                       # whole groups move, so the deformer's coarse layer carries them (30
                       # ANSUR II women: MAE 7.0 -> 3.9 mm; 3e-3: 4.3, 3e-2: 4.1). Measured
                       # landmarks too (freed, 18 mm); the face sheets pay at 4 SD (MAE 3.2 ->
-                      # 4.6 mm; within 2 SD 0.20 -> 0.21)
+                      # 4.6 mm) until the term was kept to groups a request reaches beyond
+                      # (30 sheets of 3dfn-european-female at 4 SD: 4.64 -> 3.21 mm; 2 SD:
+                      # 0.213 -> 0.202 mm; the ANSUR II women unchanged)
 ITERATIONS = 8
 STIFFENINGS, STIFFEN = 4, 30.0   # a step with no fold-free part: up to 4 times, × 30 the
                                  # move weight of the landmarks it folds near
@@ -193,9 +206,10 @@ def solve(model, targets: dict[int, float], *, what: str):
                                     np.full(len(eyes.lids), MOVE_WEIGHT)]))
     T = _response(model, base, reps, eyes, q)  # (n_lm·3, n_var)
     GT = (D @ T.reshape(len(names), -1)).reshape(-1, len(q))   # (n_edges·3, n_var)
-    C, axes = _group_deviations(model)                          # (n_c, n_lm), (n_c, 3)
-    CT = ((C @ T.reshape(len(names), -1)).reshape(len(C), 3, -1) * axes[:, :, None]).reshape(
-        -1, len(q))                                             # (n_c·3, n_var)
+    requested = np.abs(J0[t_idx]).reshape(len(t_idx), len(names), 3).sum(axis=(0, 2)) > 0
+    C, axes = _group_deviations(model, requested)               # (n_c, n_lm), (n_c, 3)
+    CT = ((C @ T.reshape(len(names), -1)).reshape(len(C), 3, len(q)) * axes[:, :, None]
+          ).reshape(-1, len(q))                                             # (n_c·3, n_var)
 
     def residual(x, v, q):
         """The objective's residual vector at landmarks ``x``, values ``v``, variables ``q``."""
@@ -236,6 +250,14 @@ def solve(model, targets: dict[int, float], *, what: str):
     index = {n: i for i, n in enumerate(names)}
     x, state, edit, v, J = L0, base, None, v0, J0
     cost, damping, stiffened = float(residual(x, v, q) @ residual(x, v, q)), 0.0, 0
+    if _spans_groups(model, requested):   # first the whole figure, stretched about the floor
+        goal = v0.copy()
+        goal[t_idx] = t_val
+        trial = evaluate(_stretch_step(J0, v0, goal, sd, L0, reps, len(q)))
+        if trial is not None and trial[-1] < cost and model.breach(trial[0]) is None:
+            edit, x, q, v, cost = trial
+            state = edit.state
+            J = jacobian(rep, x, model.measurement_mesh(state))[1]
     for _ in range(ITERATIONS):
         if edit is not None and np.all(np.abs(v[t_idx] - t_val) / sd[t_idx] < TOLERANCE_SD):
             break
@@ -285,14 +307,44 @@ NEIGHBOURS = 6         # each landmark's nearest landmarks whose moves are kept 
 STRAIN_MM = 10.0       # neighbours this far apart weigh 1 in the smoothness term
 
 
-def _group_deviations(model) -> tuple[np.ndarray, np.ndarray]:
+def _spans_groups(model, requested: np.ndarray) -> bool:
+    """Whether the landmarks ``requested`` (n_lm,) bool reach beyond every one of the
+    deformer's segment groups (a body sheet; a face sheet lies within the head)."""
+    return all((requested & ~np.isin(np.arange(len(requested)), m)).any()
+               for m in model.deformer.segments.members)
+
+
+def _stretch_step(J, v, goal, sd, L, reps, n_var) -> np.ndarray:
+    """(n_var,) the variables' change that stretches the figure vertically about the floor
+    (y = 0) by the factor whose linearised values best meet ``goal`` (n_rows,): the
+    requested rows' targets, the other rows' values (each row by its SD ``sd``; ``J``
+    (n_rows, n_lm·3) and ``v`` (n_rows,) at landmarks ``L`` (n_lm, 3) mm). A tall woman's
+    heights need the whole body longer, which steps cut at their first fold reached only in
+    part; one height asked alone stretches the figure little, the rows it holds pulling back."""
+    vertical = np.zeros_like(L)
+    vertical[:, 1] = L[:, 1]
+    u = (J @ vertical.ravel()) / sd                  # d z / d stretch, per row
+    stretch = -float(u @ ((v - goal) / sd)) / max(float(u @ u), 1e-12)
+    dq = np.zeros(n_var)
+    dq[:3 * len(reps)] = (stretch * vertical[reps]).ravel()
+    return dq
+
+
+def _group_deviations(model, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(C, axes)``: C (n_c, n_lm) rows e_i − mean_k for each landmark i of each of the
-    deformer's segment groups k (``Deformer.segments``), and axes (n_c, 3) which axes count
-    (x not in a group with both sides: a symmetric widening is no group motion)."""
+    deformer's segment groups k (``Deformer.segments``) that the request reaches beyond
+    (some landmark of ``requested`` (n_lm,) bool, those the requested rows measure, is not
+    in it), and axes (n_c, 3) which axes count (x not in a group with both sides: a
+    symmetric widening is no group motion). A request within one group (a face sheet: the
+    head) changes that group's shape, not its place."""
     seg = model.deformer.segments
     names = model.landmark_names
     rows, axes = [], []
     for members in seg.members:
+        inside = np.zeros(len(names), bool)
+        inside[members] = True
+        if not (requested & ~inside).any():
+            continue
         sides = {side_of(names[i]) for i in members}
         for i in members:
             row = np.zeros(len(names))
@@ -300,7 +352,7 @@ def _group_deviations(model) -> tuple[np.ndarray, np.ndarray]:
             row[i] += 1.0
             rows.append(row)
             axes.append([0.0 if {"l", "r"} <= sides else 1.0, 1.0, 1.0])
-    return np.array(rows).reshape(-1, len(names)), np.array(axes).reshape(-1, 3)
+    return np.array(rows).reshape(-1, len(names)), np.array(axes, float).reshape(-1, 3)
 
 
 def _neighbour_differences(d: np.ndarray) -> np.ndarray:
