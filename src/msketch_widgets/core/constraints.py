@@ -26,7 +26,6 @@ Targets farther than ``MAX_MOVE_MM`` from the landmark's rest position are refus
 """
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +33,7 @@ import numpy as np
 
 from .errors import EditError, PrototypeAssetError
 from .geometry import face_normals
-from .paths import prototype_table
+from .paths import per_side, prototype_table, table_rows
 from .segments import segments_for, shared_move
 from .symmetry import side_of
 
@@ -55,15 +54,8 @@ def read_table(path: Path | None = None) -> list[dict]:
     """The rows of the constraints table (``{s}`` rows expanded for both sides), checked for
     their kind and axis; PrototypeAssetError naming the file and line otherwise."""
     path = Path(path) if path is not None else constraints_table_path()
-    lines = [(i + 1, ln) for i, ln in enumerate(path.read_text().splitlines())
-             if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines or [c.strip() for c in lines[0][1].split(",")] != COLUMNS:
-        raise PrototypeAssetError(f"{path}: the header must be {','.join(COLUMNS)}")
     rows = []
-    for (line, _), values in zip(lines[1:], csv.reader(ln for _, ln in lines[1:])):
-        if len(values) != len(COLUMNS):
-            raise PrototypeAssetError(f"{path}:{line}: {len(values)} columns, not "
-                                      f"{len(COLUMNS)}")
+    for line, values in table_rows(path, COLUMNS):
         row = dict(zip(COLUMNS, (v.strip() for v in values)), line=line, path=values[5].strip())
         if row["kind"] not in KINDS:
             raise PrototypeAssetError(f"{path}:{line}: column kind: {row['kind']!r} is not "
@@ -71,11 +63,9 @@ def read_table(path: Path | None = None) -> list[dict]:
         if row["kind"] != "volume" and row["axis"] not in AXES:
             raise PrototypeAssetError(f"{path}:{line}: column axis: give x, y or z, not "
                                       f"{row['axis']!r}")
-        sides = ("l", "r") if "{s}" in ",".join(values) else (None,)
-        for s in sides:
-            expand = (lambda v, s=s: v.replace("{s}", s).replace("{S}", s.upper())
-                      if s else v)
-            rows.append({k: expand(v) if isinstance(v, str) else v for k, v in row.items()})
+        for v in per_side(values):
+            rows.append(dict(zip(COLUMNS, (x.strip() for x in v)), line=line,
+                             path=v[5].strip()))
     return rows
 
 

@@ -24,7 +24,6 @@ nothing here.
 """
 from __future__ import annotations
 
-import csv
 import weakref
 from pathlib import Path
 
@@ -32,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .errors import PrototypeAssetError
-from .paths import prototype_table
+from .paths import per_side, prototype_table, table_rows
 from .symmetry import twin_name
 
 COLUMNS = ["name", "landmarks", "joints", "blend"]
@@ -50,24 +49,15 @@ def read_table(path: Path | None = None) -> list[dict]:
     name, landmarks (list), joints (list, as written), blend (int) and line;
     PrototypeAssetError naming the file and line otherwise."""
     path = Path(path) if path is not None else segments_table_path()
-    lines = [(i + 1, ln) for i, ln in enumerate(path.read_text().splitlines())
-             if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines or [c.strip() for c in lines[0][1].split(",")] != COLUMNS:
-        raise PrototypeAssetError(f"{path}: the header must be {','.join(COLUMNS)}")
     rows = []
-    for (line, _), values in zip(lines[1:], csv.reader(ln for _, ln in lines[1:])):
-        if len(values) != len(COLUMNS):
-            raise PrototypeAssetError(f"{path}:{line}: {len(values)} columns, not "
-                                      f"{len(COLUMNS)}")
+    for line, values in table_rows(path, COLUMNS):
         for column, value in zip(COLUMNS, values):
             if not value.strip():
                 raise PrototypeAssetError(f"{path}:{line}: column {column}: empty")
         if not values[3].strip().isdigit():
             raise PrototypeAssetError(f"{path}:{line}: column blend: give a whole number of "
                                       f"rounds, not {values[3].strip()!r}")
-        sides = ("l", "r") if "{s}" in ",".join(values) else (None,)
-        for s in sides:
-            v = [x.replace("{s}", s).replace("{S}", s.upper()) if s else x for x in values]
+        for v in per_side(values):
             rows.append({"name": v[0].strip(), "landmarks": v[1].split(),
                          "joints": v[2].split(), "blend": int(v[3]), "line": line})
     return rows
