@@ -80,3 +80,35 @@ def test_the_gallery_single_eyelid_is_a_single_eyelid_in_3d():
     assert np.linalg.norm(model.landmark_position("crease_l")
                           - model.landmark_position("ps_l")) < 0.5
     _checked_mesh(model)
+
+
+def _crease_gap_mm(model, side="l"):
+    """Median distance (mm) of the eye crease curve to the upper-lid curve, in 3D."""
+    from scipy.spatial import cKDTree
+
+    d, s = model.deformer, model.state
+    cp = d.control_points(s.landmarks, s.offsets, s.eye_scale)
+    u = np.linspace(0, 1, 400)
+    crease, lid = (model.deformer.harness[f"{k}_{side}"] for k in ("eye_crease", "eye_upper"))
+    return float(np.median(cKDTree(lid.basis(u) @ cp[lid.cp]).query(crease.basis(u)
+                                                                     @ cp[crease.cp])[0]))
+
+
+def test_the_crease_curve_follows_the_lid_between_its_landmarks(fresh):
+    """Lowered onto the lid, the crease curve (not only its landmark) lies on the lid sphere:
+    in the gallery's single eyelid it was 1.26 mm (median) off the lid curve, and its depth is
+    now the lid's where its front view meets the lid's; the right eye mirrors it exactly."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import make_gallery as G
+
+    model = G.make(next(v for v in G.VARIATIONS if v.key == "7.4-single-eyelid"))
+    assert _crease_gap_mm(model) < 1.1
+    assert _crease_gap_mm(model, "r") == pytest.approx(_crease_gap_mm(model), abs=1e-9)
+    assert _crease_gap_mm(fresh) > 2.5                       # a double eyelid at rest
+    fresh.move_landmark("crease_l", fresh.landmark_position("ps_l"))
+    assert _crease_gap_mm(fresh) < 1.3                       # 1.43 mm with its depth kept
+    s, d = fresh.state, fresh.deformer
+    cp = d.control_points(s.landmarks, s.offsets, s.eye_scale)
+    left, right = (d.harness[f"eye_crease_{k}"].cp for k in "lr")
+    assert np.allclose(cp[right] * [-1, 1, 1], cp[left], atol=1e-9)
+    _checked_mesh(fresh)

@@ -3,7 +3,8 @@
     g   = minmod(ΔL), ΔL = L − L0    (n_groups, 3) the moves whole landmark groups share
     R   = ΔL − P_L·g                 what the segments leave to the landmark fields
     CP  = C0 + P_cp·g + A·R + D      curves follow the segments and the landmark field
-    CP' = sculpt(CP)                 volume spheres push control points out
+    CP' = sculpt(CP)                 the eye creases onto their lid sphere, then volume
+                                     spheres push control points out
     V   = V0 + P·g + (F + H)·R + W·(D + CP' − CP)     per axis (F_x for x); H: helper parts
 
 P (N × n_groups) is the coarse layer (``core/segments.py``): landmark groups translate joints,
@@ -38,6 +39,7 @@ import scipy.sparse as sp
 
 from .geometry import fit_sphere
 from .harness import Harness
+from .measures.vectors import angle_deg
 from .segments import segments_for
 from .symmetry import side_of, twin_name
 from .variational import bilaplacian, interpolation
@@ -57,6 +59,8 @@ EYE_PARTS = {"l": "eye_l", "r": "eye_r"}
 HELPER_ANCHORS = {"teeth_upper": ("sn",), "teeth_lower": ("pg", "gn", "me"),
                   "tongue": ("pg", "gn", "me")}
 LASH_CURVES = {"eyelashes_l": "eye_upper_l", "eyelashes_r": "eye_upper_r"}
+# the crease follows the upper lid's control polygon, sampled this many times per segment
+LID_SAMPLES_PER_SEGMENT = 16
 # sculpt sphere radii: the nearest rest control point's distance minus these margins
 SKULL_MARGIN_MM = 12.0
 TEETH_MARGIN_MM = 1.0
@@ -145,6 +149,9 @@ class Deformer:
             c, r = fit_sphere(proto.vertices[proto.groups[part]])
             self.eye_centre0[side], self.eye_radius0[side] = c, r
         self.spheres = self._spheres()
+        self._lid_polygon = _polygon_sampling(len(harness["eye_upper_l"].cp),
+                                              LID_SAMPLES_PER_SEGMENT)
+        self._crease_rest = {side: self._crease_rest_fold(side) for side in EYE_PARTS}
         for a in (self.L0, self.A, self._carry_landmarks, self.carry_cp):
             a.setflags(write=False)
 
@@ -432,6 +439,49 @@ class Deformer:
                lm[self.L0[lm, 1] > eye_y + 20], SKULL_MARGIN_MM)
         return out
 
+    def _crease_rest_fold(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """(fold (n_crease,) mm, angle (n_crease,) degrees) at rest of each eye-crease control
+        point over the nearest-direction sample of the upper lid's control polygon, seen
+        from the eye centre (``_lid_nearest``)."""
+        c0 = self.eye_centre0[side]
+        crease = self.C0[self.harness[f"eye_crease_{side}"].cp] - c0
+        lid = self._lid_polygon @ (self.C0[self.harness[f"eye_upper_{side}"].cp] - c0)
+        nearest = self._lid_nearest(crease, lid)
+        fold = np.linalg.norm(crease, axis=1) - np.linalg.norm(nearest, axis=1)
+        return fold, angle_deg(crease, nearest)
+
+    @staticmethod
+    def _lid_nearest(crease: np.ndarray, lid: np.ndarray) -> np.ndarray:
+        """(n_crease, 3) for each crease direction (n_crease, 3) the sample of ``lid``
+        (n_samples, 3) nearest in direction, all relative to the eye centre, mm."""
+        unit_lid = lid / np.linalg.norm(lid, axis=1, keepdims=True)
+        return lid[np.argmax(crease @ unit_lid.T, axis=1)]
+
+    def _crease_on_lid(self, cp: np.ndarray, L: np.ndarray, eye_scale: np.ndarray) -> None:
+        """Put each eye crease's control points of ``cp`` (n_cp, 3) on the lid sphere
+        (in place), as ``EditRules._crease_radius`` does its landmark: at the distance from
+        the current eye centre of the nearest-direction sample of the upper lid's control
+        polygon plus the rest fold × min(angle / rest angle, 1) (× the eye's scale). So a
+        crease lowered onto the lid lies on it in 3D between the landmarks too. Skipped
+        while both curves move rigidly with their eye (every other edit is as before)."""
+        for side in EYE_PARTS:
+            en = self.index[f"en_{side}"]
+            shift = L[en] - self.L0[en]
+            crease_cp = self.harness[f"eye_crease_{side}"].cp
+            lid_cp = self.harness[f"eye_upper_{side}"].cp
+            both = np.r_[crease_cp, lid_cp]
+            if np.array_equal(cp[both], self.C0[both] + shift):
+                continue
+            centre = self.eye_centre0[side] + shift
+            crease = cp[crease_cp] - centre
+            nearest = self._lid_nearest(crease, self._lid_polygon @ (cp[lid_cp] - centre))
+            fold0, angle0 = self._crease_rest[side]
+            share = np.minimum(np.divide(angle_deg(crease, nearest), angle0,
+                                         out=np.ones_like(angle0), where=angle0 > 0), 1.0)
+            radius = (np.linalg.norm(nearest, axis=1)
+                      + eye_scale["lr".index(side)] * fold0 * share)
+            cp[crease_cp] = centre + crease * (radius / np.linalg.norm(crease, axis=1))[:, None]
+
     def _landmarks_on(self, cp: np.ndarray) -> np.ndarray:
         """Indices of the landmarks bound to the curves owning control points ``cp``, and of
         those on the same vertex (stomion inferius with stomion), which move as one."""
@@ -490,7 +540,10 @@ class Deformer:
 
     def _sculpted(self, cp: np.ndarray, L: np.ndarray, eye_scale: np.ndarray,
                   g: np.ndarray) -> np.ndarray:
-        """(n_cp, 3) control points ``cp`` pushed out of the sculpt spheres (in place)."""
+        """(n_cp, 3) control points ``cp`` with the eye creases put on their lid sphere
+        (``_crease_on_lid``), then pushed out of the sculpt spheres (so the volume holds), in
+        place."""
+        self._crease_on_lid(cp, L, eye_scale)
         for s in self.spheres:
             centre, radius = self._sphere_now(s, L, eye_scale, g)
             _push_out(cp, s.cp, centre, radius)
@@ -538,6 +591,17 @@ class _Columns:
         if not nz.size:
             return np.zeros((self.rows.shape[0],) + x.shape[1:])
         return self.cols[:, nz] @ x[nz]
+
+
+def _polygon_sampling(n: int, per_segment: int) -> np.ndarray:
+    """((n − 1)·per_segment + 1, n) linear interpolation along an open polygon of n vertices:
+    rows are the samples, per_segment per edge, both ends included."""
+    t = np.linspace(0.0, n - 1, (n - 1) * per_segment + 1)
+    i = np.minimum(t.astype(int), n - 2)
+    S = np.zeros((len(t), n))
+    S[np.arange(len(t)), i] = 1.0 - (t - i)
+    S[np.arange(len(t)), i + 1] = t - i
+    return S
 
 
 def _push_out(points: np.ndarray, idx: np.ndarray, centre: np.ndarray, radius: float) -> None:
