@@ -505,6 +505,153 @@ def _crotch(g, L):
     return g.pick(g.midline & (g.v[:, 1] > g.joints["lowerleg01.L"][1]), -g.v[:, 1], "crotch")
 
 
+# ---- trunk: neck, shoulders, chest, waist, hips, buttocks (ANSUR II / ISO 7250-1 names) -----
+# A girth's points lie on one level, a plane: each is picked among the level's vertices (the
+# nearer end of every body edge the plane cuts), so it lies on the harness loop cut there.
+
+def _level(g, origin, normal) -> np.ndarray:
+    """(N_BODY,) bool: the vertices nearest the plane through ``origin`` (3,) mm with unit
+    ``normal`` (3,): of every body edge the plane cuts, the end nearer to it."""
+    d = (g.v - origin) @ normal
+    e = g.mesh.edges_unique
+    cut = e[np.sign(d[e[:, 0]]) != np.sign(d[e[:, 1]])]
+    nearer = np.where(np.abs(d[cut[:, 0]]) <= np.abs(d[cut[:, 1]]), cut[:, 0], cut[:, 1])
+    out = np.zeros(N_BODY, bool)
+    out[nearer] = True
+    return out
+
+
+def _midline_on(g, origin, normal, front: bool, what: str) -> int:
+    """The midline vertex nearest the plane (``origin``, ``normal``), in front of the spine
+    (``front``) or behind it: z compared with the spine03 joint's."""
+    side = (g.v[:, 2] > g.joints["spine03"][2]) if front else (g.v[:, 2] < g.joints["spine03"][2])
+    return g.pick(g.midline & side, -np.abs((g.v - origin) @ normal), what)
+
+
+UP = np.array([0.0, 1.0, 0.0])
+TRUNK = r"(spine.*|pelvis\.L|root|breast\.L|clavicle\.L)"
+NECK_LEVEL = ("the plane through the neck02 joint (mid-neck) across the neck (normal: neck01 "
+              "-> neck02 joints, the harness' section:neck01)")
+
+
+def _neck_level(g):
+    """(origin, normal): the mid-neck plane, through neck02 across the neck01 bone."""
+    return g.joints["neck02"], _unit(g.joints["neck02"] - g.joints["neck01"])
+
+
+@landmark("neck_front", "m", "anterior neck point: front of the neck circumference at mid-neck "
+          "(ANSUR II neck circumference level)", f"front midline vertex nearest {NECK_LEVEL}")
+def _neck_front(g, L):
+    return _midline_on(g, *_neck_level(g), True, "neck_front")
+
+
+@landmark("neck_back", "m", "posterior neck point: back of the neck circumference at mid-neck",
+          f"back midline vertex nearest {NECK_LEVEL}")
+def _neck_back(g, L):
+    return _midline_on(g, *_neck_level(g), False, "neck_back")
+
+
+@landmark("neck_side", "b", "lateral neck point at mid-neck: side of the neck circumference",
+          f"most lateral neck vertex (skinned ≥ 0.5 to the neck joints) nearest {NECK_LEVEL}")
+def _neck_side(g, L):
+    return g.pick(_level(g, *_neck_level(g)) & _side(g, r"neck.*"), g.v[:, 0], "neck_side")
+
+
+@landmark("neck_lateral", "b", "neck point, lateral: where the side of the neck's base meets "
+          "the top line of the shoulder (ANSUR II shoulder length starts here)",
+          "most lateral vertex of the neck's base, the plane across the neck01 bone through "
+          "cervicale (the harness' neck_loop), skinned ≥ 0.5 to the neck or upper spine")
+def _neck_lateral(g, L):
+    normal = _unit(g.joints["neck02"] - g.joints["neck01"])
+    base = _level(g, g.v[L["cervicale"]], normal) & _side(g, r"(neck.*|spine01)")
+    return g.pick(base, g.v[:, 0], "neck_lateral")
+
+
+@landmark("axilla", "b", "axilla: apex of the armpit hollow, under the shoulder joint "
+          "(ANSUR II axilla height)", "body vertex straight below the upperarm01 (shoulder) "
+          "joint: within 10 mm of the vertical through it, the highest below it")
+def _axilla(g, L):
+    j = g.joints["upperarm01.L"]
+    below = (np.linalg.norm((g.v - j)[:, [0, 2]], axis=1) < 10) & (g.v[:, 1] < j[1])
+    return g.pick(below, g.v[:, 1], "axilla")
+
+
+@landmark("deltoid", "b", "deltoid point: most lateral point of the deltoid muscle, at the "
+          "axilla's level (ANSUR II bideltoid breadth)",
+          "vertex skinned ≥ 0.5 to the shoulder or upper arm on the plane across the upper arm "
+          "(upperarm01 -> lowerarm01 joints) through axilla, within 150 mm of it, farthest "
+          "outward (+X made perpendicular to the bone: the arm's outer side)")
+def _deltoid(g, L):
+    j = g.joints["upperarm01.L"]
+    axis = _unit(g.joints["lowerarm01.L"] - j)
+    outward = _unit(np.array([1.0, 0.0, 0.0]) - axis[0] * axis)
+    a = g.v[L["axilla"]]
+    level = _level(g, a, axis) & _side(g, r"(shoulder01|upperarm.*)\.L") & \
+        (np.linalg.norm(g.v - a, axis=1) < 150)
+    return g.pick(level, g.v @ outward, "deltoid")
+
+
+def _trunk_level(g, point) -> np.ndarray:
+    """(N_BODY,) bool: the left trunk's vertices on the horizontal level through ``point``."""
+    return _level(g, point, UP) & _side(g, TRUNK)
+
+
+def _chest_point(g):
+    """(3,) thelion's position (its rule runs after the shoulder's; the chest level needs it)."""
+    return g.v[_thelion(g, {})]
+
+
+@landmark("chest_side", "b", "lateral chest point: side of the chest circumference, at the "
+          "nipples' level (ANSUR II chest breadth)",
+          "most lateral torso vertex (skinned ≥ 0.5 to the spine, breast or clavicle) on the "
+          "horizontal level through thelion")
+def _chest_side(g, L):
+    return g.pick(_trunk_level(g, _chest_point(g)), g.v[:, 0], "chest_side")
+
+
+@landmark("chest_back", "m", "posterior chest point: back of the chest circumference, at the "
+          "nipples' level (ANSUR II chest depth)",
+          "back midline vertex nearest the horizontal level through thelion")
+def _chest_back(g, L):
+    return _midline_on(g, _chest_point(g), UP, False, "chest_back")
+
+
+@landmark("waist_side", "b", "lateral waist point: side of the waist circumference at the "
+          "omphalion level (ANSUR II waist breadth, omphalion)",
+          "most lateral torso vertex on the horizontal level through omphalion")
+def _waist_side(g, L):
+    return g.pick(_trunk_level(g, g.v[L["omphalion"]]), g.v[:, 0], "waist_side")
+
+
+@landmark("waist_back", "m", "posterior waist point: back of the waist circumference at the "
+          "omphalion level (ANSUR II waist depth, omphalion)",
+          "back midline vertex nearest the horizontal level through omphalion")
+def _waist_back(g, L):
+    return _midline_on(g, g.v[L["omphalion"]], UP, False, "waist_back")
+
+
+@landmark("buttock_back", "b", "buttock point, posterior: the buttock's most protruding point "
+          "(ANSUR II buttock depth and circumference), taken on the hip breadth level",
+          "most posterior vertex skinned ≥ 0.5 to the pelvis or thigh on the horizontal level "
+          "through trochanterion")
+def _buttock_back(g, L):
+    level = _level(g, g.v[_trochanterion(g, {})], UP) & _side(g, r"(pelvis|upperleg.*)\.L|root")
+    return g.pick(level, -g.v[:, 2], "buttock_back")
+
+
+@landmark("gluteal_fold", "b", "gluteal furrow point: lowest point of the crease under the "
+          "buttock (ANSUR II gluteal furrow height)",
+          "lowest vertex facing down and back (normal y < -0.5, z < 0) within 10 mm of "
+          "buttock_back's x, behind the upperleg01 (hip) joint, between the knee (lowerleg01) "
+          "joint's height and buttock_back's: the underside of the buttock ends at the furrow")
+def _gluteal_fold(g, L):
+    b = g.v[L["buttock_back"]]
+    strip = (np.abs(g.v[:, 0] - b[0]) < 10) & (g.v[:, 1] < b[1]) & \
+        (g.v[:, 1] > g.joints["lowerleg01.L"][1]) & (g.v[:, 2] < g.joints["upperleg01.L"][2]) & \
+        (g.normals[:, 1] < -0.5) & (g.normals[:, 2] < 0)
+    return g.pick(strip, -g.v[:, 1], "gluteal_fold")
+
+
 @landmark("acromion", "b", "acromion: lateral tip of the shoulder's acromial process",
           "vertex within 70 mm of the upperarm01 (shoulder) joint farthest along (1, 2, 0)/√5 "
           "from it: the top outer corner of the shoulder")

@@ -11,6 +11,9 @@ FACE_BILATERAL = ["en", "ex", "ps", "pi", "or", "os", "zy", "go", "t", "sa", "sb
 BODY_MIDLINE = ["cervicale", "suprasternale", "omphalion", "crotch"]
 BODY_BILATERAL = ["acromion", "radiale", "stylion", "dactylion", "iliocristale",
                   "trochanterion", "tibiale", "sphyrion", "thelion", "floor"]
+TRUNK_MIDLINE = ["neck_front", "neck_back", "chest_back", "waist_back"]
+TRUNK_BILATERAL = ["neck_side", "neck_lateral", "axilla", "deltoid", "chest_side", "waist_side",
+                   "buttock_back", "gluteal_fold"]
 
 
 @pytest.fixture(scope="module", params=msk.PROTOTYPE_NAMES)
@@ -24,8 +27,8 @@ def pos(proto, name):
 
 def test_table_is_complete(proto):
     lm = proto.landmarks
-    expected = FACE_MIDLINE + BODY_MIDLINE + [f"{n}_{s}" for n in FACE_BILATERAL + BODY_BILATERAL
-                                              for s in "lr"]
+    expected = FACE_MIDLINE + BODY_MIDLINE + TRUNK_MIDLINE + [
+        f"{n}_{s}" for n in FACE_BILATERAL + BODY_BILATERAL + TRUNK_BILATERAL for s in "lr"]
     assert sorted(lm.index) == sorted(expected)
     assert list(lm.columns) == ["vertex", "side", "description", "rule"]
     assert (lm["rule"].str.len() > 10).all() and (lm["description"].str.len() > 5).all()
@@ -121,3 +124,107 @@ def test_body_landmarks_agree_with_the_skeleton(proto):
     assert 0 < y("acromion_l") - joint(proto, "upperarm01.L")[1] < 60
     upper = dist(joint(proto, "upperarm01.L"), joint(proto, "lowerarm01.L"))
     assert 0 < dist(pos(proto, "acromion_l"), pos(proto, "radiale_l")) - upper < 30
+
+
+def unit(x):
+    return x / np.linalg.norm(x)
+
+
+def trunk_levels(proto):
+    """level name -> (origin (3,), unit normal (3,), landmarks on it), as the rules define
+    them (prototype/landmarks.py) and the harness loops cut them (prototype/harness.csv)."""
+    up = np.array([0.0, 1.0, 0.0])
+    neck = unit(joint(proto, "neck02") - joint(proto, "neck01"))
+    arm = unit(joint(proto, "lowerarm01.L") - joint(proto, "upperarm01.L"))
+    return {
+        "neck_mid": (joint(proto, "neck02"), neck, ["neck_front", "neck_back", "neck_side_l",
+                                                   "neck_side_r"]),
+        "neck_loop": (pos(proto, "cervicale"), neck, ["neck_lateral_l", "neck_lateral_r"]),
+        "chest_loop": (pos(proto, "thelion_l"), up, ["chest_side_l", "chest_side_r",
+                                                     "chest_back"]),
+        "waist": (pos(proto, "omphalion"), up, ["waist_side_l", "waist_side_r", "waist_back"]),
+        "hips": (pos(proto, "trochanterion_l"), up, ["buttock_back_l", "buttock_back_r"]),
+        "deltoid": (pos(proto, "axilla_l"), arm, ["deltoid_l"]),
+    }
+
+
+def longest_edge(proto) -> np.ndarray:
+    """(n_body,) mm: each body vertex's longest incident edge."""
+    f = proto.body_faces
+    e = np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    length = np.linalg.norm(proto.vertices[e[:, 0]] - proto.vertices[e[:, 1]], axis=1)
+    out = np.zeros(len(proto.groups["body"]))
+    np.maximum.at(out, e.ravel(), np.repeat(length, 2))
+    return out
+
+
+def test_girth_points_lie_on_their_level_and_its_harness_loop(proto):
+    """A girth's points are the level's vertices: each within half an incident edge of the
+    plane (the nearer end of an edge the plane cuts), and the harness loop through them stays
+    within the band they span around the plane (+ 1 mm: no loop wanders off its level)."""
+    edge = longest_edge(proto)
+    harness = msk.Model(proto.name).harness
+    for level, (origin, normal, names) in trunk_levels(proto).items():
+        for name in names:
+            v = proto.landmarks.loc[name, "vertex"]
+            d = abs((proto.vertices[v] - origin) @ normal)
+            assert d <= 0.5 * edge[v] + 1e-9, (level, name, d, edge[v])
+        if level in harness.by_name:    # cut through its first landmark (harness.csv)
+            loop = harness[level]
+            assert set(names) <= set(loop.landmarks), level
+            cut = pos(proto, "neck_front") if level == "neck_mid" else origin
+            band = max(abs((pos(proto, n) - cut) @ normal) for n in names)
+            off = np.abs((loop.evaluate(np.linspace(0, 1, 400)) - cut) @ normal)
+            assert off.max() < band + 1.0, (level, off.max(), band)
+
+
+# ANSUR II (Gordon et al. 2014, NATICK/TR-15/007; the public CSVs, every soldier by sex):
+# mean, SD in mm of the breadths and depths the trunk landmarks span
+ANSUR2 = {"female": {"bideltoid": (450.3, 28.7), "chest_breadth": (269.3, 18.6),
+                     "chest_depth": (247.4, 27.3), "waist_breadth": (299.9, 33.0),
+                     "waist_depth": (213.0, 31.4), "axilla_height": (1239.0, 55.8)},
+          "male": {"bideltoid": (510.4, 32.5), "chest_breadth": (289.4, 18.3),
+                   "chest_depth": (253.9, 26.3), "waist_breadth": (326.4, 34.7),
+                   "waist_depth": (237.8, 34.7), "axilla_height": (1329.1, 59.5)}}
+
+
+def test_trunk_breadths_and_depths_are_those_of_real_people(proto):
+    """The trunk landmarks' spans within 2.5 SD of the ANSUR II mean of the prototype's sex:
+    a rule that picked an arm or a fold would be far out."""
+    x = lambda n: pos(proto, n)[0]  # noqa: E731
+    z = lambda n: pos(proto, n)[2]  # noqa: E731
+    spans = {"bideltoid": x("deltoid_l") - x("deltoid_r"),
+             "chest_breadth": x("chest_side_l") - x("chest_side_r"),
+             "chest_depth": z("thelion_l") - z("chest_back"),
+             "waist_breadth": x("waist_side_l") - x("waist_side_r"),
+             "waist_depth": z("omphalion") - z("waist_back"),
+             "axilla_height": pos(proto, "axilla_l")[1] - pos(proto, "floor_l")[1]}
+    for name, value in spans.items():
+        mean, sd = ANSUR2[proto.name][name]
+        assert abs(value - mean) < 2.5 * sd, (name, round(value, 1), mean, sd)
+
+
+def test_trunk_landmarks_agree_with_the_skeleton(proto):
+    y = lambda n: pos(proto, n)[1]  # noqa: E731
+    z = lambda n: pos(proto, n)[2]  # noqa: E731
+    x = lambda n: pos(proto, n)[0]  # noqa: E731
+    # the neck: mid-neck above its base, front above the jugular notch, its side inside the
+    # base's lateral point
+    assert y("neck_back") > y("cervicale") and y("neck_front") > y("suprasternale")
+    assert z("neck_back") < z("neck_front") and 0 < x("neck_side_l") < x("neck_lateral_l")
+    assert y("acromion_l") < y("neck_lateral_l") < y("neck_side_l")
+    # the shoulder: the armpit under the shoulder joint, the deltoid outside the acromion
+    shoulder = joint(proto, "upperarm01.L")
+    assert y("axilla_l") < shoulder[1] and np.hypot(*(pos(proto, "axilla_l") - shoulder)[[0, 2]]) < 10
+    assert x("deltoid_l") > x("acromion_l") > x("axilla_l")
+    # chest, waist: the sides outside the nipple and the navel, the backs behind the spine
+    assert x("chest_side_l") > x("thelion_l") and x("waist_side_l") > 0
+    assert y("thelion_l") > y("waist_side_l") > y("iliocristale_l") > y("trochanterion_l")
+    for name in ["chest_back", "waist_back", "buttock_back_l", "neck_back"]:
+        assert z(name) < joint(proto, "spine03")[2], name
+    # the buttock's point is its greatest protrusion, and the furrow under it near the crotch
+    body = proto.vertices[:len(proto.groups["body"])]
+    band = (body[:, 1] > y("crotch")) & (body[:, 1] < joint(proto, "upperleg01.L")[1])
+    assert z("buttock_back_l") == pytest.approx(body[band, 2].min(), abs=3.0)
+    assert y("crotch") - 40 < y("gluteal_fold_l") < y("buttock_back_l")
+    assert z("buttock_back_l") < z("gluteal_fold_l") < joint(proto, "upperleg01.L")[2]
