@@ -521,10 +521,11 @@ def _level(g, origin, normal) -> np.ndarray:
     return out
 
 
-def _midline_on(g, origin, normal, front: bool, what: str) -> int:
-    """The midline vertex nearest the plane (``origin``, ``normal``), in front of the spine
-    (``front``) or behind it: z compared with the spine03 joint's."""
-    side = (g.v[:, 2] > g.joints["spine03"][2]) if front else (g.v[:, 2] < g.joints["spine03"][2])
+def _midline_on(g, origin, normal, front: bool, joint: str, what: str) -> int:
+    """The midline vertex nearest the plane (``origin``, ``normal``), in front of ``joint``
+    (``front``) or behind it (z compared with the joint's: the spine inside that level)."""
+    z = g.joints[joint][2]
+    side = (g.v[:, 2] > z) if front else (g.v[:, 2] < z)
     return g.pick(g.midline & side, -np.abs((g.v - origin) @ normal), what)
 
 
@@ -540,15 +541,15 @@ def _neck_level(g):
 
 
 @landmark("neck_front", "m", "anterior neck point: front of the neck circumference at mid-neck "
-          "(ANSUR II neck circumference level)", f"front midline vertex nearest {NECK_LEVEL}")
+          "(ANSUR II neck circumference level)", f"midline vertex in front of the neck02 joint nearest {NECK_LEVEL}")
 def _neck_front(g, L):
-    return _midline_on(g, *_neck_level(g), True, "neck_front")
+    return _midline_on(g, *_neck_level(g), True, "neck02", "neck_front")
 
 
 @landmark("neck_back", "m", "posterior neck point: back of the neck circumference at mid-neck",
-          f"back midline vertex nearest {NECK_LEVEL}")
+          f"midline vertex behind the neck02 joint nearest {NECK_LEVEL}")
 def _neck_back(g, L):
-    return _midline_on(g, *_neck_level(g), False, "neck_back")
+    return _midline_on(g, *_neck_level(g), False, "neck02", "neck_back")
 
 
 @landmark("neck_side", "b", "lateral neck point at mid-neck: side of the neck circumference",
@@ -611,9 +612,10 @@ def _chest_side(g, L):
 
 @landmark("chest_back", "m", "posterior chest point: back of the chest circumference, at the "
           "nipples' level (ANSUR II chest depth)",
-          "back midline vertex nearest the horizontal level through thelion")
+          "midline vertex behind the spine01 joint nearest the horizontal level through "
+          "thelion")
 def _chest_back(g, L):
-    return _midline_on(g, _chest_point(g), UP, False, "chest_back")
+    return _midline_on(g, _chest_point(g), UP, False, "spine01", "chest_back")
 
 
 @landmark("waist_side", "b", "lateral waist point: side of the waist circumference at the "
@@ -625,9 +627,10 @@ def _waist_side(g, L):
 
 @landmark("waist_back", "m", "posterior waist point: back of the waist circumference at the "
           "omphalion level (ANSUR II waist depth, omphalion)",
-          "back midline vertex nearest the horizontal level through omphalion")
+          "midline vertex behind the spine03 joint nearest the horizontal level through "
+          "omphalion")
 def _waist_back(g, L):
-    return _midline_on(g, g.v[L["omphalion"]], UP, False, "waist_back")
+    return _midline_on(g, g.v[L["omphalion"]], UP, False, "spine03", "waist_back")
 
 
 @landmark("buttock_back", "b", "buttock point, posterior: the buttock's most protruding point "
