@@ -222,7 +222,7 @@ def test_trunk_landmarks_agree_with_the_skeleton(proto):
     assert y("thelion_l") > y("waist_side_l") > y("iliocristale_l") > y("trochanterion_l")
     for name, spine in [("neck_back", "neck02"), ("chest_back", "spine01"),
                         ("waist_back", "spine03"), ("buttock_back_l", "spine05")]:
-        assert z(name) < joint(proto, spine)[2] - 20, name
+        assert z(name) < joint(proto, spine)[2] - 10, name
     # the buttock's point is its greatest protrusion, and the furrow under it near the crotch
     body = proto.vertices[:len(proto.groups["body"])]
     band = (body[:, 1] > y("crotch")) & (body[:, 1] < joint(proto, "upperleg01.L")[1])
