@@ -530,6 +530,7 @@ def _midline_on(g, origin, normal, front: bool, joint: str, what: str) -> int:
 
 
 UP = np.array([0.0, 1.0, 0.0])
+ON_LEVEL = "of the level's vertices (the nearer end of every body edge the plane cuts)"
 TRUNK = r"(spine.*|pelvis\.L|root|breast\.L|clavicle\.L)"
 NECK_LEVEL = ("the plane through the neck02 joint (mid-neck) across the neck (normal: neck01 "
               "-> neck02 joints, the harness' section:neck01)")
@@ -541,7 +542,8 @@ def _neck_level(g):
 
 
 @landmark("neck_front", "m", "anterior neck point: front of the neck circumference at mid-neck "
-          "(ANSUR II neck circumference level)", f"midline vertex in front of the neck02 joint nearest {NECK_LEVEL}")
+          "(ANSUR II neck circumference level)",
+          f"midline vertex in front of the neck02 joint nearest {NECK_LEVEL}")
 def _neck_front(g, L):
     return _midline_on(g, *_neck_level(g), True, "neck02", "neck_front")
 
@@ -553,15 +555,17 @@ def _neck_back(g, L):
 
 
 @landmark("neck_side", "b", "lateral neck point at mid-neck: side of the neck circumference",
-          f"most lateral neck vertex (skinned ≥ 0.5 to the neck joints) nearest {NECK_LEVEL}")
+          f"most lateral neck vertex (skinned ≥ 0.5 to the neck joints) {ON_LEVEL}, the "
+          f"level: {NECK_LEVEL}")
 def _neck_side(g, L):
     return g.pick(_level(g, *_neck_level(g)) & _side(g, r"neck.*"), g.v[:, 0], "neck_side")
 
 
 @landmark("neck_lateral", "b", "neck point, lateral: where the side of the neck's base meets "
           "the top line of the shoulder (ANSUR II shoulder length starts here)",
-          "most lateral vertex of the neck's base, the plane across the neck01 bone through "
-          "cervicale (the harness' neck_loop), skinned ≥ 0.5 to the neck or upper spine")
+          f"most lateral vertex skinned ≥ 0.5 to the neck or upper spine {ON_LEVEL}, the "
+          "level: the neck's base, the plane across the neck01 bone through cervicale (the "
+          "harness' neck_loop)")
 def _neck_lateral(g, L):
     normal = _unit(g.joints["neck02"] - g.joints["neck01"])
     base = _level(g, g.v[L["cervicale"]], normal) & _side(g, r"(neck.*|spine01)")
@@ -579,9 +583,10 @@ def _axilla(g, L):
 
 @landmark("deltoid", "b", "deltoid point: most lateral point of the deltoid muscle, at the "
           "axilla's level (ANSUR II bideltoid breadth)",
-          "vertex skinned ≥ 0.5 to the shoulder or upper arm on the plane across the upper arm "
-          "(upperarm01 -> lowerarm01 joints) through axilla, within 150 mm of it, farthest "
-          "outward (+X made perpendicular to the bone: the arm's outer side)")
+          f"vertex skinned ≥ 0.5 to the shoulder or upper arm {ON_LEVEL} within 150 mm of "
+          "axilla, farthest outward (+X made perpendicular to the bone: the arm's outer "
+          "side); the level: the plane across the upper arm (upperarm01 -> lowerarm01 "
+          "joints) through axilla")
 def _deltoid(g, L):
     j = g.joints["upperarm01.L"]
     axis = _unit(g.joints["lowerarm01.L"] - j)
@@ -604,8 +609,8 @@ def _chest_point(g):
 
 @landmark("chest_side", "b", "lateral chest point: side of the chest circumference, at the "
           "nipples' level (ANSUR II chest breadth)",
-          "most lateral torso vertex (skinned ≥ 0.5 to the spine, breast or clavicle) on the "
-          "horizontal level through thelion")
+          f"most lateral torso vertex (skinned ≥ 0.5 to the spine, breast or clavicle) "
+          f"{ON_LEVEL}, the level: horizontal through thelion")
 def _chest_side(g, L):
     return g.pick(_trunk_level(g, _chest_point(g)), g.v[:, 0], "chest_side")
 
@@ -620,7 +625,7 @@ def _chest_back(g, L):
 
 @landmark("waist_side", "b", "lateral waist point: side of the waist circumference at the "
           "omphalion level (ANSUR II waist breadth, omphalion)",
-          "most lateral torso vertex on the horizontal level through omphalion")
+          f"most lateral torso vertex {ON_LEVEL}, the level: horizontal through omphalion")
 def _waist_side(g, L):
     return g.pick(_trunk_level(g, g.v[L["omphalion"]]), g.v[:, 0], "waist_side")
 
@@ -635,8 +640,8 @@ def _waist_back(g, L):
 
 @landmark("buttock_back", "b", "buttock point, posterior: the buttock's most protruding point "
           "(ANSUR II buttock depth and circumference), taken on the hip breadth level",
-          "most posterior vertex skinned ≥ 0.5 to the pelvis or thigh on the horizontal level "
-          "through trochanterion")
+          f"most posterior vertex skinned ≥ 0.5 to the pelvis or thigh {ON_LEVEL}, the "
+          "level: horizontal through trochanterion")
 def _buttock_back(g, L):
     level = _level(g, g.v[_trochanterion(g, {})], UP) & _side(g, r"(pelvis|upperleg.*)\.L|root")
     return g.pick(level, -g.v[:, 2], "buttock_back")

@@ -215,7 +215,8 @@ def test_trunk_landmarks_agree_with_the_skeleton(proto):
     assert y("acromion_l") < y("neck_lateral_l") < y("neck_side_l")
     # the shoulder: the armpit under the shoulder joint, the deltoid outside the acromion
     shoulder = joint(proto, "upperarm01.L")
-    assert y("axilla_l") < shoulder[1] and np.hypot(*(pos(proto, "axilla_l") - shoulder)[[0, 2]]) < 10
+    below = pos(proto, "axilla_l") - shoulder
+    assert below[1] < 0 and np.hypot(below[0], below[2]) < 10
     assert x("deltoid_l") > x("acromion_l") > x("axilla_l")
     # chest, waist: the sides outside the nipple and the navel, the backs behind the spine
     assert x("chest_side_l") > x("thelion_l") and x("waist_side_l") > 0
