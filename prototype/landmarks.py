@@ -567,8 +567,8 @@ def _neck_side(g, L):
           "level: the neck's base, the plane across the neck01 bone through cervicale (the "
           "harness' neck_loop)")
 def _neck_lateral(g, L):
-    normal = _unit(g.joints["neck02"] - g.joints["neck01"])
-    base = _level(g, g.v[L["cervicale"]], normal) & _side(g, r"(neck.*|spine01)")
+    _, across_neck = _neck_level(g)
+    base = _level(g, g.v[L["cervicale"]], across_neck) & _side(g, r"(neck.*|spine01)")
     return g.pick(base, g.v[:, 0], "neck_lateral")
 
 
@@ -603,7 +603,7 @@ def _trunk_level(g, point) -> np.ndarray:
 
 
 def _chest_point(g):
-    """(3,) thelion's position (its rule runs after the shoulder's; the chest level needs it)."""
+    """(3,) thelion's position by its rule (later in the table's order than the chest's)."""
     return g.v[_thelion(g, {})]
 
 
