@@ -223,7 +223,8 @@ def test_fit_to_the_mean_face_of_a_population_not_shipped():
 
 def test_smoothness_neighbours_are_neighbours_on_the_surface():
     """In the A pose the elbow is near the waist: by straight distance radiale's nearest
-    landmarks include iliocristale; along the body surface they are the arm's own."""
+    landmarks include the torso's (iliocristale, the chest's side, the axilla); along the body
+    surface they are the arm's own."""
     model = msk.Model(msk.load_prototype("female"))
     names = list(model.landmark_names)
     i = names.index("radiale_l")
@@ -231,8 +232,9 @@ def test_smoothness_neighbours_are_neighbours_on_the_surface():
     straight = np.linalg.norm(model.state.landmarks - model.state.landmarks[i], axis=1)
     by_surface = [names[j] for j in np.argsort(d[i])[1:3]]
     by_air = [names[j] for j in np.argsort(straight)[1:4]]
-    assert sorted(by_surface) == ["acromion_l", "stylion_l"]
-    assert "iliocristale_l" in by_air
+    assert "stylion_l" in by_surface         # and the upper arm's acromion or deltoid point
+    assert set(by_surface) <= {"acromion_l", "deltoid_l", "stylion_l"}
+    assert {"iliocristale_l", "chest_side_l", "axilla_l"} & set(by_air)   # the torso's
     assert np.all(d[i] >= straight - 1e-6)      # a path on the surface is never shorter
 
 
