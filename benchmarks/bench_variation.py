@@ -3,7 +3,7 @@
     python benchmarks/bench_variation.py [--prototype female] [--draws 100] [--seed 0]
 
 The experiments of issue 11, on a Model with symmetry off (every landmark its own target):
-- smooth field: all head landmarks (the head segment group's) moved by a sum of
+- smooth field: all head landmarks (the head segment group's, not the neck's) moved by a sum of
   Gaussian bumps with random vector weights (25 mm length scale), scaled to 3, 5, 8 mm rms;
 - independent moves: 14 random head landmarks, each moved by N(0, σ) per axis, σ = 1, 2, 3 mm.
 Per level it prints the fraction of draws with ``Model.folded_faces()`` empty, the median
@@ -26,6 +26,8 @@ import warnings
 import numpy as np
 
 import msketch_widgets as msk
+from msketch_widgets.core.harness import harness_table_path
+from msketch_widgets.core.harness import read_table as harness_rows
 from msketch_widgets.core.segments import read_table
 from msketch_widgets.core.symmetry import side_of
 
@@ -36,9 +38,12 @@ N_INDEPENDENT = 14
 
 def head_landmarks(names: list[str]) -> list[str]:
     """The face and head landmarks, in the order of ``names``: the head segment group's
-    (prototype/segments.csv), so body landmarks added later stay out of the experiment."""
-    head = next(r for r in read_table() if r["name"] == "head")["landmarks"]
-    return [n for n in names if n in head]
+    (prototype/segments.csv) less those on a joint loop (the mid-neck points, which the
+    head carries), so body landmarks added later stay out of the experiment."""
+    head = set(next(r for r in read_table() if r["name"] == "head")["landmarks"])
+    on_loops = {t.replace("{s}", s) for row in harness_rows(harness_table_path())
+                if row["feature"] == "joint" for t in row["path"] for s in "lr"}
+    return [n for n in names if n in head - on_loops]
 
 
 def smooth_field(points: np.ndarray, rms: float, rng) -> np.ndarray:
