@@ -345,8 +345,9 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
     """(first, last) landmark positions along ``curve`` bounding its most-moved run of
     landmark-to-landmark intervals (an interval is moved when its largest residual is at
     least 0.3 of the curve's largest); on a loop ``last`` may be below ``first`` (wraps).
-    A run that holds every landmark of a loop becomes the arc the SketchTool selects for
-    them (the shortest: all but the loop's longest interval)."""
+    A run that holds every landmark of a loop becomes the whole loop (``first == last``),
+    drawn as a closed stroke: an open arc over them would start at a landmark the target
+    moves, which the anchor rule keeps (the rotated ear was shifted 4.8 mm with it)."""
     lu = np.asarray(curve.landmark_u, float)
     m = len(lu)
     if m < 2:
@@ -375,13 +376,13 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
             j += 1
     a, b, _ = max(runs, key=lambda r: r[2])
     if curve.closed and (b - a) % n_int + 1 >= m - 1:
-        longest = int(np.argmax(np.mod(np.roll(lu, -1) - lu, 1.0)))
-        return (longest + 1) % m, longest
+        return a, a
     return a, (b + 1) % m
 
 
 def _section_u(curve, first: int, last: int, n: int = CURVE_SAMPLES) -> np.ndarray:
-    """(n,) parameters from landmark ``first`` to ``last`` (round a loop when last < first)."""
+    """(n,) parameters from landmark ``first`` to ``last`` (round a loop when last < first;
+    once round it, back to ``first``, when last == first)."""
     a, b = curve.landmark_u[first], curve.landmark_u[last]
     if curve.closed and b <= a:
         return np.mod(np.linspace(a, b + 1.0, n), 1.0)
@@ -423,13 +424,14 @@ def stroke_plan(model, target: ShapeTarget, skip=(),
         if span is None:
             continue
         u_span = _section_u(c, *span)
-        i, j = span if span[0] <= span[1] or not c.closed else (span[0],
-                                                                 span[1] + len(c.landmarks))
-        names = [c.landmarks[k % len(c.landmarks)] for k in range(min(i, j), max(i, j) + 1)]
+        first, last = span
+        m = len(c.landmarks)
+        names = [c.landmarks[(first + k) % m]
+                 for k in range(m if first == last else (last - first) % m + 1)]
         ends = _gap(model, target, c, u_span[[0, -1]])
         if ends[1] < ends[0]:
             u_span, names = u_span[::-1], names[::-1]
-        if ends.min() <= reach:
+        if first == last or ends.min() <= reach:   # a closed stroke has no anchor
             return StrokeStep(c.name, c.view, tuple(names), rms, u=u_span)
     return None
 

@@ -30,7 +30,8 @@ from ..errors import SketchError
 from ..regularise import second_differences
 from .follow import follow_targets
 from .selection import fmt
-from .strokes import analyse, arclength, polyline_distance, strong_bends
+from .strokes import (analyse, arclength, closed_loop, polyline_distance, resample,
+                      strong_bends)
 
 PIN_WEIGHT = 10.0  # per landmark, against 1 per stroke sample (~16 per knot span)
 REG = 1e-3
@@ -38,6 +39,7 @@ REG = 1e-3
 # curve's feature spacing of the landmark's relative place (thesis §6.3.1: distance matters
 # most)
 MATCH_REACH = 2.5
+LOOP_SAMPLES = 512   # even arc-length samples matching a closed stroke to a whole loop
 
 
 @dataclass
@@ -100,23 +102,15 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     for n in selected:
         if not any(n in model.coincident(m) for m in units):
             units.append(n)
-    P = V.project(L_now[[idx[n] for n in units]], view)
-    # anchor rule: the stroke starts at the end landmark nearer the pen
-    reverse = np.linalg.norm(P[-1] - uv[0]) < np.linalg.norm(P[0] - uv[0])
-    order = units[::-1] if reverse else units
-    Po = P[::-1] if reverse else P
-    shift = Po[0] - smooth[0]
-    if np.linalg.norm(shift) > reach:
-        raise SketchError(f"the sketch stroke starts {np.linalg.norm(shift):.0f} mm from "
-                          f"the nearer end of the selection ({order[0]!r}); start it on "
-                          f"{units[0]!r} or {units[-1]!r} (within {reach:g} mm)")
-    smooth = smooth + shift
-    uu = dict(zip(curve.landmarks, curve.landmark_u))
-    u_units = np.array([uu[n] for n in order])
-    if curve.closed:
-        u_units = unwrap(u_units)
-    s_map = _mapped_arclength(curve, model.control_points[curve.cp], view, u_units, order,
-                              feats, smooth, s)
+    loop = closed_loop(uv) if curve.closed and _whole_loop(model, curve, units) else None
+    if loop is None:
+        order, u_units, shift, smooth, s, s_map = _anchored(
+            model, curve, view, units, uv, smooth, s, feats, reach)
+        anchor = order[0]
+    else:
+        order, u_units, smooth, s, s_map = _loop_mapping(model, curve, view, units, loop,
+                                                         reach)
+        shift, anchor = np.zeros(2), None
     pts_map = np.c_[np.interp(s_map, s, smooth[:, 0]), np.interp(s_map, s, smooth[:, 1])]
     mapped = {n: pts_map[j] for j, n in enumerate(order)}
     # coincident landmarks follow their unit; in-between landmarks are in the units
@@ -137,12 +131,116 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     if follow:
         targets = {**targets, **follow}
         offsets = fitted_offsets(targets)
-    section = (float(u_units[0] % 1.0 if curve.closed else u_units[0]),
-               float(u_units[-1] % 1.0 if curve.closed else u_units[-1]))
-    result = SketchResult(view, curve.name, tuple(selected), order[0], shift,
+    if loop is not None:
+        section = (float(u_units[0] % 1.0), float(u_units[0] % 1.0) + 1.0)
+    elif curve.closed:
+        section = (float(u_units[0] % 1.0), float(u_units[-1] % 1.0))
+    else:
+        section = (float(u_units[0]), float(u_units[-1]))
+    result = SketchResult(view, curve.name, tuple(selected), anchor, shift,
                           uv + shift, smooth, mapped, targets, tuple(feats), section,
                           followed=tuple(follow))
     return result, offsets
+
+
+def _anchored(model, curve, view, units, uv, smooth, s, feats, reach):
+    """(order, u_units (k,), shift (2,), smooth, s, s_map (k,)) of an open stroke on the
+    selection ``units`` of ``curve``: the anchor rule (thesis §7.2: the stroke starts at the
+    end landmark nearer the pen, and is shifted to start there) and the landmark mapping
+    (``_mapped_arclength``) on the shifted, smoothed stroke ``smooth`` (m, 2), arc length
+    ``s`` (m,)."""
+    L_now = model.state.landmarks
+    idx = {n: i for i, n in enumerate(model.landmark_names)}
+    P = V.project(L_now[[idx[n] for n in units]], view)
+    reverse = np.linalg.norm(P[-1] - uv[0]) < np.linalg.norm(P[0] - uv[0])
+    order = units[::-1] if reverse else units
+    Po = P[::-1] if reverse else P
+    shift = Po[0] - smooth[0]
+    if np.linalg.norm(shift) > reach:
+        raise SketchError(f"the sketch stroke starts {np.linalg.norm(shift):.0f} mm from "
+                          f"the nearer end of the selection ({order[0]!r}); start it on "
+                          f"{units[0]!r} or {units[-1]!r} (within {reach:g} mm)")
+    smooth = smooth + shift
+    uu = dict(zip(curve.landmarks, curve.landmark_u))
+    u_units = np.array([uu[n] for n in order])
+    if curve.closed:
+        u_units = unwrap(u_units)
+    s_map = _mapped_arclength(curve, model.control_points[curve.cp], view, u_units, order,
+                              feats, smooth, s)
+    return order, u_units, shift, smooth, s, s_map
+
+
+def _whole_loop(model, curve, units) -> bool:
+    """True when the mapping units hold every landmark of the loop ``curve``."""
+    return all(any(n in model.coincident(m) for m in units) for n in curve.landmarks)
+
+
+def _loop_mapping(model, curve, view, units, loop, reach):
+    """(order, u_units (k+1,), ring (m+1, 2), s (m+1,), s_map (k+1,)) of a closed stroke
+    ``loop`` (m, 2) (``strokes.closed_loop``) over the whole loop ``curve``: where the k
+    landmarks ``units`` go, in the order of their parameters from the first, the first again
+    one turn on (u + 1) to close the loop.
+
+    A closed stroke has no ends, so neither an anchor nor ends mapped to ends (thesis §6.3.1,
+    §7.2): its start and direction are where the pen happened to be. The stroke is turned to
+    run the curve's way and matched to the current curve's loop in the plane by the
+    similarity (shift, rotation, scale) that best maps one onto the other over every cyclic
+    shift of their arc-length samples (``loop_start``); each landmark then keeps its
+    relative place (share of arc length) round the loop from that start, so a rotated outline
+    carries its rim landmarks round with it, which arc-length mapping from a fixed start cannot
+    follow. ``ring`` is the stroke from the point matching the first landmark once round back
+    to it, ``s`` its arc length. SketchError when the stroke's centre is more than ``reach`` mm
+    from the curve's."""
+    uu = dict(zip(curve.landmarks, curve.landmark_u))
+    order = sorted(units, key=lambda n: uu[n])
+    u0 = uu[order[0]]
+    u_units = np.r_[[uu[n] for n in order], u0 + 1.0]
+    uq = np.linspace(u0, u0 + 1.0, LOOP_SAMPLES * 4 + 1)
+    cur = V.project(_eval(curve, uq, model.control_points[curve.cp]), view)
+    sc = arclength(cur)
+    rel = np.interp(u_units, uq, sc) / sc[-1]                 # (k+1,) share of the loop
+    even = resample(cur, LOOP_SAMPLES + 1)[0][:-1]
+    far = float(np.linalg.norm(even.mean(axis=0) - loop.mean(axis=0)))
+    if far > reach:
+        raise SketchError(f"the closed sketch stroke's centre is {far:.0f} mm from that of "
+                          f"{curve.name!r}, whose whole loop is selected; draw it within "
+                          f"{reach:g} mm")
+    ring = loop_start(even, loop)
+    s = arclength(ring)
+    return order, u_units, ring, s, rel * s[-1]
+
+
+def loop_start(cur: np.ndarray, loop: np.ndarray) -> np.ndarray:
+    """(m+1, 2) the closed polyline ``loop`` (m, 2) run the way ``cur`` (N, 2) runs and
+    started at the point matching ``cur[0]``, ending there again. ``cur``: N points evenly
+    spaced by arc length round a loop. The match is the cyclic shift r of ``loop``'s N
+    even samples maximising |Σ_i z_{i+r} conj(c_i)| (z, c: the centred samples as complex
+    numbers), i.e. the least-squares similarity fit of the two loops (FFT correlation,
+    refined between samples by a parabola), so it does not depend on where ``loop`` starts
+    or which way it was drawn."""
+    def signed_area(p):
+        q = np.roll(p, -1, axis=0)
+        return float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+
+    if np.sign(signed_area(loop)) != np.sign(signed_area(cur)):
+        loop = loop[::-1]
+    n = len(cur)
+    ring = np.vstack([loop, loop[:1]])
+    z_pts, t = resample(ring, n + 1)
+    z = (z_pts[:-1] @ (1, 1j)) - (z_pts[:-1] @ (1, 1j)).mean()
+    c = (cur @ (1, 1j)) - (cur @ (1, 1j)).mean()
+    corr = np.abs(np.fft.ifft(np.fft.fft(z) * np.conj(np.fft.fft(c))))
+    r = int(np.argmax(corr))
+    a, b, d = corr[r - 1], corr[r], corr[(r + 1) % n]
+    frac = 0.5 * (a - d) / (a - 2 * b + d) if a - 2 * b + d < 0 else 0.0
+    length = t[-1]
+    s0 = (r + frac) / n * length % length
+    s_ring = arclength(ring)
+    twice = np.vstack([ring[:-1], ring])
+    s_twice = np.r_[s_ring[:-1], s_ring + length]
+    inside = (s_twice > s0) & (s_twice < s0 + length)
+    start = np.c_[np.interp(s0, s_twice, twice[:, 0]), np.interp(s0, s_twice, twice[:, 1])]
+    return np.vstack([start, twice[inside], start])
 
 
 def _mapped_arclength(curve, cp_now, view, u_units, order, feats, smooth, s) -> np.ndarray:
@@ -281,10 +379,11 @@ def fit_curve(curve, cp_plane: np.ndarray, u_units: np.ndarray, s_mapped: np.nda
         targets.append(np.c_[np.interp(st, s, smooth[:, 0]), np.interp(st, s, smooth[:, 1])])
     marks = np.c_[np.interp(s_mapped, s, smooth[:, 0]), np.interp(s_mapped, s, smooth[:, 1])]
     # the rest of the curve stays where the landmark move put it
-    if curve.closed:
+    if curve.closed:   # a whole loop (hi_u = lo_u + 1) leaves no rest
         rest = np.linspace(hi_u, lo_u + 1.0, max(64, int((1 - (hi_u - lo_u)) / span * 8)))
-        dist = np.minimum(rest - hi_u, lo_u + 1.0 - rest)[1:-1]
-        uo = rest[1:-1]
+        rest = rest[1:-1] if hi_u - lo_u < 1.0 else rest[:0]
+        dist = np.minimum(rest - hi_u, lo_u + 1.0 - rest)
+        uo = rest
     else:
         uo = np.linspace(0, 1, 401)
         uo = uo[(uo < lo_u) | (uo > hi_u)]
@@ -325,7 +424,9 @@ def fit_errors(model, result: SketchResult, samples: int = 400) -> dict:
         return out
     curve = model.harness[result.curve]
     a, b = result.section
-    if curve.closed and result.section is not None:
+    whole = curve.closed and b - a == 1.0          # a closed stroke over the whole loop
+    stroke = np.vstack([result.stroke, result.stroke[:1]]) if whole else result.stroke
+    if curve.closed and not whole:
         uu = dict(zip(curve.landmarks, curve.landmark_u))
         order = [n for n in result.mapped]
         u = unwrap(np.array([uu[n] for n in order]))
@@ -333,7 +434,7 @@ def fit_errors(model, result: SketchResult, samples: int = 400) -> dict:
     uq = np.linspace(a, b, samples)
     pts = V.project(curve.evaluate(np.mod(uq, 1.0) if curve.closed else uq,
                                    model.control_points[curve.cp]), view)
-    d = polyline_distance(pts, result.stroke)
+    d = polyline_distance(pts, stroke)
     uu = dict(zip(curve.landmarks, curve.landmark_u))
     names = list(result.mapped)
     on = curve.evaluate(np.array([uu[n] for n in names]), model.control_points[curve.cp])

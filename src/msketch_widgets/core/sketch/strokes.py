@@ -23,6 +23,9 @@ from ..errors import SketchError
 #: Bounds on a stroke: points (checked before any work), and |coordinate| in mm (1 km).
 MAX_POINTS = 100_000
 MAX_MM = 1e6
+#: A stroke whose ends meet within this share of its length (or LOOP_GAP_MM) is a loop.
+LOOP_GAP_FRACTION = 0.1
+LOOP_GAP_MM = 3.0
 
 
 @dataclass(frozen=True)
@@ -152,12 +155,15 @@ def _coeffs(window: int, deriv: int) -> np.ndarray:
     return savgol_coeffs(window, 3, deriv=deriv, use="conv")
 
 
-def savgol(x: np.ndarray, window: int, deriv: int = 0, h: float = 1.0) -> np.ndarray:
+def savgol(x: np.ndarray, window: int, deriv: int = 0, h: float = 1.0,
+           closed: bool = False) -> np.ndarray:
     """Savitzky-Golay filter (cubic) of ``x`` (n, d) along axis 0, samples ``h`` apart, the
     ends extended by point reflection (2·x0 − mirrored samples) so straight and curved ends
-    keep their direction."""
+    keep their direction; ``closed``: ``x`` is a loop (no repeated point), filtered round it."""
     from scipy.ndimage import convolve1d
 
+    if closed:
+        return convolve1d(x, _coeffs(window, deriv), axis=0, mode="wrap") / h ** deriv
     half = window // 2
     pad = np.concatenate([2 * x[:1] - x[half:0:-1], x, 2 * x[-1:] - x[-2:-half - 2:-1]])
     out = convolve1d(pad, _coeffs(window, deriv), axis=0, mode="nearest")
@@ -168,6 +174,22 @@ def odd_window(width_mm: float, h: float, n: int) -> int:
     """An odd filter window of about ``width_mm`` for ``n`` samples ``h`` mm apart (5 ≤ it < n)."""
     w = int(round(width_mm / h)) | 1
     return max(5, min(w, n - 1 if (n - 1) % 2 else n - 2))
+
+
+def closed_loop(uv: np.ndarray) -> np.ndarray | None:
+    """(m, 2) the plane stroke ``uv`` (n, 2) as a loop when its ends meet (within
+    ``LOOP_GAP_MM`` or ``LOOP_GAP_FRACTION`` of its length), else None: closed, resampled
+    evenly by arc length (about 0.25 mm apart, no repeated point, starting at ``uv[0]``) and
+    smoothed round the loop (a window of 2 % of its length, 1.2–8 mm, as ``analyse``)."""
+    ring = np.vstack([uv, uv[:1]])
+    length = arclength(ring)[-1]
+    gap = float(np.linalg.norm(uv[-1] - uv[0]))
+    if len(uv) < 4 or gap > max(LOOP_GAP_MM, LOOP_GAP_FRACTION * (length - gap)):
+        return None
+    m = int(np.clip(np.ceil(length / 0.25), 64, 4000))
+    pts, s = resample(ring, m + 1)
+    window = odd_window(float(np.clip(0.02 * length, 1.2, 8.0)), s[1], m)
+    return savgol(pts[:-1], window, closed=True)
 
 
 def analyse(uv: np.ndarray, denoise: bool = True):
