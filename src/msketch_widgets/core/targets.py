@@ -345,9 +345,7 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
     """(first, last) landmark positions along ``curve`` bounding its most-moved run of
     landmark-to-landmark intervals (an interval is moved when its largest residual is at
     least 0.3 of the curve's largest); on a loop ``last`` may be below ``first`` (wraps).
-    A run that holds every landmark of a loop becomes the whole loop (``first == last``),
-    drawn as a closed stroke: an open arc over them would start at a landmark the target
-    moves, which the anchor rule keeps (the rotated ear was shifted 4.8 mm with it)."""
+    A run that holds every landmark of a loop becomes the whole loop (``first == last``)."""
     lu = np.asarray(curve.landmark_u, float)
     m = len(lu)
     if m < 2:
@@ -380,6 +378,15 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
     return a, (b + 1) % m
 
 
+def _arc(curve) -> tuple[int, int]:
+    """(first, last) landmark positions of the arc round the loop ``curve`` that holds all
+    its landmarks, the shortest (all but the loop's longest interval): what the SketchTool
+    selects for them."""
+    lu = np.asarray(curve.landmark_u, float)
+    longest = int(np.argmax(np.mod(np.roll(lu, -1) - lu, 1.0)))
+    return (longest + 1) % len(lu), longest
+
+
 def _section_u(curve, first: int, last: int, n: int = CURVE_SAMPLES) -> np.ndarray:
     """(n,) parameters from landmark ``first`` to ``last`` (round a loop when last < first;
     once round it, back to ``first``, when last == first)."""
@@ -402,11 +409,16 @@ def stroke_plan(model, target: ShapeTarget, skip=(),
     """The next stroke: the harness curve (two landmarks or more, not in ``skip``) whose
     current shape is furthest, in its own view's plane (rms), from the target's profile,
     over the span of landmarks around its most-moved part, from the span's stiller end (the
-    anchor); None when no curve is 0.5 mm off. The anchor stays put (thesis §7.2), so a
+    anchor); None when no curve is 0.5 mm off. A loop whose landmarks all move is drawn
+    whole, as a closed stroke (no anchor: the SketchTool matches its start and direction)
+    where its target profile reads as a loop in its view (``strokes.closed_loop``): an open
+    arc over them starts at a landmark the target moves, which the anchor rule keeps (the
+    rotated ear's stroke was shifted 4.8 mm with it). The anchor stays put (thesis §7.2), so a
     curve whose anchor the target moves further than the tool's ``reach`` (mm; the
     SketchTool's default when None) cannot be drawn along the target's profile: such a
     curve is passed over (a horizontal hip scale moves both ends of the hip and flank curves
     34 and 30 mm; the outer leg curve, anchored on the floor, carries it)."""
+    from .sketch.strokes import closed_loop
     from .sketch.tool import REACH_MM
 
     reach = REACH_MM if reach is None else float(reach)
@@ -423,8 +435,11 @@ def stroke_plan(model, target: ShapeTarget, skip=(),
         span = _span(c, r, u)
         if span is None:
             continue
-        u_span = _section_u(c, *span)
         first, last = span
+        if first == last and closed_loop(V.project(target_profile(
+                model, target, c, _section_u(c, first, last)), c.view)) is None:
+            span = first, last = _arc(c)
+        u_span = _section_u(c, first, last)
         m = len(c.landmarks)
         names = [c.landmarks[(first + k) % m]
                  for k in range(m if first == last else (last - first) % m + 1)]

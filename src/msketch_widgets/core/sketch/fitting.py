@@ -31,7 +31,7 @@ from ..regularise import second_differences
 from .follow import follow_targets
 from .selection import fmt
 from .strokes import (analyse, arclength, closed_loop, polyline_distance, resample,
-                      strong_bends)
+                      signed_area, strong_bends)
 
 PIN_WEIGHT = 10.0  # per landmark, against 1 per stroke sample (~16 per knot span)
 REG = 1e-3
@@ -218,10 +218,6 @@ def loop_start(cur: np.ndarray, loop: np.ndarray) -> np.ndarray:
     numbers), i.e. the least-squares similarity fit of the two loops (FFT correlation,
     refined between samples by a parabola), so it does not depend on where ``loop`` starts
     or which way it was drawn."""
-    def signed_area(p):
-        q = np.roll(p, -1, axis=0)
-        return float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
-
     if np.sign(signed_area(loop)) != np.sign(signed_area(cur)):
         loop = loop[::-1]
     n = len(cur)

@@ -26,6 +26,10 @@ MAX_MM = 1e6
 #: A stroke whose ends meet within this share of its length (or LOOP_GAP_MM) is a loop.
 LOOP_GAP_FRACTION = 0.1
 LOOP_GAP_MM = 3.0
+#: ... and encloses at least this share of the area of a circle as long (4π·area / length²):
+#: a line drawn out and back is no loop (the hips loop seen from the front: 0.0; the ear
+#: seen from the side 0.84, from the front 0.26).
+LOOP_ROUNDNESS = 0.1
 
 
 @dataclass(frozen=True)
@@ -178,7 +182,8 @@ def odd_window(width_mm: float, h: float, n: int) -> int:
 
 def closed_loop(uv: np.ndarray) -> np.ndarray | None:
     """(m, 2) the plane stroke ``uv`` (n, 2) as a loop when its ends meet (within
-    ``LOOP_GAP_MM`` or ``LOOP_GAP_FRACTION`` of its length), else None: closed, resampled
+    ``LOOP_GAP_MM`` or ``LOOP_GAP_FRACTION`` of its length) round an area (``LOOP_ROUNDNESS``),
+    else None: closed, resampled
     evenly by arc length (about 0.25 mm apart, no repeated point, starting at ``uv[0]``) and
     smoothed round the loop (a window of 2 % of its length, 1.2–8 mm, as ``analyse``)."""
     ring = np.vstack([uv, uv[:1]])
@@ -188,8 +193,17 @@ def closed_loop(uv: np.ndarray) -> np.ndarray | None:
         return None
     m = int(np.clip(np.ceil(length / 0.25), 64, 4000))
     pts, s = resample(ring, m + 1)
+    if 4 * np.pi * abs(signed_area(pts[:-1])) < LOOP_ROUNDNESS * length ** 2:
+        return None
     window = odd_window(float(np.clip(0.02 * length, 1.2, 8.0)), s[1], m)
     return savgol(pts[:-1], window, closed=True)
+
+
+def signed_area(loop: np.ndarray) -> float:
+    """Signed area (mm², > 0 anticlockwise) enclosed by the closed polyline ``loop`` (n, 2)
+    (no repeated point; shoelace formula)."""
+    q = np.roll(loop, -1, axis=0)
+    return 0.5 * float(np.sum(loop[:, 0] * q[:, 1] - q[:, 0] * loop[:, 1]))
 
 
 def analyse(uv: np.ndarray, denoise: bool = True):
