@@ -17,6 +17,11 @@ matching piece of the curve, and the curve's control points are solved (least sq
 rest of the curve held with a taper) so the curve lies on the stroke (``fit_curve``). The
 feature's unselected landmarks then follow the fitted curve (``follow``) and the curve is
 fitted again with them moved, so it still lies on the stroke. Moved points keep their depth.
+
+A closed stroke (``strokes.closed_loop``) over a loop whose every landmark is selected (the
+ear's outline) has no ends: no anchor, and its start and direction, which are where the pen
+happened to be, are matched to the curve's by shape (``_loop_mapping``); an open stroke over
+a loop is an arc, under the rules above.
 """
 from __future__ import annotations
 
@@ -77,8 +82,8 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     """The fit of the selection (``selected`` names along ``curve_name``) to the plane stroke
     ``uv`` (n, 2) on the model as it is now, without editing it: (SketchResult, offsets
     (n_cp, 3) mm, or None for a single landmark). SketchError when the stroke starts (for a
-    single landmark: centres) more than ``reach`` mm from the selection or has too few
-    identifiable points."""
+    single landmark or a closed stroke over a whole loop: centres) more than ``reach`` mm
+    from the selection or has too few identifiable points."""
     state = model.state
     idx = {n: i for i, n in enumerate(model.landmark_names)}
     L_now = state.landmarks
