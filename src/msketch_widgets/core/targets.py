@@ -436,17 +436,26 @@ def stroke_plan(model, target: ShapeTarget, skip=(),
         if span is None:
             continue
         first, last = span
-        if first == last and closed_loop(V.project(target_profile(
-                model, target, c, _section_u(c, first, last)), c.view)) is None:
-            span = first, last = _arc(c)
+        if first == last:       # the whole loop: closed, if its target profile is a loop
+            u_loop = _section_u(c, first, last)
+            goal = closed_loop(V.project(target_profile(model, target, c, u_loop), c.view))
+            if goal is None:
+                first, last = _arc(c)
+            else:   # no anchor: the SketchTool's reach is from the loop's centre
+                now = closed_loop(V.project(c.evaluate(u_loop, model.control_points[c.cp]),
+                                            c.view))
+                if now is not None and np.linalg.norm(goal.mean(axis=0)
+                                                      - now.mean(axis=0)) <= reach:
+                    return StrokeStep(c.name, c.view, c.landmarks[first:] + c.landmarks[:first],
+                                      rms, u=u_loop)
+                continue
         u_span = _section_u(c, first, last)
         m = len(c.landmarks)
-        names = [c.landmarks[(first + k) % m]
-                 for k in range(m if first == last else (last - first) % m + 1)]
+        names = [c.landmarks[(first + k) % m] for k in range((last - first) % m + 1)]
         ends = _gap(model, target, c, u_span[[0, -1]])
         if ends[1] < ends[0]:
             u_span, names = u_span[::-1], names[::-1]
-        if first == last or ends.min() <= reach:   # a closed stroke has no anchor
+        if ends.min() <= reach:
             return StrokeStep(c.name, c.view, tuple(names), rms, u=u_span)
     return None
 
