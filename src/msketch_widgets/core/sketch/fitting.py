@@ -35,8 +35,8 @@ from ..errors import SketchError
 from ..regularise import second_differences
 from .follow import follow_targets
 from .selection import fmt
-from .strokes import (analyse, arclength, closed_loop, polyline_distance, resample,
-                      signed_area, strong_bends)
+from .strokes import (analyse, arclength, closed_loop, nearest_on_polyline, polyline_distance,
+                      resample, signed_area, strong_bends)
 
 PIN_WEIGHT = 10.0  # per landmark, against 1 per stroke sample (~16 per knot span)
 REG = 1e-3
@@ -45,6 +45,7 @@ REG = 1e-3
 # most)
 MATCH_REACH = 2.5
 LOOP_SAMPLES = 512   # even arc-length samples matching a closed stroke to a whole loop
+LOOP_REFINE = 50      # at most this many rounds of the loop's affine fit on nearest points
 
 
 @dataclass
@@ -189,54 +190,93 @@ def _loop_mapping(model, curve, view, units, loop, reach):
     A closed stroke has no ends, so neither an anchor nor ends mapped to ends (thesis §6.3.1,
     §7.2): its start and direction are where the pen happened to be. The stroke is turned to
     run the curve's way and matched to the current curve's loop in the plane by the
-    similarity (shift, rotation, scale) that best maps one onto the other over every cyclic
-    shift of their arc-length samples (``loop_start``); each landmark then keeps its
-    relative place (share of arc length) round the loop from that start, so a rotated outline
-    carries its rim landmarks round with it, which arc-length mapping from a fixed start cannot
-    follow. ``ring`` is the stroke from the point matching the first landmark once round back
-    to it, ``s`` its arc length. SketchError when the stroke's centre is more than ``reach`` mm
-    from the curve's."""
+    similarity that best maps one onto the other over every cyclic shift of their arc-length
+    samples (``match_start``); from that match an affine map of the curve onto the stroke is
+    fitted (least squares, refined on nearest points: ``LOOP_REFINE`` rounds), and each
+    landmark goes to the stroke's point nearest its image (thesis §6.3.1: distance matters
+    most). So a rotated outline carries its rim landmarks round with it, and one narrowed
+    or widened (the ear scaled in depth) moves them across, not along it. ``ring`` is the
+    stroke from the first landmark's point once round back to it, ``s`` its arc length.
+    SketchError when the stroke's centre is more than ``reach`` mm from the curve's."""
+    from scipy.spatial import cKDTree   # scipy.spatial stays out of a cold start
+
     uu = dict(zip(curve.landmarks, curve.landmark_u))
     order = sorted(units, key=lambda n: uu[n])
     u0 = uu[order[0]]
     u_units = np.r_[[uu[n] for n in order], u0 + 1.0]
-    uq = np.linspace(u0, u0 + 1.0, LOOP_SAMPLES * 4 + 1)
-    cur = V.project(_eval(curve, uq, model.control_points[curve.cp]), view)
-    sc = arclength(cur)
-    rel = np.interp(u_units, uq, sc) / sc[-1]                 # (k+1,) share of the loop
-    even = resample(cur, LOOP_SAMPLES + 1)[0][:-1]
+    cp_now = model.control_points[curve.cp]
+    even = resample(V.project(_eval(curve, np.linspace(u0, u0 + 1.0, LOOP_SAMPLES * 4 + 1),
+                                    cp_now), view), LOOP_SAMPLES + 1)[0][:-1]
     far = float(np.linalg.norm(even.mean(axis=0) - loop.mean(axis=0)))
     if far > reach:
         raise SketchError(f"the closed sketch stroke's centre is {far:.0f} mm from that of "
                           f"{curve.name!r}, whose whole loop is selected; draw it within "
                           f"{reach:g} mm")
-    ring = loop_start(even, loop)
+    if np.sign(signed_area(loop)) != np.sign(signed_area(even)):
+        loop = loop[::-1]                         # run the curve's way
+    ring = roll_loop(loop, match_start(even, loop))
+    H = np.c_[even, np.ones(len(even))]             # (N, 3) homogeneous curve samples
+    X = np.linalg.lstsq(H, resample(ring, LOOP_SAMPLES + 1)[0][:-1], rcond=None)[0]
+    points = ring[:-1]                              # ~0.25 mm apart (closed_loop)
+    tree = cKDTree(points)
+    for _ in range(LOOP_REFINE):                    # the affine map, on nearest points
+        X_next = np.linalg.lstsq(H, nearest_on_loop(H @ X, points, tree), rcond=None)[0]
+        done = np.abs(X_next - X).max() < 1e-6
+        X = X_next
+        if done:
+            break
+    marks = V.project(_eval(curve, u_units[:-1], cp_now), view)
+    _, s_marks = nearest_on_polyline(np.c_[marks, np.ones(len(marks))] @ X, ring)
+    ring = roll_loop(ring[:-1], s_marks[0])
     s = arclength(ring)
-    return order, u_units, ring, s, rel * s[-1]
+    s_map = np.mod(s_marks - s_marks[0], s[-1])
+    s_map = np.r_[np.clip(np.maximum.accumulate(s_map), 0.0, s[-1]), s[-1]]
+    return order, u_units, ring, s, s_map
 
 
-def loop_start(cur: np.ndarray, loop: np.ndarray) -> np.ndarray:
-    """(m+1, 2) the closed polyline ``loop`` (m, 2) run the way ``cur`` (N, 2) runs and
-    started at the point matching ``cur[0]``, ending there again. ``cur``: N points evenly
-    spaced by arc length round a loop. The match is the cyclic shift r of ``loop``'s N
-    even samples maximising |Σ_i z_{i+r} conj(c_i)| (z, c: the centred samples as complex
-    numbers), i.e. the least-squares similarity fit of the two loops (FFT correlation,
-    refined between samples by a parabola), so it does not depend on where ``loop`` starts
-    or which way it was drawn."""
-    if np.sign(signed_area(loop)) != np.sign(signed_area(cur)):
-        loop = loop[::-1]
+def nearest_on_loop(q: np.ndarray, points: np.ndarray, tree) -> np.ndarray:
+    """(n, 2) the nearest point to each of ``q`` (n, 2) on the closed polyline ``points``
+    (m, 2) (no repeated point; ``tree`` a cKDTree of them): on one of the two segments at
+    the nearest vertex (exact where the vertices are closer than the loop's bends)."""
+    j = tree.query(q)[1]
+    m = len(points)
+    best, best_d = points[j], np.linalg.norm(q - points[j], axis=1)
+    for other in ((j - 1) % m, (j + 1) % m):
+        a, ab = points[j], points[other] - points[j]
+        t = np.clip(np.einsum("ij,ij->i", q - a, ab)
+                    / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
+        p = a + t[:, None] * ab
+        d = np.linalg.norm(q - p, axis=1)
+        closer = d < best_d
+        best, best_d = np.where(closer[:, None], p, best), np.where(closer, d, best_d)
+    return best
+
+
+def match_start(cur: np.ndarray, loop: np.ndarray) -> float:
+    """Arc length (mm) along the closed polyline ``loop`` (m, 2), from ``loop[0]``, of the
+    point matching ``cur[0]``. ``cur``: N points evenly spaced by arc length round a loop
+    running the same way. The match is the cyclic shift r of ``loop``'s N even samples
+    maximising |Σ_i z_{i+r} conj(c_i)| (z, c: the centred samples as complex numbers), i.e.
+    the least-squares similarity fit of the two loops (FFT correlation, refined between
+    samples by a parabola), so it does not depend on where ``loop`` starts."""
     n = len(cur)
-    ring = np.vstack([loop, loop[:1]])
-    z_pts, t = resample(ring, n + 1)
-    z = (z_pts[:-1] @ (1, 1j)) - (z_pts[:-1] @ (1, 1j)).mean()
-    c = (cur @ (1, 1j)) - (cur @ (1, 1j)).mean()
-    corr = np.abs(np.fft.ifft(np.fft.fft(z) * np.conj(np.fft.fft(c))))
+    z_pts, t = resample(np.vstack([loop, loop[:1]]), n + 1)
+    z = z_pts[:-1] @ (1, 1j)
+    c = cur @ (1, 1j)
+    corr = np.abs(np.fft.ifft(np.fft.fft(z - z.mean()) * np.conj(np.fft.fft(c - c.mean()))))
     r = int(np.argmax(corr))
     a, b, d = corr[r - 1], corr[r], corr[(r + 1) % n]
     frac = 0.5 * (a - d) / (a - 2 * b + d) if a - 2 * b + d < 0 else 0.0
-    length = t[-1]
-    s0 = (r + frac) / n * length % length
+    return (r + frac) / n * t[-1] % t[-1]
+
+
+def roll_loop(loop: np.ndarray, s0: float) -> np.ndarray:
+    """(m+2, 2) the closed polyline ``loop`` (m, 2) from its point ``s0`` mm along it (from
+    ``loop[0]``) once round back to that point."""
+    ring = np.vstack([loop, loop[:1]])
     s_ring = arclength(ring)
+    length = s_ring[-1]
+    s0 = s0 % length
     twice = np.vstack([ring[:-1], ring])
     s_twice = np.r_[s_ring[:-1], s_ring + length]
     inside = (s_twice > s0) & (s_twice < s0 + length)

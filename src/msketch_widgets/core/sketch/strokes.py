@@ -116,6 +116,12 @@ def plane_stroke(points, view: str, outline: tuple, margin: float, what: str) ->
 
 def polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """(n,) distance from each 2D point (n, 2) to the polyline ``poly`` (m, 2), mm."""
+    return nearest_on_polyline(points, poly)[0]
+
+
+def nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((n,) distance, (n,) arc length along ``poly`` (m, 2) of the nearest point), mm, for
+    each 2D point of ``points`` (n, 2)."""
     a, b = poly[:-1], poly[1:]
     ab = b - a
     L2 = np.einsum("ij,ij->i", ab, ab)
@@ -123,7 +129,11 @@ def polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     rel = points[:, None, :] - a[None]
     t = np.clip(np.einsum("nmj,mj->nm", rel, ab) / L2, 0.0, 1.0)
     d = rel - t[..., None] * ab[None]
-    return np.sqrt(np.einsum("nmj,nmj->nm", d, d)).min(axis=1)
+    d2 = np.einsum("nmj,nmj->nm", d, d)
+    j = np.argmin(d2, axis=1)
+    rows = np.arange(len(points))
+    s = arclength(poly)[j] + t[rows, j] * np.sqrt(np.einsum("ij,ij->i", ab, ab))[j]
+    return np.sqrt(d2[rows, j]), s
 
 
 def arclength(p: np.ndarray) -> np.ndarray:
