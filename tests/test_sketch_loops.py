@@ -31,7 +31,7 @@ def outline(model, start: float = 0.0, direction: int = 1, n: int = 400) -> np.n
     return V.project(curve_points(model, CURVE, u), VIEW)
 
 
-def similarity(angle_deg: float = 0.0, scale: float = 1.0, shift=(0.0, 0.0), about=None):
+def similarity(angle_deg: float = 0.0, scale: float = 1.0, shift=(0.0, 0.0), about=(0, 0)):
     """(uv (n, 2) -> (n, 2)): rotation by ``angle_deg`` and scale about ``about``, then shift."""
     a = np.radians(angle_deg)
     R = scale * np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
@@ -63,7 +63,7 @@ def test_redrawing_the_ear_as_it_is_leaves_it(model, start, direction):
 
 
 @pytest.mark.parametrize("change", ["rotated 12°", "rotated -12°", "scaled 0.9", "scaled 1.1",
-                                    "shifted"])
+                                    "shifted", "narrowed 0.75", "lengthened 1.15"])
 @pytest.mark.parametrize("kind", ["smooth", "jittery", "sparse"])
 def test_a_moved_outline_is_reproduced(model, change, kind):
     """The landmarks land on the moved outline's own points and the curve on the stroke,
@@ -74,7 +74,9 @@ def test_a_moved_outline_is_reproduced(model, change, kind):
             "rotated -12°": similarity(-12.0, about=about),
             "scaled 0.9": similarity(scale=0.9, about=about),
             "scaled 1.1": similarity(scale=1.1, about=about),
-            "shifted": similarity(shift=(2.0, -3.0), about=about)}[change]
+            "shifted": similarity(shift=(2.0, -3.0), about=about),
+            "narrowed 0.75": lambda uv: (uv - about) * (0.75, 1.0) + about,   # in depth
+            "lengthened 1.15": lambda uv: (uv - about) * (1.0, 1.15) + about}[change]
     want = move(ear_landmarks(model))
     result = selected_tool(model).sketch(sample(move(outline(model, 0.4, -1)), kind, VIEW))
     on_points, on_stroke = {"smooth": (0.15, 0.5), "jittery": (0.5, 0.8),

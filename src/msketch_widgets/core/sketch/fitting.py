@@ -45,7 +45,9 @@ REG = 1e-3
 # most)
 MATCH_REACH = 2.5
 LOOP_SAMPLES = 512   # even arc-length samples matching a closed stroke to a whole loop
-LOOP_REFINE = 50      # at most this many rounds of the loop's affine fit on nearest points
+LOOP_REFINE = 50      # at most this many rounds of the loop's affine fit on nearest points,
+LOOP_SETTLED_MM = 2e-3   # until no curve sample's image moves this much
+LOOP_SLIDE = 0.1         # weight of the nearest point itself against its tangent line
 
 
 @dataclass
@@ -215,18 +217,19 @@ def _loop_mapping(model, curve, view, units, loop, reach):
     if np.sign(signed_area(loop)) != np.sign(signed_area(even)):
         loop = loop[::-1]                         # run the curve's way
     ring = roll_loop(loop, match_start(even, loop))
-    H = np.c_[even, np.ones(len(even))]             # (N, 3) homogeneous curve samples
+    centre = even.mean(axis=0)
+    H = np.c_[even - centre, np.ones(len(even))]    # (N, 3) homogeneous curve samples
     X = np.linalg.lstsq(H, resample(ring, LOOP_SAMPLES + 1)[0][:-1], rcond=None)[0]
     points = ring[:-1]                              # ~0.25 mm apart (closed_loop)
     tree = cKDTree(points)
     for _ in range(LOOP_REFINE):                    # the affine map, on nearest points
-        X_next = np.linalg.lstsq(H, nearest_on_loop(H @ X, points, tree), rcond=None)[0]
-        done = np.abs(X_next - X).max() < 1e-6
+        X_next = affine_to_loop(H, X, points, tree)
+        done = np.abs(H @ (X_next - X)).max() < LOOP_SETTLED_MM
         X = X_next
         if done:
             break
     marks = V.project(_eval(curve, u_units[:-1], cp_now), view)
-    _, s_marks = nearest_on_polyline(np.c_[marks, np.ones(len(marks))] @ X, ring)
+    _, s_marks = nearest_on_polyline(np.c_[marks - centre, np.ones(len(marks))] @ X, ring)
     ring = roll_loop(ring[:-1], s_marks[0])
     s = arclength(ring)
     s_map = np.mod(s_marks - s_marks[0], s[-1])
@@ -234,13 +237,15 @@ def _loop_mapping(model, curve, view, units, loop, reach):
     return order, u_units, ring, s, s_map
 
 
-def nearest_on_loop(q: np.ndarray, points: np.ndarray, tree) -> np.ndarray:
-    """(n, 2) the nearest point to each of ``q`` (n, 2) on the closed polyline ``points``
-    (m, 2) (no repeated point; ``tree`` a cKDTree of them): on one of the two segments at
-    the nearest vertex (exact where the vertices are closer than the loop's bends)."""
+def nearest_on_loop(q: np.ndarray, points: np.ndarray, tree) -> tuple[np.ndarray, np.ndarray]:
+    """((n, 2) nearest points, (n, 2) unit normals there) to each of ``q`` (n, 2) on the
+    closed polyline ``points`` (m, 2) (no repeated point; ``tree`` a cKDTree of them): on one
+    of the two segments at the nearest vertex (exact where the vertices are closer than the
+    loop's bends)."""
     j = tree.query(q)[1]
     m = len(points)
-    best, best_d = points[j], np.linalg.norm(q - points[j], axis=1)
+    best, best_d = points[j], np.full(len(q), np.inf)
+    tangent = np.zeros_like(q)
     for other in ((j - 1) % m, (j + 1) % m):
         a, ab = points[j], points[other] - points[j]
         t = np.clip(np.einsum("ij,ij->i", q - a, ab)
@@ -249,7 +254,24 @@ def nearest_on_loop(q: np.ndarray, points: np.ndarray, tree) -> np.ndarray:
         d = np.linalg.norm(q - p, axis=1)
         closer = d < best_d
         best, best_d = np.where(closer[:, None], p, best), np.where(closer, d, best_d)
-    return best
+        tangent = np.where(closer[:, None], ab, tangent)
+    normal = np.c_[-tangent[:, 1], tangent[:, 0]]
+    return best, normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-18)
+
+
+def affine_to_loop(H: np.ndarray, X: np.ndarray, points: np.ndarray, tree) -> np.ndarray:
+    """(3, 2) the affine map X (``H @ X``: the images of the homogeneous samples ``H``
+    (N, 3)) improved by one round of point-to-line ICP onto the closed polyline ``points``:
+    least squares of each image's distance to the line through its nearest point, plus
+    ``LOOP_SLIDE`` times the distance to that point (which holds the sliding along it)."""
+    near, normal = nearest_on_loop(H @ X, points, tree)
+    n = len(H)
+    to_line = np.hstack([normal[:, :1] * H, normal[:, 1:] * H])      # (N, 6) on vec(X.T)
+    lhs = np.vstack([to_line, LOOP_SLIDE * np.kron(np.eye(2), H).reshape(2, n, 6)
+                     .transpose(1, 0, 2).reshape(2 * n, 6)])
+    rhs = np.r_[np.einsum("ij,ij->i", normal, near), LOOP_SLIDE * near.reshape(-1)]
+    x = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
+    return x.reshape(2, 3).T
 
 
 def match_start(cur: np.ndarray, loop: np.ndarray) -> float:
