@@ -35,8 +35,8 @@ from ..errors import SketchError
 from ..regularise import second_differences
 from .follow import follow_targets
 from .selection import fmt
-from .strokes import (analyse, arclength, closed_loop, nearest_on_polyline, polyline_distance,
-                      resample, signed_area, strong_bends)
+from .strokes import (analyse, arclength, closed_loop, nearest_on_loop, nearest_on_polyline,
+                      polyline_distance, resample, roll_loop, signed_area, strong_bends)
 
 PIN_WEIGHT = 10.0  # per landmark, against 1 per stroke sample (~16 per knot span)
 REG = 1e-3
@@ -45,9 +45,12 @@ REG = 1e-3
 # most)
 MATCH_REACH = 2.5
 LOOP_SAMPLES = 512   # even arc-length samples matching a closed stroke to a whole loop
-LOOP_REFINE = 50      # at most this many rounds of the loop's affine fit on nearest points,
-LOOP_SETTLED_MM = 2e-3   # until no curve sample's image moves this much
-LOOP_SLIDE = 0.1         # weight of the nearest point itself against its tangent line
+# the closed stroke's affine fit (``affine_to_loop``): at most LOOP_REFINE rounds, until no
+# curve sample's image moves LOOP_SETTLED_MM; LOOP_SLIDE weighs the nearest point itself
+# against its tangent line
+LOOP_REFINE = 50
+LOOP_SETTLED_MM = 2e-3
+LOOP_SLIDE = 0.1
 
 
 @dataclass
@@ -194,7 +197,7 @@ def _loop_mapping(model, curve, view, units, loop, reach):
     run the curve's way and matched to the current curve's loop in the plane by the
     similarity that best maps one onto the other over every cyclic shift of their arc-length
     samples (``match_start``); from that match an affine map of the curve onto the stroke is
-    fitted (least squares, refined on nearest points: ``LOOP_REFINE`` rounds), and each
+    fitted (least squares, refined by point-to-line ICP, ``affine_to_loop``), and each
     landmark goes to the stroke's point nearest its image (thesis §6.3.1: distance matters
     most). So a rotated outline carries its rim landmarks round with it, and one narrowed
     or widened (the ear scaled in depth) moves them across, not along it. ``ring`` is the
@@ -237,28 +240,6 @@ def _loop_mapping(model, curve, view, units, loop, reach):
     return order, u_units, ring, s, s_map
 
 
-def nearest_on_loop(q: np.ndarray, points: np.ndarray, tree) -> tuple[np.ndarray, np.ndarray]:
-    """((n, 2) nearest points, (n, 2) unit normals there) to each of ``q`` (n, 2) on the
-    closed polyline ``points`` (m, 2) (no repeated point; ``tree`` a cKDTree of them): on one
-    of the two segments at the nearest vertex (exact where the vertices are closer than the
-    loop's bends)."""
-    j = tree.query(q)[1]
-    m = len(points)
-    best, best_d = points[j], np.full(len(q), np.inf)
-    tangent = np.zeros_like(q)
-    for other in ((j - 1) % m, (j + 1) % m):
-        a, ab = points[j], points[other] - points[j]
-        t = np.clip(np.einsum("ij,ij->i", q - a, ab)
-                    / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
-        p = a + t[:, None] * ab
-        d = np.linalg.norm(q - p, axis=1)
-        closer = d < best_d
-        best, best_d = np.where(closer[:, None], p, best), np.where(closer, d, best_d)
-        tangent = np.where(closer[:, None], ab, tangent)
-    normal = np.c_[-tangent[:, 1], tangent[:, 0]]
-    return best, normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-18)
-
-
 def affine_to_loop(H: np.ndarray, X: np.ndarray, points: np.ndarray, tree) -> np.ndarray:
     """(3, 2) the affine map X (``H @ X``: the images of the homogeneous samples ``H``
     (N, 3)) improved by one round of point-to-line ICP onto the closed polyline ``points``:
@@ -266,12 +247,12 @@ def affine_to_loop(H: np.ndarray, X: np.ndarray, points: np.ndarray, tree) -> np
     ``LOOP_SLIDE`` times the distance to that point (which holds the sliding along it)."""
     near, normal = nearest_on_loop(H @ X, points, tree)
     n = len(H)
-    to_line = np.hstack([normal[:, :1] * H, normal[:, 1:] * H])      # (N, 6) on vec(X.T)
-    lhs = np.vstack([to_line, LOOP_SLIDE * np.kron(np.eye(2), H).reshape(2, n, 6)
-                     .transpose(1, 0, 2).reshape(2 * n, 6)])
-    rhs = np.r_[np.einsum("ij,ij->i", normal, near), LOOP_SLIDE * near.reshape(-1)]
-    x = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
-    return x.reshape(2, 3).T
+    to_line = np.hstack([normal[:, :1] * H, normal[:, 1:] * H])   # (N, 6): unknowns X.T.ravel()
+    to_point = np.zeros((2 * n, 6))                                # rows u0, v0, u1, v1, …
+    to_point[0::2, :3], to_point[1::2, 3:] = H, H
+    lhs = np.vstack([to_line, LOOP_SLIDE * to_point])
+    rhs = np.r_[np.einsum("ij,ij->i", normal, near), LOOP_SLIDE * near.ravel()]
+    return np.linalg.lstsq(lhs, rhs, rcond=None)[0].reshape(2, 3).T
 
 
 def match_start(cur: np.ndarray, loop: np.ndarray) -> float:
@@ -290,20 +271,6 @@ def match_start(cur: np.ndarray, loop: np.ndarray) -> float:
     a, b, d = corr[r - 1], corr[r], corr[(r + 1) % n]
     frac = 0.5 * (a - d) / (a - 2 * b + d) if a - 2 * b + d < 0 else 0.0
     return (r + frac) / n * t[-1] % t[-1]
-
-
-def roll_loop(loop: np.ndarray, s0: float) -> np.ndarray:
-    """(m+2, 2) the closed polyline ``loop`` (m, 2) from its point ``s0`` mm along it (from
-    ``loop[0]``) once round back to that point."""
-    ring = np.vstack([loop, loop[:1]])
-    s_ring = arclength(ring)
-    length = s_ring[-1]
-    s0 = s0 % length
-    twice = np.vstack([ring[:-1], ring])
-    s_twice = np.r_[s_ring[:-1], s_ring + length]
-    inside = (s_twice > s0) & (s_twice < s0 + length)
-    start = np.c_[np.interp(s0, s_twice, twice[:, 0]), np.interp(s0, s_twice, twice[:, 1])]
-    return np.vstack([start, twice[inside], start])
 
 
 def _mapped_arclength(curve, cp_now, view, u_units, order, feats, smooth, s) -> np.ndarray:

@@ -136,6 +136,42 @@ def nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> tuple[np.ndarra
     return np.sqrt(d2[rows, j]), s
 
 
+def nearest_on_loop(q: np.ndarray, points: np.ndarray, tree) -> tuple[np.ndarray, np.ndarray]:
+    """((n, 2) nearest points, (n, 2) unit normals there) to each of ``q`` (n, 2) on the
+    closed polyline ``points`` (m, 2) (no repeated point; ``tree`` a cKDTree of them): on one
+    of the two segments at the nearest vertex (exact where the vertices are closer than the
+    loop's bends)."""
+    j = tree.query(q)[1]
+    m = len(points)
+    best, best_d = points[j], np.full(len(q), np.inf)
+    tangent = np.zeros_like(q)
+    for other in ((j - 1) % m, (j + 1) % m):
+        a, ab = points[j], points[other] - points[j]
+        t = np.clip(np.einsum("ij,ij->i", q - a, ab)
+                    / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
+        p = a + t[:, None] * ab
+        d = np.linalg.norm(q - p, axis=1)
+        closer = d < best_d
+        best, best_d = np.where(closer[:, None], p, best), np.where(closer, d, best_d)
+        tangent = np.where(closer[:, None], ab, tangent)
+    normal = np.c_[-tangent[:, 1], tangent[:, 0]]
+    return best, normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-18)
+
+
+def roll_loop(loop: np.ndarray, s0: float) -> np.ndarray:
+    """(m+2, 2) the closed polyline ``loop`` (m, 2) from its point ``s0`` mm along it (from
+    ``loop[0]``) once round back to that point."""
+    ring = np.vstack([loop, loop[:1]])
+    s_ring = arclength(ring)
+    length = s_ring[-1]
+    s0 = s0 % length
+    twice = np.vstack([ring[:-1], ring])
+    s_twice = np.r_[s_ring[:-1], s_ring + length]
+    inside = (s_twice > s0) & (s_twice < s0 + length)
+    start = np.c_[np.interp(s0, s_twice, twice[:, 0]), np.interp(s0, s_twice, twice[:, 1])]
+    return np.vstack([start, twice[inside], start])
+
+
 def arclength(p: np.ndarray) -> np.ndarray:
     """(n,) cumulative arc length of the polyline ``p`` (n, d), from 0."""
     return np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
