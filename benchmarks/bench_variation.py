@@ -26,20 +26,19 @@ import warnings
 import numpy as np
 
 import msketch_widgets as msk
+from msketch_widgets.core.segments import read_table
 from msketch_widgets.core.symmetry import side_of
 
-BODY = ("cervicale", "suprasternale", "omphalion", "crotch")
-BILATERAL_BODY = ("acromion", "radiale", "stylion", "dactylion", "iliocristale",
-                  "trochanterion", "tibiale", "sphyrion", "thelion", "floor")
 LENGTH_SCALE_MM = 25.0
 N_BUMPS = 12
 N_INDEPENDENT = 14
 
 
 def head_landmarks(names: list[str]) -> list[str]:
-    """The face and head landmarks: all but the body ones."""
-    body = set(BODY) | {f"{b}_{s}" for b in BILATERAL_BODY for s in "lr"}
-    return [n for n in names if n not in body]
+    """The face and head landmarks (the head group of prototype/segments.csv), in the order
+    of ``names``."""
+    head = next(set(r["landmarks"]) for r in read_table() if r["name"] == "head")
+    return [n for n in names if n in head]
 
 
 def smooth_field(points: np.ndarray, rms: float, rng) -> np.ndarray:

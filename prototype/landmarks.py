@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from msketch_widgets.core.geometry import fit_sphere
+from msketch_widgets.core.harness import section_loop
 
 N_BODY = 13380
 
@@ -615,6 +616,167 @@ def _thelion(g, L):
 def _floor(g, L):
     foot = _side(g, r"(foot|toe.*)\.L", 0.3) & (g.v[:, 2] < g.joints["foot.L"][2])
     return g.pick(foot, -g.v[:, 1], "floor")
+
+
+# ---- limbs: girth levels, both sides of the elbow and knee, wrist, ankle, foot ------------
+# Each is the body vertex nearest to an extreme point of a cross-section loop: the loop that
+# harness.csv's ``section:`` row cuts through the loop's first landmark (across a bone: the
+# joint -> child joint direction; leg girths are horizontal, as measured standing), so every
+# landmark of a loop lies on it.
+
+def _section_extreme(g, origin, normal, direction, what) -> int:
+    """The left body vertex at the point farthest along ``direction`` (3,) of the
+    cross-section loop through ``origin`` (3,) normal to the unit ``normal`` (3,), mm: of the
+    vertices within 25 mm of that point, the one with the least |offset from the plane| +
+    0.1 × distance to the point (the limbs' rows of vertices are 10-20 mm apart, so the
+    nearest vertex may sit off the plane while a neighbour along the loop lies on it)."""
+    origin, normal = np.asarray(origin, float), np.asarray(normal, float)
+    loop = section_loop(g.mesh, origin, normal, what)
+    point = loop[np.argmax(loop @ np.asarray(direction, float))]
+    near = np.linalg.norm(g.v - point, axis=1)
+    score = np.abs((g.v - origin) @ normal) + 0.1 * near
+    return g.pick((g.v[:, 0] > 0) & (near < 25), -score, what)
+
+
+def _bone_axis(g, joint: str, child: str) -> np.ndarray:
+    """(3,) unit vector from ``joint`` to ``child`` (left side joint names)."""
+    return _unit(g.joints[child] - g.joints[joint])
+
+
+def _across(direction, axis: np.ndarray) -> np.ndarray:
+    """(3,) unit part of ``direction`` (3,) normal to the unit ``axis`` (3,)."""
+    d = np.asarray(direction, float)
+    return _unit(d - (d @ axis) * axis)
+
+
+def _upper_arm_axis(g) -> np.ndarray:
+    return _bone_axis(g, "upperarm01.L", "upperarm02.L")
+
+
+def _lower_arm_axis(g) -> np.ndarray:
+    return _bone_axis(g, "lowerarm01.L", "lowerarm02.L")
+
+
+def _outside_of_elbow(g) -> np.ndarray:
+    """(3,) the shoulder -> elbow joint direction across the forearm bone: toward the outside
+    of the elbow's bend (the olecranon, the extensor side of the forearm)."""
+    return _across(g.joints["lowerarm01.L"] - g.joints["upperarm01.L"], _lower_arm_axis(g))
+
+
+UP = np.array([0.0, 1.0, 0.0])
+FRONT = np.array([0.0, 0.0, 1.0])
+LATERAL = np.array([1.0, 0.0, 0.0])
+
+
+@landmark("biceps", "b", "biceps point: front of the upper arm at the biceps circumference level",
+          "vertex at the most forward point (+Z taken across the bone) of the section "
+          "across the upper arm (upperarm01 -> upperarm02 joints) at the level halfway between "
+          "acromion and radiale")
+def _biceps(g, L):
+    axis, shoulder = _upper_arm_axis(g), g.joints["upperarm01.L"]
+    mid = 0.5 * (g.v[L["acromion"]] + g.v[L["radiale"]])
+    on_bone = shoulder + ((mid - shoulder) @ axis) * axis
+    return _section_extreme(g, on_bone, axis, _across(FRONT, axis), "biceps")
+
+
+@landmark("triceps", "b", "triceps point: back of the upper arm at the biceps circumference level",
+          "vertex at the most backward point (-Z taken across the bone) of the section "
+          "across the upper arm (upperarm01 -> upperarm02 joints) through the biceps point")
+def _triceps(g, L):
+    axis = _upper_arm_axis(g)
+    return _section_extreme(g, g.v[L["biceps"]], axis, -_across(FRONT, axis), "triceps")
+
+
+@landmark("olecranon", "b", "olecranon: the point of the elbow, back of the ulna's top",
+          "vertex at the point of the section across the forearm bone (lowerarm01 -> "
+          "lowerarm02 joints) through radiale farthest toward the outside of the elbow's bend "
+          "(the shoulder -> elbow direction taken across the forearm)")
+def _olecranon(g, L):
+    return _section_extreme(g, g.v[L["radiale"]], _lower_arm_axis(g), _outside_of_elbow(g),
+                            "olecranon")
+
+
+@landmark("forearm_front", "b", "front (flexor side) of the forearm at its circumference level",
+          "vertex at the point of the section across the forearm bone (lowerarm01 -> "
+          "lowerarm02 joints) 30 % of the way from the elbow to the wrist joint (the forearm's "
+          "greatest girth) farthest toward the inside of the elbow's bend")
+def _forearm_front(g, L):
+    elbow = g.joints["lowerarm01.L"]
+    level = elbow + 0.3 * (g.joints["wrist.L"] - elbow)
+    return _section_extreme(g, level, _lower_arm_axis(g), -_outside_of_elbow(g), "forearm_front")
+
+
+@landmark("forearm_back", "b", "back (extensor side) of the forearm at its circumference level",
+          "vertex at the point of the section across the forearm bone through "
+          "forearm_front farthest toward the outside of the elbow's bend")
+def _forearm_back(g, L):
+    return _section_extreme(g, g.v[L["forearm_front"]], _lower_arm_axis(g), _outside_of_elbow(g),
+                            "forearm_back")
+
+
+@landmark("ulnar_styloid", "b", "ulnar styloid: tip of the ulna's styloid process at the wrist",
+          "vertex at the point of the section across the wrist bone (lowerarm02 -> "
+          "wrist joints) through stylion farthest from the thumb (the wrist -> finger1-1 "
+          "direction across the bone, reversed: the ulnar side)")
+def _ulnar_styloid(g, L):
+    axis = _bone_axis(g, "lowerarm02.L", "wrist.L")
+    thumb = g.joints["finger1-1.L"] - g.joints["wrist.L"]
+    return _section_extreme(g, g.v[L["stylion"]], axis, -_across(thumb, axis), "ulnar_styloid")
+
+
+@landmark("thigh_front", "b", "front of the thigh at the mid-thigh circumference level",
+          "vertex at the most anterior point of the horizontal section of the thigh "
+          "halfway between the upperleg01 (hip) and lowerleg01 (knee) joints")
+def _thigh_front(g, L):
+    mid = 0.5 * (g.joints["upperleg01.L"] + g.joints["lowerleg01.L"])
+    return _section_extreme(g, mid, UP, FRONT, "thigh_front")
+
+
+@landmark("thigh_back", "b", "back of the thigh at the mid-thigh circumference level",
+          "vertex at the most posterior point of the horizontal section of the thigh "
+          "through thigh_front")
+def _thigh_back(g, L):
+    return _section_extreme(g, g.v[L["thigh_front"]], UP, -FRONT, "thigh_back")
+
+
+@landmark("midpatella", "b", "midpatella: middle of the kneecap (knee height, midpatella)",
+          "vertex at the most anterior point of the horizontal section of the leg "
+          "through the lowerleg01 (knee) joint")
+def _midpatella(g, L):
+    return _section_extreme(g, g.joints["lowerleg01.L"], UP, FRONT, "midpatella")
+
+
+@landmark("lateral_femoral_epicondyle", "b",
+          "lateral femoral epicondyle: outer bony point of the knee, on the femur",
+          "vertex at the most lateral point of the horizontal section of the leg "
+          "through midpatella")
+def _lateral_femoral_epicondyle(g, L):
+    return _section_extreme(g, g.v[L["midpatella"]], UP, LATERAL, "lateral_femoral_epicondyle")
+
+
+@landmark("calf_back", "b", "back of the calf at the calf circumference level (its greatest girth)",
+          "most posterior lower-leg vertex (lowerleg joints' weight >= 0.5) between the "
+          "lowerleg01 (knee) and foot (ankle) joints' heights")
+def _calf_back(g, L):
+    knee, ankle = g.joints["lowerleg01.L"][1], g.joints["foot.L"][1]
+    shank = _side(g, r"lowerleg.*\.L") & (g.v[:, 1] < knee) & (g.v[:, 1] > ankle)
+    return g.pick(shank, -g.v[:, 2], "calf_back")
+
+
+@landmark("calf_front", "b", "front of the shin at the calf circumference level",
+          "vertex at the most anterior point of the horizontal section of the leg "
+          "through calf_back")
+def _calf_front(g, L):
+    return _section_extreme(g, g.v[L["calf_back"]], UP, FRONT, "calf_front")
+
+
+@landmark("lateral_malleolus", "b", "lateral malleolus: outer ankle bone, the fibula's lower end",
+          "vertex at the most lateral point (+X taken across the bone) of the section "
+          "across the ankle (lowerleg02 -> foot joints) through sphyrion")
+def _lateral_malleolus(g, L):
+    axis = _bone_axis(g, "lowerleg02.L", "foot.L")
+    return _section_extreme(g, g.v[L["sphyrion"]], axis, _across(LATERAL, axis),
+                            "lateral_malleolus")
 
 
 def place(g: Geometry) -> dict[str, int]:

@@ -33,7 +33,7 @@ def _move(model, targets: dict) -> None:
 
 @pytest.fixture(scope="module")
 def edited():
-    """(Model, list of (landmarks (86, 3), report)) for States made by Model edits:
+    """(Model, list of (landmarks (n_landmarks, 3), report)) for States made by Model edits:
     moves with symmetry, an asymmetric move, eye scaling, a curve offset edit."""
     rng = np.random.default_rng(16)
     model = msk.Model(params=SETS)
@@ -162,9 +162,10 @@ def test_bad_input_is_a_measurement_error_naming_the_problem(edited):
     model, shapes = edited
     L = shapes[0][0]
     with pytest.raises(msk.MeasurementError, match=r"\(B, n_landmarks, 3\)"):
-        measure(np.zeros((2, 86, 2)), SETS)
-    with pytest.raises(msk.MeasurementError, match="85 landmarks per sample but 86 names"):
-        measure(L[None, :85], SETS)
+        measure(np.zeros((2, len(L), 2)), SETS)
+    with pytest.raises(msk.MeasurementError,
+                       match=f"{len(L) - 1} landmarks per sample but {len(L)} names"):
+        measure(L[None, :-1], SETS)
     with pytest.raises(msk.MeasurementError, match="missing from the positions"):
         measure(L[None, :5], SETS, names=model.landmark_names[:5])
     with pytest.raises(msk.MeasurementError, match="unknown landmark names"):

@@ -91,11 +91,16 @@ def test_a_limb_landmark_cannot_be_pushed_inside_the_limb(model, name):
 
 
 def test_a_lowered_shoulder_is_not_pushed_out_of_the_arm_tube(model):
-    """acromion and radiale 40 mm lower, the forearm 10 mm (a body fit's shorter upper body):
+    """The upper arm's landmarks (acromion, radiale, ...) 40 mm lower, the forearm's and the
+    hand's 10 mm (a body fit's shorter upper body):
     the upper arm's joints carry the tube down with the shoulder, so acromion lands on its
     target. The tube used to follow the move the whole arm shares (10 mm), and pushed
     acromion 13.5 mm outward (a biacromial breadth 27 mm too wide)."""
-    drops = {"acromion_l": 40.0, "radiale_l": 40.0, "stylion_l": 10.0, "dactylion_l": 10.0}
+    seg = model.deformer.segments
+    members = {g: [model.landmark_names[i] for i in seg.members[seg.names.index(g)]]
+               for g in ("upperarm_l", "forearm_l", "hand_l")}
+    drops = {n: 10.0 for n in members["forearm_l"] + members["hand_l"]}
+    drops.update({n: 40.0 for n in members["upperarm_l"]})   # the upper arm's, radiale too
     targets = {n: model.landmark_position(n) - [0.0, dy, 0.0] for n, dy in drops.items()}
     state = model.propose(targets)
     got = state.landmarks[model._rules.index("acromion_l")]

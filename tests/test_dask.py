@@ -26,12 +26,13 @@ def client():
 
 @pytest.fixture(scope="module")
 def shapes():
-    """(600, 86, 3) landmark configurations: the prototype's moved by a smooth random field."""
+    """(600, n_landmarks, 3) landmark configurations: the prototype's moved by a smooth
+    random field."""
     L0 = msk.Model().state.landmarks
     rng = np.random.default_rng(7)
     k = rng.normal(0, 1, (600, 3, 3))     # per sample: displacement linear in position
     centred = (L0 - L0.mean(axis=0)) / 100.0
-    return L0 + np.einsum("nj,bjk->bnk", centred, k) + rng.normal(0, 0.5, (600, 86, 3))
+    return L0 + np.einsum("nj,bjk->bnk", centred, k) + rng.normal(0, 0.5, (600,) + L0.shape)
 
 
 def test_the_job_survives_pickling_with_a_shipped_prototype_by_name():

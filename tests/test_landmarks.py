@@ -11,6 +11,9 @@ FACE_BILATERAL = ["en", "ex", "ps", "pi", "or", "os", "zy", "go", "t", "sa", "sb
 BODY_MIDLINE = ["cervicale", "suprasternale", "omphalion", "crotch"]
 BODY_BILATERAL = ["acromion", "radiale", "stylion", "dactylion", "iliocristale",
                   "trochanterion", "tibiale", "sphyrion", "thelion", "floor"]
+LIMB_BILATERAL = ["biceps", "triceps", "olecranon", "forearm_front", "forearm_back",
+                  "ulnar_styloid", "thigh_front", "thigh_back", "midpatella",
+                  "lateral_femoral_epicondyle", "calf_back", "calf_front", "lateral_malleolus"]
 
 
 @pytest.fixture(scope="module", params=msk.PROTOTYPE_NAMES)
@@ -24,8 +27,8 @@ def pos(proto, name):
 
 def test_table_is_complete(proto):
     lm = proto.landmarks
-    expected = FACE_MIDLINE + BODY_MIDLINE + [f"{n}_{s}" for n in FACE_BILATERAL + BODY_BILATERAL
-                                              for s in "lr"]
+    bilateral = FACE_BILATERAL + BODY_BILATERAL + LIMB_BILATERAL
+    expected = FACE_MIDLINE + BODY_MIDLINE + [f"{n}_{s}" for n in bilateral for s in "lr"]
     assert sorted(lm.index) == sorted(expected)
     assert list(lm.columns) == ["vertex", "side", "description", "rule"]
     assert (lm["rule"].str.len() > 10).all() and (lm["description"].str.len() > 5).all()
@@ -121,3 +124,52 @@ def test_body_landmarks_agree_with_the_skeleton(proto):
     assert 0 < y("acromion_l") - joint(proto, "upperarm01.L")[1] < 60
     upper = dist(joint(proto, "upperarm01.L"), joint(proto, "lowerarm01.L"))
     assert 0 < dist(pos(proto, "acromion_l"), pos(proto, "radiale_l")) - upper < 30
+
+
+def test_limb_landmarks_where_their_definitions_put_them(proto):
+    """Girth-level pairs face each other across their limb, the knee and elbow points sit on
+    both sides of the joint, the ankle's two malleoli on both sides of the leg."""
+    x = lambda n: pos(proto, n)[0]  # noqa: E731
+    y = lambda n: pos(proto, n)[1]  # noqa: E731
+    z = lambda n: pos(proto, n)[2]  # noqa: E731
+    assert z("biceps_l") > z("triceps_l")
+    assert y("acromion_l") > y("biceps_l") > y("radiale_l")
+    assert z("olecranon_l") < z("radiale_l"), "the olecranon is the back of the elbow"
+    assert y("radiale_l") > y("forearm_front_l") > y("stylion_l")
+    thumb = joint(proto, "finger1-1.L")
+    assert np.linalg.norm(pos(proto, "ulnar_styloid_l") - thumb) > \
+        np.linalg.norm(pos(proto, "stylion_l") - thumb), "the ulnar styloid is away from the thumb"
+    assert z("thigh_front_l") > z("thigh_back_l") and z("calf_front_l") > z("calf_back_l")
+    assert y("trochanterion_l") > y("thigh_front_l") > y("midpatella_l") > y("tibiale_l")
+    assert y("tibiale_l") > y("calf_back_l") > y("sphyrion_l")
+    assert x("lateral_femoral_epicondyle_l") > x("midpatella_l") > x("tibiale_l")
+    assert x("lateral_malleolus_l") > joint(proto, "foot.L")[0] > x("sphyrion_l")
+    assert z("midpatella_l") > z("tibiale_l")
+    # ANSUR II (female / male means over stature): knee height midpatella 0.276 / 0.281,
+    # lateral malleolus height 0.039 / 0.042
+    assert y("midpatella_l") / proto.stature == pytest.approx(0.28, abs=0.02)
+    assert y("lateral_malleolus_l") / proto.stature == pytest.approx(0.04, abs=0.015)
+
+
+def test_loop_landmarks_lie_on_their_section(proto):
+    """Each landmark of a ``section:`` loop lies on the plane the loop is cut in, within half
+    the longest mesh edge at its vertex (the limbs' vertex rows are 10-20 mm apart)."""
+    from msketch_widgets.core.harness import _bone_direction, harness_table_path, read_table
+    mesh = proto.body_trimesh()
+    longest = np.zeros(len(mesh.vertices))
+    e = mesh.edges_unique
+    np.maximum.at(longest, e.ravel(), np.repeat(mesh.edges_unique_length, 2))
+    checked = 0
+    for row in read_table(harness_table_path()):
+        path = row["path"]
+        if not path[0].startswith("section:") or len(path) < 3:
+            continue
+        joint, _, through = path[0][len("section:"):].partition("@")
+        normal = [0.0, 1.0, 0.0] if joint == "y" else _bone_direction(proto.joints, joint)
+        origin = pos(proto, through.replace("{s}", "l"))
+        for name in path[2:]:
+            vi = proto.landmarks.loc[name.replace("{s}", "l"), "vertex"]
+            offset = abs((proto.vertices[vi] - origin) @ normal)
+            assert offset <= 0.5 * longest[vi], (row["name"], name, offset, longest[vi])
+            checked += 1
+    assert checked >= 8

@@ -307,6 +307,7 @@ def test_limits_of_k_are_computed_once_and_reports_do_not_alias_them(tmp_path):
 
 def test_landmark_names_are_the_shipped_csv_names():
     csv = pd.read_csv(prototype_dir() / "landmarks.csv", comment="#")
-    assert LANDMARK_NAMES == tuple(csv["name"]) and len(LANDMARK_NAMES) == 86
+    assert LANDMARK_NAMES == tuple(csv["name"])
+    assert len(LANDMARK_NAMES) == len(set(LANDMARK_NAMES)) > 0
     assert msk.LANDMARK_NAMES is LANDMARK_NAMES
     assert all(twin_name(n) in LANDMARK_NAMES for n in LANDMARK_NAMES)

@@ -73,7 +73,9 @@ def test_a_scaled_figure_is_fold_free_symmetric_and_on_the_floor(fresh, scale):
 @pytest.mark.parametrize("mm", [50.0, 80.0])
 def test_forearm_and_hand_moved_along_the_arm_carry_the_hand(fresh, mm):
     model = fresh
-    names = ("radiale_l", "stylion_l", "dactylion_l")
+    seg = model.deformer.segments
+    names = sorted({model.landmark_names[i] for g in ("forearm_l", "hand_l")
+                    for i in seg.members[seg.names.index(g)]})
     L = model.state.landmarks
     axis = L[model.landmark_names.index("stylion_l")] - L[model.landmark_names.index("acromion_l")]
     t = mm * axis / np.linalg.norm(axis)

@@ -173,7 +173,7 @@ class _MeshPaths:
         return out[::-1]
 
 
-def _section(mesh, origin: np.ndarray, normal: np.ndarray, where: str) -> np.ndarray:
+def section_loop(mesh, origin: np.ndarray, normal: np.ndarray, where: str) -> np.ndarray:
     """(n, 3) ordered closed polyline of the cross-section loop nearest ``origin``."""
     section = mesh.section(plane_origin=origin, plane_normal=normal)
     if section is None:
@@ -274,7 +274,7 @@ def _trace_and_fit(row, tokens, v, lm, paths, proto):
             origin = proto.joints.loc[joint, ["x", "y", "z"]].to_numpy(float)
         else:
             raise HarnessTableError(f"{where}, column path: section:y needs @<landmark>")
-        points = _section(proto.body_trimesh(), origin, normal, where)
+        points = section_loop(proto.body_trimesh(), origin, normal, where)
         marks = [t for t in tokens[1:]]
         mark_vertices = [_vertex(t, lm, where) for t in marks]
         anchors = []
