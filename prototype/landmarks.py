@@ -687,6 +687,22 @@ def _triceps(g, L):
     return _section_extreme(g, g.v[L["biceps"]], axis, -_across(FRONT, axis), "triceps")
 
 
+@landmark("upperarm_lateral", "b", "outer side of the upper arm at the biceps circumference level",
+          "vertex at the point of the section across the upper arm (upperarm01 -> upperarm02 "
+          "joints) through the biceps point farthest lateral (+X taken across the bone)")
+def _upperarm_lateral(g, L):
+    axis = _upper_arm_axis(g)
+    return _section_extreme(g, g.v[L["biceps"]], axis, _across(LATERAL, axis), "upperarm_lateral")
+
+
+@landmark("upperarm_medial", "b", "inner side of the upper arm at the biceps circumference level",
+          "vertex at the point of the section across the upper arm (upperarm01 -> upperarm02 "
+          "joints) through the biceps point farthest medial (-X taken across the bone)")
+def _upperarm_medial(g, L):
+    axis = _upper_arm_axis(g)
+    return _section_extreme(g, g.v[L["biceps"]], axis, -_across(LATERAL, axis), "upperarm_medial")
+
+
 @landmark("olecranon", "b", "olecranon: the point of the elbow, back of the ulna's top",
           "vertex at the point of the section across the forearm bone (lowerarm01 -> "
           "lowerarm02 joints) through radiale farthest toward the outside of the elbow's bend "
@@ -714,14 +730,36 @@ def _forearm_back(g, L):
                             "forearm_back")
 
 
+def _thumb_side(g, axis: np.ndarray) -> np.ndarray:
+    """(3,) the wrist -> finger1-1 (thumb) joint direction across the unit ``axis`` (3,)."""
+    return _across(g.joints["finger1-1.L"] - g.joints["wrist.L"], axis)
+
+
+@landmark("forearm_radial", "b", "thumb side of the forearm at its circumference level",
+          "vertex at the point of the section across the forearm bone through forearm_front "
+          "farthest toward the thumb (the wrist -> finger1-1 direction across the bone)")
+def _forearm_radial(g, L):
+    axis = _lower_arm_axis(g)
+    return _section_extreme(g, g.v[L["forearm_front"]], axis, _thumb_side(g, axis),
+                            "forearm_radial")
+
+
+@landmark("forearm_ulnar", "b", "little-finger side of the forearm at its circumference level",
+          "vertex at the point of the section across the forearm bone through forearm_front "
+          "farthest from the thumb")
+def _forearm_ulnar(g, L):
+    axis = _lower_arm_axis(g)
+    return _section_extreme(g, g.v[L["forearm_front"]], axis, -_thumb_side(g, axis),
+                            "forearm_ulnar")
+
+
 @landmark("ulnar_styloid", "b", "ulnar styloid: tip of the ulna's styloid process at the wrist",
           "vertex at the point of the section across the wrist bone (lowerarm02 -> "
           "wrist joints) through stylion farthest from the thumb (the wrist -> finger1-1 "
           "direction across the bone, reversed: the ulnar side)")
 def _ulnar_styloid(g, L):
     axis = _bone_axis(g, "lowerarm02.L", "wrist.L")
-    thumb = g.joints["finger1-1.L"] - g.joints["wrist.L"]
-    return _section_extreme(g, g.v[L["stylion"]], axis, -_across(thumb, axis), "ulnar_styloid")
+    return _section_extreme(g, g.v[L["stylion"]], axis, -_thumb_side(g, axis), "ulnar_styloid")
 
 
 @landmark("thigh_front", "b", "front of the thigh at the mid-thigh circumference level",
@@ -737,6 +775,20 @@ def _thigh_front(g, L):
           "through thigh_front")
 def _thigh_back(g, L):
     return _section_extreme(g, g.v[L["thigh_front"]], UP, -FRONT, "thigh_back")
+
+
+@landmark("thigh_lateral", "b", "outer side of the thigh at the mid-thigh circumference level",
+          "vertex at the most lateral point of the horizontal section of the thigh through "
+          "thigh_front")
+def _thigh_lateral(g, L):
+    return _section_extreme(g, g.v[L["thigh_front"]], UP, LATERAL, "thigh_lateral")
+
+
+@landmark("thigh_medial", "b", "inner side of the thigh at the mid-thigh circumference level",
+          "vertex at the most medial point of the horizontal section of the thigh through "
+          "thigh_front")
+def _thigh_medial(g, L):
+    return _section_extreme(g, g.v[L["thigh_front"]], UP, -LATERAL, "thigh_medial")
 
 
 @landmark("midpatella", "b", "midpatella: middle of the kneecap (knee height, midpatella)",
@@ -768,6 +820,20 @@ def _calf_back(g, L):
           "through calf_back")
 def _calf_front(g, L):
     return _section_extreme(g, g.v[L["calf_back"]], UP, FRONT, "calf_front")
+
+
+@landmark("calf_lateral", "b", "outer side of the calf at the calf circumference level",
+          "vertex at the most lateral point of the horizontal section of the leg through "
+          "calf_back")
+def _calf_lateral(g, L):
+    return _section_extreme(g, g.v[L["calf_back"]], UP, LATERAL, "calf_lateral")
+
+
+@landmark("calf_medial", "b", "inner side of the calf at the calf circumference level",
+          "vertex at the most medial point of the horizontal section of the leg through "
+          "calf_back")
+def _calf_medial(g, L):
+    return _section_extreme(g, g.v[L["calf_back"]], UP, -LATERAL, "calf_medial")
 
 
 @landmark("lateral_malleolus", "b", "lateral malleolus: outer ankle bone, the fibula's lower end",

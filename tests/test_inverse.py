@@ -229,9 +229,12 @@ def test_smoothness_neighbours_are_neighbours_on_the_surface():
     i = names.index("radiale_l")
     d = inverse.surface_distances(model.prototype)
     straight = np.linalg.norm(model.state.landmarks - model.state.landmarks[i], axis=1)
-    by_surface = [names[j] for j in np.argsort(d[i])[1:3]]
-    by_air = [names[j] for j in np.argsort(straight)[1:4]]
-    assert sorted(by_surface) == ["acromion_l", "stylion_l"]
+    seg = model.deformer.segments
+    arm = {names[k] for g in ("upperarm_l", "forearm_l")
+           for k in seg.members[seg.names.index(g)]} - {"radiale_l"}
+    by_surface = {names[j] for j in np.argsort(d[i])[1:len(arm) + 1]}
+    by_air = [names[j] for j in np.argsort(straight)[1:len(arm) + 2]]
+    assert by_surface == arm
     assert "iliocristale_l" in by_air
     assert np.all(d[i] >= straight - 1e-6)      # a path on the surface is never shorter
 

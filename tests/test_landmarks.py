@@ -11,9 +11,11 @@ FACE_BILATERAL = ["en", "ex", "ps", "pi", "or", "os", "zy", "go", "t", "sa", "sb
 BODY_MIDLINE = ["cervicale", "suprasternale", "omphalion", "crotch"]
 BODY_BILATERAL = ["acromion", "radiale", "stylion", "dactylion", "iliocristale",
                   "trochanterion", "tibiale", "sphyrion", "thelion", "floor"]
-LIMB_BILATERAL = ["biceps", "triceps", "olecranon", "forearm_front", "forearm_back",
-                  "ulnar_styloid", "thigh_front", "thigh_back", "midpatella",
-                  "lateral_femoral_epicondyle", "calf_back", "calf_front", "lateral_malleolus"]
+LIMB_BILATERAL = ["biceps", "triceps", "upperarm_lateral", "upperarm_medial", "olecranon",
+                  "forearm_front", "forearm_back", "forearm_radial", "forearm_ulnar",
+                  "ulnar_styloid", "thigh_front", "thigh_back", "thigh_lateral", "thigh_medial",
+                  "midpatella", "lateral_femoral_epicondyle", "calf_back", "calf_front",
+                  "calf_lateral", "calf_medial", "lateral_malleolus"]
 
 
 @pytest.fixture(scope="module", params=msk.PROTOTYPE_NAMES)
@@ -140,6 +142,10 @@ def test_limb_landmarks_where_their_definitions_put_them(proto):
     assert np.linalg.norm(pos(proto, "ulnar_styloid_l") - thumb) > \
         np.linalg.norm(pos(proto, "stylion_l") - thumb), "the ulnar styloid is away from the thumb"
     assert z("thigh_front_l") > z("thigh_back_l") and z("calf_front_l") > z("calf_back_l")
+    assert x("thigh_lateral_l") > x("thigh_medial_l") and x("calf_lateral_l") > x("calf_medial_l")
+    assert x("upperarm_lateral_l") > x("upperarm_medial_l")
+    assert np.linalg.norm(pos(proto, "forearm_radial_l") - thumb) < \
+        np.linalg.norm(pos(proto, "forearm_ulnar_l") - thumb)
     assert y("trochanterion_l") > y("thigh_front_l") > y("midpatella_l") > y("tibiale_l")
     assert y("tibiale_l") > y("calf_back_l") > y("sphyrion_l")
     assert x("lateral_femoral_epicondyle_l") > x("midpatella_l") > x("tibiale_l")

@@ -91,18 +91,22 @@ def test_forearm_and_hand_moved_along_the_arm_carry_the_hand(fresh, mm):
 
 
 def test_a_longer_thigh_stretches_the_thigh_not_the_groin(fresh):
-    """Everything above the knees 80 mm up, tibiale 30 mm, the crotch 30 mm more (a tall
-    woman's fit): the hip joint (upperleg01) is interpolated between the pelvis and the
-    thigh, so the thigh's stretch is spread along its top bone. With the hip joint in the
-    thigh group the skin weights' narrow blend at the groin sheared it: 4 triangles beside
-    the crotch turned over (the fit of such women stopped 45 mm short)."""
+    """Everything above the knees 80 mm up, the knee's landmarks 30 mm, the crotch 30 mm
+    more (a tall woman's fit): the hip joint (upperleg01) is interpolated between the pelvis
+    and the thigh, so the thigh's stretch is spread along its top bone. With the hip joint in
+    the thigh group the skin weights' narrow blend at the groin sheared it: 4 triangles
+    beside the crotch turned over (the fit of such women stopped 45 mm short)."""
     model = fresh
-    knee = {f"{b}_{s}" for b in ("tibiale", "sphyrion", "floor") for s in "lr"}
+    seg = model.deformer.segments
+    below = {model.landmark_names[i] for g in ("shank_l", "shank_r", "foot_l", "foot_r")
+             for i in seg.members[seg.names.index(g)]}
+    knee = {f"{b}_{s}" for b in ("tibiale", "midpatella", "lateral_femoral_epicondyle")
+            for s in "lr"}
     targets = {n: model.landmark_position(n) + [0.0, 80.0, 0.0]
-               for n in model.landmark_names if n not in knee}
+               for n in model.landmark_names if n not in below | knee}
     targets["crotch"] = targets["crotch"] + [0.0, 30.0, 0.0]
-    for s in "lr":
-        targets[f"tibiale_{s}"] = model.landmark_position(f"tibiale_{s}") + [0.0, 30.0, 0.0]
+    for n in knee:
+        targets[n] = model.landmark_position(n) + [0.0, 30.0, 0.0]
     model.move_landmarks(targets)                      # refused if it folded
     assert model.folded_faces().size == 0
 
