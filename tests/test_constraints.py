@@ -70,7 +70,9 @@ def test_the_soles_keep_their_height(model):
     assert model.vertices[model.prototype.groups["body"], 1].min() >= 0.0
 
 
-@pytest.mark.parametrize("name", ["radiale_l", "tibiale_r", "stylion_l"])
+@pytest.mark.parametrize("name", ["radiale_l", "tibiale_r", "stylion_l", "biceps_l",
+                                  "forearm_ulnar_r", "thigh_medial_l", "calf_back_r",
+                                  "lateral_malleolus_l"])
 def test_a_limb_landmark_cannot_be_pushed_inside_the_limb(model, name):
     c = model._rules.constraints
     vol = next(v for v in c.volumes if model._rules.index(name) in v.landmarks)
