@@ -10,8 +10,9 @@ displacement along the motion's, over the motion's: 1 = rigid) and the median ti
 deformation alone (ms). Cases (issue 11 / 12):
 - every landmark translated forward (+z) 50 and 100 mm: all body vertices carried;
 - every landmark scaled about the floor point (0, 0, 0) by 0.95, 1.04, 1.05: all body vertices;
-- forearm and hand (radiale, stylion, dactylion) moved along the arm (acromion -> stylion)
-  by 40, 50, 80 mm: the hand's vertices (skin weight ≥ 0.99 on the wrist and below);
+- forearm and hand (every landmark of their segment groups: radiale, stylion, dactylion, the
+  forearm's ring, ...) moved along the arm (acromion -> stylion) by 40, 50, 80 mm: the hand's
+  vertices (skin weight ≥ 0.99 on the wrist and below);
 - the shoulder point (acromion) 30 mm up: the upper arm's vertices (upperarm01, 02).
 ``--before DIR`` runs the same cases on another checkout's ``src`` first (a same-run
 baseline, its own cache folder).
@@ -70,7 +71,8 @@ def cases(model):
     axis = L0[names.index("stylion_l")] - L0[names.index("acromion_l")]
     axis /= np.linalg.norm(axis)
     hand = carried(rig, subtree(rig, "wrist.L"), n_body)
-    arm = ("radiale_l", "stylion_l", "dactylion_l")
+    seg = model.deformer.segments
+    arm = {names[i] for g in ("forearm_l", "hand_l") for i in seg.members[seg.names.index(g)]}
     for d in (40.0, 50.0, 80.0):
         t = d * axis
         yield (f"forearm +{d:g} mm", {n: L0[names.index(n)] + t for n in arm},
