@@ -345,8 +345,7 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
     """(first, last) landmark positions along ``curve`` bounding its most-moved run of
     landmark-to-landmark intervals (an interval is moved when its largest residual is at
     least 0.3 of the curve's largest); on a loop ``last`` may be below ``first`` (wraps).
-    A run that holds every landmark of a loop becomes the arc the SketchTool selects for
-    them (the shortest: all but the loop's longest interval)."""
+    A run that holds every landmark of a loop becomes the whole loop (``first == last``)."""
     lu = np.asarray(curve.landmark_u, float)
     m = len(lu)
     if m < 2:
@@ -375,13 +374,22 @@ def _span(curve, residual: np.ndarray, u: np.ndarray) -> tuple[int, int] | None:
             j += 1
     a, b, _ = max(runs, key=lambda r: r[2])
     if curve.closed and (b - a) % n_int + 1 >= m - 1:
-        longest = int(np.argmax(np.mod(np.roll(lu, -1) - lu, 1.0)))
-        return (longest + 1) % m, longest
+        return a, a
     return a, (b + 1) % m
 
 
+def _arc(curve) -> tuple[int, int]:
+    """(first, last) landmark positions of the arc round the loop ``curve`` that holds all
+    its landmarks, the shortest (all but the loop's longest interval): what the SketchTool
+    selects for them."""
+    lu = np.asarray(curve.landmark_u, float)
+    longest = int(np.argmax(np.mod(np.roll(lu, -1) - lu, 1.0)))
+    return (longest + 1) % len(lu), longest
+
+
 def _section_u(curve, first: int, last: int, n: int = CURVE_SAMPLES) -> np.ndarray:
-    """(n,) parameters from landmark ``first`` to ``last`` (round a loop when last < first)."""
+    """(n,) parameters from landmark ``first`` to ``last`` (round a loop when last < first;
+    once round it, back to ``first``, when last == first)."""
     a, b = curve.landmark_u[first], curve.landmark_u[last]
     if curve.closed and b <= a:
         return np.mod(np.linspace(a, b + 1.0, n), 1.0)
@@ -401,11 +409,16 @@ def stroke_plan(model, target: ShapeTarget, skip=(),
     """The next stroke: the harness curve (two landmarks or more, not in ``skip``) whose
     current shape is furthest, in its own view's plane (rms), from the target's profile,
     over the span of landmarks around its most-moved part, from the span's stiller end (the
-    anchor); None when no curve is 0.5 mm off. The anchor stays put (thesis §7.2), so a
+    anchor); None when no curve is 0.5 mm off. A loop whose landmarks all move is drawn
+    whole, as a closed stroke (no anchor: the SketchTool matches its start and direction)
+    where its target profile reads as a loop in its view (``strokes.closed_loop``): an open
+    arc over them starts at a landmark the target moves, which the anchor rule keeps (the
+    rotated ear's stroke was shifted 4.8 mm with it). The anchor stays put (thesis §7.2), so a
     curve whose anchor the target moves further than the tool's ``reach`` (mm; the
     SketchTool's default when None) cannot be drawn along the target's profile: such a
     curve is passed over (a horizontal hip scale moves both ends of the hip and flank curves
     34 and 30 mm; the outer leg curve, anchored on the floor, carries it)."""
+    from .sketch.strokes import closed_loop
     from .sketch.tool import REACH_MM
 
     reach = REACH_MM if reach is None else float(reach)
@@ -422,10 +435,23 @@ def stroke_plan(model, target: ShapeTarget, skip=(),
         span = _span(c, r, u)
         if span is None:
             continue
-        u_span = _section_u(c, *span)
-        i, j = span if span[0] <= span[1] or not c.closed else (span[0],
-                                                                 span[1] + len(c.landmarks))
-        names = [c.landmarks[k % len(c.landmarks)] for k in range(min(i, j), max(i, j) + 1)]
+        first, last = span
+        if first == last:       # the whole loop: closed, if its target profile is a loop
+            u_loop = _section_u(c, first, last)
+            goal = closed_loop(V.project(target_profile(model, target, c, u_loop), c.view))
+            if goal is None:
+                first, last = _arc(c)
+            else:   # no anchor: the SketchTool's reach is from the loop's centre
+                now = closed_loop(V.project(c.evaluate(u_loop, model.control_points[c.cp]),
+                                            c.view))
+                if now is not None and np.linalg.norm(goal.mean(axis=0)
+                                                      - now.mean(axis=0)) <= reach:
+                    return StrokeStep(c.name, c.view, c.landmarks[first:] + c.landmarks[:first],
+                                      rms, u=u_loop)
+                continue
+        u_span = _section_u(c, first, last)
+        m = len(c.landmarks)
+        names = [c.landmarks[(first + k) % m] for k in range((last - first) % m + 1)]
         ends = _gap(model, target, c, u_span[[0, -1]])
         if ends[1] < ends[0]:
             u_span, names = u_span[::-1], names[::-1]

@@ -23,6 +23,13 @@ from ..errors import SketchError
 #: Bounds on a stroke: points (checked before any work), and |coordinate| in mm (1 km).
 MAX_POINTS = 100_000
 MAX_MM = 1e6
+#: A stroke whose ends meet within this share of its length (or LOOP_GAP_MM) is a loop.
+LOOP_GAP_FRACTION = 0.1
+LOOP_GAP_MM = 3.0
+#: ... and encloses at least this share of the area of a circle as long (4π·area / length²):
+#: a line drawn out and back is no loop (the hips loop seen from the front: 0.0; the ear
+#: seen from the side 0.84, from the front 0.26).
+LOOP_ROUNDNESS = 0.1
 
 
 @dataclass(frozen=True)
@@ -109,6 +116,12 @@ def plane_stroke(points, view: str, outline: tuple, margin: float, what: str) ->
 
 def polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """(n,) distance from each 2D point (n, 2) to the polyline ``poly`` (m, 2), mm."""
+    return nearest_on_polyline(points, poly)[0]
+
+
+def nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((n,) distance, (n,) arc length along ``poly`` (m, 2) of the nearest point), mm, for
+    each 2D point of ``points`` (n, 2)."""
     a, b = poly[:-1], poly[1:]
     ab = b - a
     L2 = np.einsum("ij,ij->i", ab, ab)
@@ -116,7 +129,47 @@ def polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     rel = points[:, None, :] - a[None]
     t = np.clip(np.einsum("nmj,mj->nm", rel, ab) / L2, 0.0, 1.0)
     d = rel - t[..., None] * ab[None]
-    return np.sqrt(np.einsum("nmj,nmj->nm", d, d)).min(axis=1)
+    d2 = np.einsum("nmj,nmj->nm", d, d)
+    j = np.argmin(d2, axis=1)
+    rows = np.arange(len(points))
+    s = arclength(poly)[j] + t[rows, j] * np.sqrt(np.einsum("ij,ij->i", ab, ab))[j]
+    return np.sqrt(d2[rows, j]), s
+
+
+def nearest_on_loop(q: np.ndarray, points: np.ndarray, tree) -> tuple[np.ndarray, np.ndarray]:
+    """((n, 2) nearest points, (n, 2) unit normals there) to each of ``q`` (n, 2) on the
+    closed polyline ``points`` (m, 2) (no repeated point; ``tree`` a cKDTree of them): on one
+    of the two segments at the nearest vertex (exact where the vertices are closer than the
+    loop's bends)."""
+    j = tree.query(q)[1]
+    m = len(points)
+    best, best_d = points[j], np.full(len(q), np.inf)
+    tangent = np.zeros_like(q)
+    for other in ((j - 1) % m, (j + 1) % m):
+        a, ab = points[j], points[other] - points[j]
+        t = np.clip(np.einsum("ij,ij->i", q - a, ab)
+                    / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
+        p = a + t[:, None] * ab
+        d = np.linalg.norm(q - p, axis=1)
+        closer = d < best_d
+        best, best_d = np.where(closer[:, None], p, best), np.where(closer, d, best_d)
+        tangent = np.where(closer[:, None], ab, tangent)
+    normal = np.c_[-tangent[:, 1], tangent[:, 0]]
+    return best, normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-18)
+
+
+def roll_loop(loop: np.ndarray, s0: float) -> np.ndarray:
+    """(m+2, 2) the closed polyline ``loop`` (m, 2) from its point ``s0`` mm along it (from
+    ``loop[0]``) once round back to that point."""
+    ring = np.vstack([loop, loop[:1]])
+    s_ring = arclength(ring)
+    length = s_ring[-1]
+    s0 = s0 % length
+    twice = np.vstack([ring[:-1], ring])
+    s_twice = np.r_[s_ring[:-1], s_ring + length]
+    inside = (s_twice > s0) & (s_twice < s0 + length)
+    start = np.c_[np.interp(s0, s_twice, twice[:, 0]), np.interp(s0, s_twice, twice[:, 1])]
+    return np.vstack([start, twice[inside], start])
 
 
 def arclength(p: np.ndarray) -> np.ndarray:
@@ -152,12 +205,15 @@ def _coeffs(window: int, deriv: int) -> np.ndarray:
     return savgol_coeffs(window, 3, deriv=deriv, use="conv")
 
 
-def savgol(x: np.ndarray, window: int, deriv: int = 0, h: float = 1.0) -> np.ndarray:
+def savgol(x: np.ndarray, window: int, deriv: int = 0, h: float = 1.0,
+           closed: bool = False) -> np.ndarray:
     """Savitzky-Golay filter (cubic) of ``x`` (n, d) along axis 0, samples ``h`` apart, the
     ends extended by point reflection (2·x0 − mirrored samples) so straight and curved ends
-    keep their direction."""
+    keep their direction; ``closed``: ``x`` is a loop (no repeated point), filtered round it."""
     from scipy.ndimage import convolve1d
 
+    if closed:
+        return convolve1d(x, _coeffs(window, deriv), axis=0, mode="wrap") / h ** deriv
     half = window // 2
     pad = np.concatenate([2 * x[:1] - x[half:0:-1], x, 2 * x[-1:] - x[-2:-half - 2:-1]])
     out = convolve1d(pad, _coeffs(window, deriv), axis=0, mode="nearest")
@@ -168,6 +224,32 @@ def odd_window(width_mm: float, h: float, n: int) -> int:
     """An odd filter window of about ``width_mm`` for ``n`` samples ``h`` mm apart (5 ≤ it < n)."""
     w = int(round(width_mm / h)) | 1
     return max(5, min(w, n - 1 if (n - 1) % 2 else n - 2))
+
+
+def closed_loop(uv: np.ndarray) -> np.ndarray | None:
+    """(m, 2) the plane stroke ``uv`` (n, 2) as a loop when its ends meet (within
+    ``LOOP_GAP_MM`` or ``LOOP_GAP_FRACTION`` of its length) round an area (``LOOP_ROUNDNESS``),
+    else None: closed, resampled
+    evenly by arc length (about 0.25 mm apart, no repeated point, starting at ``uv[0]``) and
+    smoothed round the loop (a window of 2 % of its length, 1.2–8 mm, as ``analyse``)."""
+    ring = np.vstack([uv, uv[:1]])
+    length = arclength(ring)[-1]
+    gap = float(np.linalg.norm(uv[-1] - uv[0]))
+    if len(uv) < 4 or gap > max(LOOP_GAP_MM, LOOP_GAP_FRACTION * (length - gap)):
+        return None
+    m = int(np.clip(np.ceil(length / 0.25), 64, 4000))
+    pts, s = resample(ring, m + 1)
+    if 4 * np.pi * abs(signed_area(pts[:-1])) < LOOP_ROUNDNESS * length ** 2:
+        return None
+    window = odd_window(float(np.clip(0.02 * length, 1.2, 8.0)), s[1], m)
+    return savgol(pts[:-1], window, closed=True)
+
+
+def signed_area(loop: np.ndarray) -> float:
+    """Signed area (mm², > 0 anticlockwise) enclosed by the closed polyline ``loop`` (n, 2)
+    (no repeated point; shoelace formula)."""
+    q = np.roll(loop, -1, axis=0)
+    return 0.5 * float(np.sum(loop[:, 0] * q[:, 1] - q[:, 0] * loop[:, 1]))
 
 
 def analyse(uv: np.ndarray, denoise: bool = True):
