@@ -259,7 +259,7 @@ class Deformer:
             n_s = 400
             u = np.r_[np.linspace(0, 1, n_s, endpoint=not c.closed), c.landmark_u]
             weight = np.r_[np.ones(n_s), np.full(len(c.landmark_u), 1e4)]
-            B = c.basis(u).toarray()
+            B = c.basis(u)
             _, k = tree.query(c.evaluate(u))
             lhs = B.T @ (weight[:, None] * B) + 1e-6 * np.eye(B.shape[1])
             out[c.cp] = np.linalg.solve(lhs, B.T @ (weight[:, None] * F[k]))
@@ -317,7 +317,7 @@ class Deformer:
             on_curve = np.setdiff1d(local[np.unique(nearest)], pinned)
             handles = np.r_[on_curve, pinned]
             values = np.zeros((len(handles), len(c.cp)))
-            values[:len(on_curve)] = c.basis(uk[np.searchsorted(local, on_curve)]).toarray()
+            values[:len(on_curve)] = c.basis(uk[np.searchsorted(local, on_curve)])
             free = np.setdiff1d(local, handles)
             G_full = np.zeros((len(body), len(c.cp)))
             G_full[handles] = values
@@ -395,7 +395,7 @@ class Deformer:
             u = np.linspace(0, 1, 400)
             verts = self.proto.groups[part]
             _, k = cKDTree(c.evaluate(u)).query(self.V0[verts])
-            b = c.basis(u[k]).tocoo()
+            b = sp.coo_matrix(c.basis(u[k]))
             rows.append(verts[b.row]), cols.append(c.cp[b.col]), vals.append(b.data)
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
                                                       np.concatenate(cols))),

@@ -210,7 +210,7 @@ def _loop_mapping(model, curve, view, units, loop, reach):
     u0 = uu[order[0]]
     u_units = np.r_[[uu[n] for n in order], u0 + 1.0]
     cp_now = model.control_points[curve.cp]
-    even = resample(V.project(_eval(curve, np.linspace(u0, u0 + 1.0, LOOP_SAMPLES * 4 + 1),
+    even = resample(V.project(curve.evaluate(np.linspace(u0, u0 + 1.0, LOOP_SAMPLES * 4 + 1),
                                     cp_now), view), LOOP_SAMPLES + 1)[0][:-1]
     far = float(np.linalg.norm(even.mean(axis=0) - loop.mean(axis=0)))
     if far > reach:
@@ -231,7 +231,7 @@ def _loop_mapping(model, curve, view, units, loop, reach):
         X = X_next
         if done:
             break
-    marks = V.project(_eval(curve, u_units[:-1], cp_now), view)
+    marks = V.project(curve.evaluate(u_units[:-1], cp_now), view)
     _, s_marks = nearest_on_polyline(np.c_[marks - centre, np.ones(len(marks))] @ X, ring)
     ring = roll_loop(ring[:-1], s_marks[0])
     s = arclength(ring)
@@ -286,7 +286,7 @@ def _mapped_arclength(curve, cp_now, view, u_units, order, feats, smooth, s) -> 
     k = len(order)
     # the current curve section in the plane, oriented like the stroke
     sample = np.linspace(u_units[0], u_units[-1], 400)
-    cur = V.project(_eval(curve, sample, cp_now), view)
+    cur = V.project(curve.evaluate(sample, cp_now), view)
     sc = arclength(cur)
     sign = np.sign(u_units[-1] - u_units[0])
     at_s = np.interp(sign * u_units, sign * sample, sc)     # (k,) arc length on the curve
@@ -398,7 +398,7 @@ def fit_curve(curve, cp_plane: np.ndarray, u_units: np.ndarray, s_mapped: np.nda
     pieces = [np.linspace(u_units[j], u_units[j + 1],
                           max(12, int(abs(u_units[j + 1] - u_units[j]) / span * 16)))
               for j in range(len(u_units) - 1)]
-    cur_all = _eval(curve, np.concatenate(pieces), cp_plane)
+    cur_all = curve.evaluate(np.concatenate(pieces), cp_plane)
     targets, start = [], 0
     for j, uq in enumerate(pieces):
         cur = cur_all[start:start + len(uq)]
@@ -419,25 +419,18 @@ def fit_curve(curve, cp_plane: np.ndarray, u_units: np.ndarray, s_mapped: np.nda
         uo = uo[(uo < lo_u) | (uo > hi_u)]
         dist = np.where(uo < lo_u, lo_u - uo, uo - hi_u)
     fixed_u = np.r_[u_units, uo]
-    fixed_t = np.vstack([marks, _eval(curve, uo, cp_plane)]) if len(uo) else marks
+    fixed_t = np.vstack([marks, curve.evaluate(uo, cp_plane)]) if len(uo) else marks
     fixed_w = np.r_[np.full(len(u_units), PIN_WEIGHT),
                     0.02 + 0.98 * smootherstep(dist / (1.5 * span))]
     d2 = second_differences(n, curve.closed)
     reg = REG * d2.T @ d2 + 1e-9 * np.eye(n)
     T = np.vstack(targets)
-    B_in = _basis(curve, np.concatenate(pieces))
-    B_f = _basis(curve, fixed_u)
+    B_in = curve.basis(np.concatenate(pieces))
+    B_f = curve.basis(fixed_u)
     BW_f = B_f.T * fixed_w
     lhs = B_in.T @ B_in + BW_f @ B_f + reg
     return np.linalg.solve(lhs, B_in.T @ T + BW_f @ fixed_t) - cp_plane
 
-
-def _basis(curve, u) -> np.ndarray:
-    return curve.basis(np.mod(u, 1.0) if curve.closed else u).toarray()
-
-
-def _eval(curve, u, cp_plane):
-    return curve.basis(np.mod(u, 1.0) if curve.closed else u) @ cp_plane
 
 
 def fit_errors(model, result: SketchResult, samples: int = 400) -> dict:
@@ -462,8 +455,7 @@ def fit_errors(model, result: SketchResult, samples: int = 400) -> dict:
         u = unwrap(np.array([uu[n] for n in order]))
         a, b = u[0], u[-1]
     uq = np.linspace(a, b, samples)
-    pts = V.project(curve.evaluate(np.mod(uq, 1.0) if curve.closed else uq,
-                                   model.control_points[curve.cp]), view)
+    pts = V.project(curve.evaluate(uq, model.control_points[curve.cp]), view)
     d = polyline_distance(pts, stroke)
     uu = dict(zip(curve.landmarks, curve.landmark_u))
     names = list(result.mapped)
