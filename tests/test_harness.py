@@ -24,9 +24,10 @@ def test_a_missing_table_is_a_prototype_asset_error(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("closed", [False, True])
 @pytest.mark.parametrize("n_control", [4, 7, 12, 30])
-def test_the_basis_equals_scipys_design_matrix(n_control, closed):
-    """spline_basis evaluates a unit-coefficient spline; its values are BSpline.design_matrix's
-    (clamped, or periodic with the columns wrapped), random u and the ends included."""
+def test_the_basis_and_points_equal_scipys_design_matrix(n_control, closed):
+    """spline_basis (the spline of unit control points) is BSpline.design_matrix (clamped, or
+    periodic with the columns wrapped), and spline_points its product with the control
+    points; random u and the ends included."""
     from scipy.interpolate import BSpline
 
     rng = np.random.default_rng(n_control)
@@ -44,3 +45,6 @@ def test_the_basis_equals_scipys_design_matrix(n_control, closed):
     assert got.shape == (len(u), n_control)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(got.sum(axis=1), 1.0, rtol=0, atol=1e-12)  # a partition of unity
+    control = rng.normal(0, 50, (n_control, 3))                              # mm
+    np.testing.assert_allclose(H.spline_points(u, control, closed), expected @ control,
+                               rtol=0, atol=1e-12)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import csv
 import io
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -60,7 +60,7 @@ class Curve:
     def evaluate(self, u, control: np.ndarray | None = None) -> np.ndarray:
         """(len(u), 3) points on the curve (rest control points unless given)."""
         c = self.control if control is None else control
-        return self.basis(u) @ c
+        return spline_points(np.asarray(u, float), np.asarray(c, float), self.closed)
 
 
 @dataclass(frozen=True)
@@ -98,23 +98,21 @@ def _knots(n_control: int, closed: bool) -> np.ndarray:
 
 def spline_basis(u: np.ndarray, n_control: int, closed: bool) -> np.ndarray:
     """(len(u), n_control) dense cubic B-spline design matrix (clamped, or periodic when
-    closed; u clipped to [0, 1], or wrapped when closed): the values of
-    ``BSpline.design_matrix``, evaluated by the curve's ``_unit_spline``."""
-    return _unit_spline(n_control, closed)(np.mod(u, 1.0) if closed else np.clip(u, 0, 1))
+    closed): the values of ``BSpline.design_matrix``, as the spline of unit control points."""
+    return spline_points(u, np.eye(n_control), closed)
 
 
-@lru_cache(maxsize=None)
-def _unit_spline(n_control: int, closed: bool):
-    """The cubic B-spline whose coefficients are the identity (basis function i -> column i,
-    a periodic one's wrapped modulo n_control): evaluated at u it gives the basis functions'
-    values, five to ten times faster than building ``BSpline.design_matrix`` anew. Keyed on
-    the two numbers that define the basis, so it can never go stale."""
+def spline_points(u: np.ndarray, control: np.ndarray, closed: bool) -> np.ndarray:
+    """(len(u), d) points at parameters ``u`` of the cubic B-spline with ``control`` (n, d)
+    points (clamped, u clipped to [0, 1]; or periodic, u wrapped): de Boor's evaluation
+    (scipy), which costs the same whatever n."""
     from scipy.interpolate import BSpline  # not needed at import, nor for a cached deformer
 
-    t = _knots(n_control, closed)
-    n_basis = len(t) - DEGREE - 1
-    unit = np.eye(n_control)[np.arange(n_basis) % n_control]   # (n_basis, n_control)
-    return BSpline(t, unit, DEGREE, extrapolate="periodic" if closed else True)
+    n = len(control)
+    if closed:   # the periodic basis functions past n wrap onto the first control points
+        return BSpline.construct_fast(_knots(n, True), control[np.arange(n + DEGREE) % n],
+                                      DEGREE, extrapolate="periodic")(np.mod(u, 1.0))
+    return BSpline.construct_fast(_knots(n, False), control, DEGREE)(np.clip(u, 0, 1))
 
 
 def read_table(path: Path) -> list[dict]:

@@ -66,8 +66,8 @@ def follow_targets(model, state, curve, view: str, selected, targets: dict,
     before = model.control_points_of(state, sculpted=False)[curve.cp]
     fitted = model.propose(targets, offsets, (curve.name,), state=state)
     after = model.control_points_of(fitted, sculpted=False)[curve.cp]
-    B = curve.basis(np.linspace(0.0, 1.0, SAMPLES, endpoint=not curve.closed))
-    on, moved = B @ before, B @ (after - before)          # (SAMPLES, 3) mm
+    u = np.linspace(0.0, 1.0, SAMPLES, endpoint=not curve.closed)
+    on, moved = curve.evaluate(u, before), curve.evaluate(u, after - before)   # (SAMPLES, 3) mm
     idx = {n: i for i, n in enumerate(model.landmark_names)}
     out = {}
     for n in names:
