@@ -128,20 +128,21 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     targets = {n: V.with_plane(L_now[idx[n]], mapped[n], view) for n in order}
 
     def fitted_offsets(targets):
-        """(n_cp, 3) offsets putting the curve on the stroke once ``targets`` are moved."""
+        """(the State with ``targets`` moved, (n_cp, 3) offsets putting the curve on the
+        stroke in it)."""
         moved = model.propose(targets, state=state)
         cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
         delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
         offsets = state.offsets.copy()
         offsets[curve.cp] += V.unproject(delta, view, 0.0)
-        return offsets
+        return moved, offsets
 
-    offsets = fitted_offsets(targets)
+    moved, offsets = fitted_offsets(targets)
     # neighbours follow (``follow``): then the curve is fitted again with them moved
-    follow = follow_targets(model, state, curve, view, selected, targets, offsets)
+    follow = follow_targets(model, state, moved, curve, view, selected, offsets)
     if follow:
         targets = {**targets, **follow}
-        offsets = fitted_offsets(targets)
+        _, offsets = fitted_offsets(targets)
     if loop is not None:
         section = (float(u_units[0] % 1.0), float(u_units[0] % 1.0) + 1.0)
     elif curve.closed:

@@ -55,16 +55,17 @@ def followers(model, state, curve, selected) -> list[str]:
     return out
 
 
-def follow_targets(model, state, curve, view: str, selected, targets: dict,
+def follow_targets(model, state, moved, curve, view: str, selected,
                    offsets: np.ndarray) -> dict:
     """{landmark: (3,) world mm}: where the followers (``followers``) go when the stroke's
-    fit (landmark ``targets`` {name: (3,)} and (n_cp, 3) ``offsets``) moves ``curve`` from
-    ``state``; followers beyond the curve's dropoff are left out (they stay)."""
+    fit moves ``curve`` from ``state``: its landmark targets give the State ``moved``, and
+    ``curve``'s rows of the (n_cp, 3) ``offsets`` are set in it; followers beyond the curve's
+    dropoff are left out (they stay)."""
     names = followers(model, state, curve, selected)
     if not names:
         return {}
     before = model.control_points_of(state, sculpted=False)[curve.cp]
-    fitted = model.propose(targets, offsets, (curve.name,), state=state)
+    fitted = model.propose(offsets=offsets, curves=(curve.name,), state=moved)
     after = model.control_points_of(fitted, sculpted=False)[curve.cp]
     u = np.linspace(0.0, 1.0, SAMPLES, endpoint=not curve.closed)
     on, moved = curve.evaluate(u, before), curve.evaluate(u, after - before)   # (SAMPLES, 3) mm
