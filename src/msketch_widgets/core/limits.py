@@ -181,24 +181,25 @@ def dykstra(X, lid, nrm, lo, hi, iterations: int, tol: float = 1e-7):
 
     def rank_groups(mask):
         """Slabs of the moving landmarks by rank within their landmark (at most one slab of
-        each landmark per group), with each group's rows gathered once."""
+        each landmark per group), with each group's rows and increments gathered once (the
+        increments, a list of one array a group, go back into ``incr`` on regrouping)."""
         idx = np.flatnonzero(mask)
         if not len(idx):
             return []
         l = lid[idx]
         rank = np.arange(len(idx)) - np.searchsorted(l, l, side="left")
         sels = [idx[rank == r] for r in range(int(rank.max()) + 1)]
-        return [(sel, lid[sel], nrm[sel], lo[sel], hi[sel]) for sel in sels]
+        return [(sel, lid[sel], nrm[sel], lo[sel], hi[sel], [incr[sel]]) for sel in sels]
 
     groups = rank_groups(live)
     for it in range(max(int(iterations), 1)):
         check = it % 5 == 4
         before = x.copy() if check else None
-        for sel, li, n, lo_s, hi_s in groups:
-            y = x[li] + incr[sel]
+        for _, li, n, lo_s, hi_s, inc in groups:
+            y = x[li] + inc[0]
             sv = np.einsum("ij,ij->i", n, y)
             proj = y + (np.minimum(np.maximum(sv, lo_s), hi_s) - sv)[:, None] * n
-            incr[sel] = y - proj
+            inc[0] = y - proj
             x[li] = proj
         if check:
             moving = np.max(np.abs(x - before), axis=1) >= tol
@@ -207,6 +208,8 @@ def dykstra(X, lid, nrm, lo, hi, iterations: int, tol: float = 1e-7):
                 break
             if still.sum() < live.sum():
                 live = still
+                for sel, *_, inc in groups:
+                    incr[sel] = inc[0]
                 groups = rank_groups(live)
     s = np.einsum("ij,ij->i", nrm, x[lid])
     scale = 1e-6 * (1.0 + np.abs(s))
