@@ -14,7 +14,7 @@ gives — is continuous in the stroke (a discrete assignment let a fading bend m
 upper-lid landmark ``ps`` jump 6 mm along the lid). The landmarks move in the plane to
 their points; the stroke is split at them, each piece resampled by arc length against the
 matching piece of the curve, and the curve's control points are solved (least squares, the
-rest of the curve held with a taper) so the curve lies on the stroke (``fit_curve``). The
+rest of the curve held with a taper) so the curve lies on the stroke (``CurveFit``). The
 feature's unselected landmarks then follow the fitted curve (``follow``) and the curve is
 fitted again with them moved, so it still lies on the stroke. Moved points keep their depth.
 
@@ -127,12 +127,14 @@ def solve(model, view: str, selected, curve_name: str | None, uv: np.ndarray,
     # coincident landmarks follow their unit; in-between landmarks are in the units
     targets = {n: V.with_plane(L_now[idx[n]], mapped[n], view) for n in order}
 
+    fit = CurveFit(curve, u_units, s_map, smooth, s)
+
     def fitted_offsets(targets):
         """(the State with ``targets`` moved, (n_cp, 3) offsets putting the curve on the
         stroke in it)."""
         moved = model.propose(targets, state=state)
         cp_a = model.control_points_of(moved, sculpted=False)[curve.cp]
-        delta = fit_curve(curve, V.project(cp_a, view), u_units, s_map, smooth, s)
+        delta = fit.delta(V.project(cp_a, view))
         offsets = state.offsets.copy()
         offsets[curve.cp] += V.unproject(delta, view, 0.0)
         return moved, offsets
@@ -382,55 +384,70 @@ def unwrap(u: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def fit_curve(curve, cp_plane: np.ndarray, u_units: np.ndarray, s_mapped: np.ndarray,
-              smooth: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(n_control, 2) in-plane control-point change that puts the curve's section
-    [u_units[0], u_units[-1]] on the stroke.
+class CurveFit:
+    """The least-squares fit that puts a curve's section [u_units[0], u_units[-1]] on the
+    stroke, its system built once per stroke: ``delta(cp_plane)`` solves it for the curve's
+    in-plane control points as a landmark move left them.
 
     Piece j of the curve (between landmarks j and j+1) is first matched by arc length to the
     stroke between its mapped points (thesis §6.3.2); the landmarks' parameters go exactly to
     their points; the rest of the curve is held where the landmark move put it, with a taper
     near the section so the curve can turn into the stroke. The landmarks' parameters are
     pulled to their points with a moderate weight (PIN_WEIGHT): pinning them exactly makes a
-    coarse curve overshoot between them (the landmarks themselves move exactly)."""
-    n = len(cp_plane)
-    lo_u, hi_u = min(u_units[0], u_units[-1]), max(u_units[0], u_units[-1])
-    span = 1.0 / max(n - 3, 1)
-    pieces = [np.linspace(u_units[j], u_units[j + 1],
-                          max(12, int(abs(u_units[j + 1] - u_units[j]) / span * 16)))
-              for j in range(len(u_units) - 1)]
-    cur_all = curve.evaluate(np.concatenate(pieces), cp_plane)
-    targets, start = [], 0
-    for j, uq in enumerate(pieces):
-        cur = cur_all[start:start + len(uq)]
-        start += len(uq)
-        f = arclength(cur)
-        f = f / f[-1] if f[-1] > 0 else np.linspace(0, 1, len(uq))
-        st = s_mapped[j] + f * (s_mapped[j + 1] - s_mapped[j])
-        targets.append(np.c_[np.interp(st, s, smooth[:, 0]), np.interp(st, s, smooth[:, 1])])
-    marks = np.c_[np.interp(s_mapped, s, smooth[:, 0]), np.interp(s_mapped, s, smooth[:, 1])]
-    # the rest of the curve stays where the landmark move put it
-    if curve.closed:   # a whole loop (hi_u = lo_u + 1) leaves no rest
-        rest = np.linspace(hi_u, lo_u + 1.0, max(64, int((1 - (hi_u - lo_u)) / span * 8)))
-        rest = rest[1:-1] if hi_u - lo_u < 1.0 else rest[:0]
-        dist = np.minimum(rest - hi_u, lo_u + 1.0 - rest)
-        uo = rest
-    else:
-        uo = np.linspace(0, 1, 401)
-        uo = uo[(uo < lo_u) | (uo > hi_u)]
-        dist = np.where(uo < lo_u, lo_u - uo, uo - hi_u)
-    fixed_u = np.r_[u_units, uo]
-    fixed_t = np.vstack([marks, curve.evaluate(uo, cp_plane)]) if len(uo) else marks
-    fixed_w = np.r_[np.full(len(u_units), PIN_WEIGHT),
-                    0.02 + 0.98 * smootherstep(dist / (1.5 * span))]
-    d2 = second_differences(n, curve.closed)
-    reg = REG * d2.T @ d2 + 1e-9 * np.eye(n)
-    T = np.vstack(targets)
-    B_in = curve.basis(np.concatenate(pieces))
-    B_f = curve.basis(fixed_u)
-    BW_f = B_f.T * fixed_w
-    lhs = B_in.T @ B_in + BW_f @ B_f + reg
-    return np.linalg.solve(lhs, B_in.T @ T + BW_f @ fixed_t) - cp_plane
+    coarse curve overshoot between them (the landmarks themselves move exactly).
+
+    ``u_units`` (k,) the landmarks' parameters, ``s_mapped`` (k,) their arc lengths (mm) on
+    the (shifted, smoothed) stroke ``smooth`` (m, 2), arc length ``s`` (m,)."""
+
+    def __init__(self, curve, u_units: np.ndarray, s_mapped: np.ndarray, smooth: np.ndarray,
+                 s: np.ndarray):
+        n = len(curve.control)
+        lo_u, hi_u = min(u_units[0], u_units[-1]), max(u_units[0], u_units[-1])
+        span = 1.0 / max(n - 3, 1)
+        self.curve, self.s_mapped, self.smooth, self.s = curve, s_mapped, smooth, s
+        self.pieces = [np.linspace(u_units[j], u_units[j + 1],
+                                   max(12, int(abs(u_units[j + 1] - u_units[j]) / span * 16)))
+                       for j in range(len(u_units) - 1)]
+        self.u_in = np.concatenate(self.pieces)
+        self.marks = np.c_[np.interp(s_mapped, s, smooth[:, 0]),
+                           np.interp(s_mapped, s, smooth[:, 1])]
+        # the rest of the curve stays where the landmark move put it
+        if curve.closed:   # a whole loop (hi_u = lo_u + 1) leaves no rest
+            rest = np.linspace(hi_u, lo_u + 1.0, max(64, int((1 - (hi_u - lo_u)) / span * 8)))
+            rest = rest[1:-1] if hi_u - lo_u < 1.0 else rest[:0]
+            dist = np.minimum(rest - hi_u, lo_u + 1.0 - rest)
+            uo = rest
+        else:
+            uo = np.linspace(0, 1, 401)
+            uo = uo[(uo < lo_u) | (uo > hi_u)]
+            dist = np.where(uo < lo_u, lo_u - uo, uo - hi_u)
+        self.uo = uo
+        fixed_w = np.r_[np.full(len(u_units), PIN_WEIGHT),
+                        0.02 + 0.98 * smootherstep(dist / (1.5 * span))]
+        d2 = second_differences(n, curve.closed)
+        reg = REG * d2.T @ d2 + 1e-9 * np.eye(n)
+        self.B_in = curve.basis(self.u_in)
+        B_f = curve.basis(np.r_[u_units, uo])
+        self.BW_f = B_f.T * fixed_w
+        self.lhs = self.B_in.T @ self.B_in + self.BW_f @ B_f + reg
+
+    def delta(self, cp_plane: np.ndarray) -> np.ndarray:
+        """(n_control, 2) in-plane control-point change that puts the section on the stroke,
+        from the curve's control points ``cp_plane`` (n_control, 2) in the view plane."""
+        s_mapped, smooth, s = self.s_mapped, self.smooth, self.s
+        cur_all = self.curve.evaluate(self.u_in, cp_plane)
+        targets, start = [], 0
+        for j, uq in enumerate(self.pieces):
+            cur = cur_all[start:start + len(uq)]
+            start += len(uq)
+            f = arclength(cur)
+            f = f / f[-1] if f[-1] > 0 else np.linspace(0, 1, len(uq))
+            st = s_mapped[j] + f * (s_mapped[j + 1] - s_mapped[j])
+            targets.append(np.c_[np.interp(st, s, smooth[:, 0]), np.interp(st, s, smooth[:, 1])])
+        fixed_t = (np.vstack([self.marks, self.curve.evaluate(self.uo, cp_plane)])
+                   if len(self.uo) else self.marks)
+        T = np.vstack(targets)
+        return np.linalg.solve(self.lhs, self.B_in.T @ T + self.BW_f @ fixed_t) - cp_plane
 
 
 
