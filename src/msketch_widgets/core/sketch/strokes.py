@@ -304,7 +304,10 @@ def analyse(uv: np.ndarray, denoise: bool = True):
     # curvature extrema: a real bend turns the tangent by ≥ ~10° and is sharper than the stroke
     ak = np.abs(kappa)
     peaks, props = find_peaks(ak, prominence=0.5 / max(length, 1e-9), width=0)
-    turn = np.array([np.trapezoid(ak[lo:hi], s[lo:hi]) if hi - lo > 1 else 0.0
+    # the tangent's turn over each peak's width: the trapezoid rule's terms of ∫|κ| ds, per
+    # sample interval once, summed over the peak's intervals
+    turn_ds = np.diff(s) * (ak[1:] + ak[:-1]) / 2.0
+    turn = np.array([turn_ds[lo:hi - 1].sum() if hi - lo > 1 else 0.0
                      for lo, hi in zip(np.floor(props["left_ips"]).astype(int),
                                        np.ceil(props["right_ips"]).astype(int) + 1)])
     keep(peaks, ramp(turn / 0.18) * ramp(ak[peaks] * length / 2.0)
