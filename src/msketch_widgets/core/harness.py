@@ -53,14 +53,14 @@ class Curve:
     side: str
     twin: str
 
-    def basis(self, u) -> sp.csr_matrix:
-        """(len(u), n_control) B-spline basis at parameters u in [0, 1]."""
+    def basis(self, u) -> np.ndarray:
+        """(len(u), n_control) B-spline basis at parameters u in [0, 1] (dense)."""
         return spline_basis(np.asarray(u, float), len(self.control), self.closed)
 
     def evaluate(self, u, control: np.ndarray | None = None) -> np.ndarray:
         """(len(u), 3) points on the curve (rest control points unless given)."""
         c = self.control if control is None else control
-        return self.basis(u) @ c
+        return spline_points(np.asarray(u, float), np.asarray(c, float), self.closed)
 
 
 @dataclass(frozen=True)
@@ -96,16 +96,23 @@ def _knots(n_control: int, closed: bool) -> np.ndarray:
     return np.r_[np.zeros(DEGREE), inner, np.ones(DEGREE)]
 
 
-def spline_basis(u: np.ndarray, n_control: int, closed: bool) -> sp.csr_matrix:
-    """(len(u), n_control) cubic B-spline design matrix (clamped, or periodic when closed)."""
+def spline_basis(u: np.ndarray, n_control: int, closed: bool) -> np.ndarray:
+    """(len(u), n_control) dense cubic B-spline design matrix (clamped, or periodic when
+    closed): the values of ``BSpline.design_matrix``, as the spline of unit control points."""
+    return spline_points(u, np.eye(n_control), closed)
+
+
+def spline_points(u: np.ndarray, control: np.ndarray, closed: bool) -> np.ndarray:
+    """(len(u), d) points at parameters ``u`` of the cubic B-spline with ``control`` (n, d)
+    points (clamped, u clipped to [0, 1]; or periodic, u wrapped): de Boor's evaluation
+    (scipy), which costs the same whatever n."""
     from scipy.interpolate import BSpline  # not needed at import, nor for a cached deformer
 
-    t = _knots(n_control, closed)
-    if closed:
-        m = BSpline.design_matrix(np.mod(u, 1.0), t, DEGREE, extrapolate="periodic")
-        m = m.tocoo()
-        return sp.csr_matrix((m.data, (m.row, m.col % n_control)), shape=(len(u), n_control))
-    return BSpline.design_matrix(np.clip(u, 0, 1), t, DEGREE).tocsr()
+    n = len(control)
+    if closed:   # the periodic basis functions past n wrap onto the first control points
+        return BSpline.construct_fast(_knots(n, True), control[np.arange(n + DEGREE) % n],
+                                      DEGREE, extrapolate="periodic")(np.mod(u, 1.0))
+    return BSpline.construct_fast(_knots(n, False), control, DEGREE)(np.clip(u, 0, 1))
 
 
 def read_table(path: Path) -> list[dict]:
@@ -202,7 +209,7 @@ def _fit(points: np.ndarray, anchors: np.ndarray, n_control: int, closed: bool):
     seg = np.linalg.norm(np.diff(np.vstack([points, points[:1]]) if closed else points,
                                  axis=0), axis=1)
     u = np.clip(np.r_[0, np.cumsum(seg)] / seg.sum(), 0.0, 1.0)[:len(points)]
-    b = spline_basis(u, n_control, closed)
+    b = sp.csr_matrix(spline_basis(u, n_control, closed))
     w = np.ones(len(points))
     w[anchors] = 1e4
     # light smoothing on the second differences of the control polygon keeps edge-path zigzags
