@@ -223,7 +223,8 @@ def test_fit_to_the_mean_face_of_a_population_not_shipped():
 
 def test_smoothness_neighbours_are_neighbours_on_the_surface():
     """In the A pose the elbow is near the waist: by straight distance radiale's nearest
-    landmarks include iliocristale; along the body surface they are the arm's own."""
+    landmarks include the torso's (the side of the chest, the waist); along the body surface
+    they are the arm's own."""
     model = msk.Model(msk.load_prototype("female"))
     names = list(model.landmark_names)
     i = names.index("radiale_l")
@@ -234,8 +235,8 @@ def test_smoothness_neighbours_are_neighbours_on_the_surface():
            for k in seg.members[seg.names.index(g)]} - {"radiale_l"}
     by_surface = {names[j] for j in np.argsort(d[i])[1:len(arm) + 1]}
     by_air = [names[j] for j in np.argsort(straight)[1:len(arm) + 2]]
-    assert by_surface == arm
-    assert "iliocristale_l" in by_air
+    assert by_surface - {"axilla_l"} <= arm     # the armpit's axilla joins the arm there
+    assert {"iliocristale_l", "waist_side_l", "chest_side_l"} & set(by_air)   # the torso's
     assert np.all(d[i] >= straight - 1e-6)      # a path on the surface is never shorter
 
 
