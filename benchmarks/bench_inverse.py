@@ -23,7 +23,8 @@ on a shared machine: these are small dense solves). Prints
   20 rows measured on the figure fitted to a sheet of every row drawn within 2 SD;
 * the body set fitted to real people: ANSUR II women (White, 18–25) from the raw data beside
   the checkout (``../shared/reference/ansur2_raw``, skipped if absent): MAE (Wuhrer & Shu:
-  1.10 mm for real people), rows within ISO 20685-1's 4 mm (heights, breadths) / 5 mm;
+  1.10 mm for real people), rows within ISO 20685-1's 4 mm (heights, breadths) / 5 mm
+  (segment lengths, depths);
 * the mean faces of two populations the project does not ship (``tests/data``): rows within
   0.5 SD, fold-free, ms;
 * ``sample_models`` on the body set: fold-free count and the fitted figures' correlations
@@ -221,12 +222,13 @@ def main() -> None:
         print("real people: ANSUR II raw data not beside the checkout, skipped")
     else:
         t, ok, errs, warned, _ = fit_sheets(body, people)
-        within = sum(bool((e <= np.where(e.index.str.contains("_length"), 5.0, 4.0)).all())
-                     for e in errs)
-        print(f"fit_measurements, {len(people)} ANSUR II women (all 37 rows each): "
+        within = sum(bool((e <= np.where(e.index.str.contains("_length|_depth"), 5.0, 4.0))
+                          .all()) for e in errs)
+        print(f"fit_measurements, {len(people)} ANSUR II women (all {len(people[0])} rows each): "
               f"{np.median(t):.0f} ms per sheet (slowest {t.max():.0f}); fold-free "
               f"{ok}/{len(people)}; warned > 3 SD: {warned}; {mae_words(errs)}; women with "
-              f"every row within ISO 20685-1 (4 mm heights and breadths, 5 mm lengths): "
+              f"every row within ISO 20685-1 (4 mm heights and breadths, 5 mm lengths and "
+              "depths): "
               f"{within}/{len(errs)}; Wuhrer & Shu 2013 (real people): 1.10 mm")
 
     data = Path(__file__).resolve().parents[1] / "tests" / "data"
