@@ -380,7 +380,7 @@ def test_a_taller_figure_moves_the_head_as_one_segment():
 def test_population_body_sheets_are_fitted_within_iso_20685():
     """20 sheets drawn from ANSUR II women (means, SDs, correlations): at least 18 fitted
     with every row within ISO 20685-1's tolerance (4 mm heights and breadths, 5 mm segment
-    lengths; 19 measured: one stops at a fold near the nose root; the two whose heel went
+    lengths and depths; 19 measured: one stops at a fold near the nose root; the two whose heel went
     under the floor, refused, now rest it on it; the crotch fold went with the hip joint
     interpolated, prototype/segments.csv), fold-free."""
     from msketch_widgets.core.sampling import sample_sheets
@@ -390,7 +390,7 @@ def test_population_body_sheets_are_fitted_within_iso_20685():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             res = model.fit_measurements(sheet)
-        tolerance = np.where(res["parameter"].str.contains("_length"), 5.0, 4.0)
+        tolerance = np.where(res["parameter"].str.contains("_length|_depth"), 5.0, 4.0)
         within += bool((res["residual"].abs() <= tolerance).all())
         assert model.folded_faces().size == 0
         model.undo()

@@ -15,6 +15,13 @@ SHIPPED = ("3dfn-european-female", "3dfn-european-male", "farkas-naw-female",
            "farkas-naw-male", "ansur2-body-female", "ansur2-body-male", "canon-figure-drawing")
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference"
 
+# rows of the ANSUR II body sets between the trunk and limb landmarks -> their ANSUR II column
+BODY_LANDMARK_ROWS = {
+    "axilla_height_r": "axillaheight", "knee_height_midpatella_r": "kneeheightmidpatella",
+    "lateral_malleolus_height_r": "lateralmalleolusheight", "buttock_height_r": "buttockheight",
+    "bideltoid_breadth": "bideltoidbreadth", "chest_breadth": "chestbreadth",
+    "chest_depth_l": "chestdepth", "waist_breadth": "waistbreadth", "waist_depth": "waistdepth"}
+
 HEADER = "name,landmark1,landmark2,type,axis,unit,mean,sd,mean2,sd2,source"
 META = "# name: test-set\n# method: exact\n"
 
@@ -90,9 +97,35 @@ def test_ansur2_numbers_are_the_white_18_25_reference_rows(sex):
                        ("head_breadth", "headbreadth"), ("head_length", "headlength"),
                        ("bizygomatic_breadth", "bizygomaticbreadth"),
                        ("menton_sellion_length", "mentonsellionlength"),
-                       ("hand_length_r", "handlength")):
+                       ("hand_length_r", "handlength"), *BODY_LANDMARK_ROWS.items()):
         assert s.loc[name, "mean"] == pytest.approx(ref.loc[meas, "mean"], abs=0.006)
         assert s.loc[name, "sd"] == pytest.approx(ref.loc[meas, "sd"], abs=0.006)
+
+
+@pytest.mark.parametrize("sex", ["female", "male"])
+def test_ansur2_epicondyle_height_is_the_raw_group_figure(sex):
+    """The one row the summary lacks, from the raw data (DODRace 1, ages 18-25, SD n - 1)."""
+    raw = REFERENCE / "ansur2_raw" / f"ANSUR II {sex.upper()} Public.csv"
+    if not raw.is_file():
+        pytest.skip(f"raw table {raw} not available")
+    people = pd.read_csv(raw, encoding="latin-1")
+    people.columns = [c.lower() for c in people.columns]
+    v = people[(people.dodrace == 1) & people.age.between(18, 25)][
+        "lateralfemoralepicondyleheight"]
+    row = load_parameter_set(f"ansur2-body-{sex}").measurements.loc[
+        "lateral_femoral_epicondyle_height_l"]
+    assert (row["mean"], row["sd"]) == pytest.approx((v.mean(), v.std(ddof=1)), abs=0.006)
+
+
+@pytest.mark.parametrize("sex", ["female", "male"])
+def test_ansur2_rows_of_the_body_landmarks_are_plausible_on_the_prototype(sex):
+    """The rows measured between the trunk and limb landmarks (axilla, midpatella, waist and
+    chest sides, ...): the prototype of each sex within 3 SD of its population (a landmark
+    rule far from ANSUR's definition would put it beyond)."""
+    r = msk.Model(sex, params=f"ansur2-body-{sex}").report().set_index("parameter")
+    names = [*BODY_LANDMARK_ROWS, "lateral_femoral_epicondyle_height_l"]
+    z = r.loc[names, "z"]
+    assert (z.abs() <= 3).all(), z[z.abs() > 3]
 
 
 def test_farkas_rows_have_sds_from_the_reference():
