@@ -69,12 +69,17 @@ def _left_correlations(model, sheets):
 
 
 def test_body_sheets_carry_the_ansur2_correlations(body_model):
-    """1,000 sheets: each pair's correlation within 0.05 of ANSUR II's, or 3 standard errors
-    (1 - r²)/sqrt(n) where that is wider (pairs near r = 0 vary by 0.03 at n = 1,000); 20,000
-    sheets: within 0.03 everywhere. Means within 1 %, SDs within 5 % (x scale)."""
+    """1,000 sheets: each pair's correlation within 0.05 of ANSUR II's, or k standard errors
+    (1 - r²)/sqrt(n) where that is wider (pairs near r = 0 vary by 0.03 at n = 1,000), k the
+    bound a true sampler exceeds on any of the pairs with 1 % chance (Bonferroni: 4.25 for the
+    465 pairs of 31 rows; with 3, one pair of 465 at 3.1 SE failed, within 0.02 at 20,000);
+    20,000 sheets: within 0.03 everywhere. Means within 1 %, SDs within 5 % (x scale)."""
+    from scipy.stats import norm
     rep = body_model.reporter
     got, known = _left_correlations(body_model, sample_sheets(rep, 1000, seed=0))
-    tolerance = np.maximum(0.05, 3 * (1 - known ** 2) / np.sqrt(1000))
+    pairs = len(known) * (len(known) - 1) // 2
+    k = norm.isf(0.01 / (2 * pairs))
+    tolerance = np.maximum(0.05, k * (1 - known ** 2) / np.sqrt(1000))
     assert np.all(np.abs(got - known) <= tolerance)
     assert np.abs(got - known).mean() < 0.02
     assert (np.abs(known[np.triu_indices_from(known, 1)]) > 0.5).sum() > 40, "correlated"
