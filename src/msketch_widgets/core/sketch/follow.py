@@ -15,11 +15,18 @@ replays it bit for bit; no new matrix is needed. Chosen over spreading D through
 matrix over the feature's control points because the landmarks already move the mesh
 smoothly through their biharmonic fields, while D moves it only through the wires.
 
+Body strokes carry their segment: a stroke on a body or joint curve (BODY_FEATURES) spans
+many parts, so it does not drag a feature; instead the other body and joint landmarks of the
+segment groups (``prototype/segments.csv``) that hold a selected landmark follow by the same
+field (a stroke on ``arm_outer_l`` moves the upper arm's, forearm's and hand's girth rings by
+the share of the outline's move that reaches them). Groups the selection does not touch stay,
+so the other arm and the legs are bit-identical.
+
 What stays (thesis §6.3): the selection (the anchor included) goes where the stroke maps it;
 whatever moves with a selected landmark (coincident, mirror twin, eye) follows its rules;
-landmarks of other features stay. Followed features are FOLLOW_FEATURES: the eye's landmarks
-ride on the eye sphere and its lids open and close independently, and the face, body and
-joint curves span many parts, so they do not drag their neighbours.
+landmarks of other features and segments stay. Followed features are FOLLOW_FEATURES: the
+eye's landmarks ride on the eye sphere and its lids open and close independently, and the
+face curves span many parts, so they do not drag their neighbours.
 """
 from __future__ import annotations
 
@@ -29,29 +36,44 @@ from .. import views as V
 from ..deform import wire_falloff
 
 FOLLOW_FEATURES = ("nose", "lips")
+BODY_FEATURES = ("body", "joint")   # their strokes carry the selection's segment groups
 SAMPLES = 1000  # curve samples (at most 0.6 mm apart along the profile)
 
 
 def followers(model, state, curve, selected) -> list[str]:
     """The landmarks that follow a stroke on ``curve`` selecting ``selected`` in ``state``:
     those on the curves of every FOLLOW_FEATURES feature the curve or a selected landmark
-    belongs to, less the selection and what moves with it or with an earlier follower
-    (a mirror twin follows its twin's move). In harness order."""
+    belongs to and, for a BODY_FEATURES curve, the body and joint landmarks of every segment
+    group holding a selected landmark (``segment_mates``), less the selection and what moves
+    with it or with an earlier follower (a mirror twin follows its twin's move). In harness
+    order."""
     chosen = set(selected)
     features = {c.feature for c in model.harness.curves
                 if c.feature in FOLLOW_FEATURES
                 and (c.name == curve.name or chosen & set(c.landmarks))}
+    mates = segment_mates(model, chosen) if curve.feature in BODY_FEATURES else set()
     still: set[str] = set()
     for n in selected:
         still.update(model.moves_with(n, state))
     out = []
     for c in model.harness.curves:
-        if c.feature not in features:
-            continue
         for n in c.landmarks:
-            if n not in still:
+            if (c.feature in features or n in mates) and n not in still:
                 out.append(n)
                 still.update(model.moves_with(n, state))
+    return out
+
+
+def segment_mates(model, chosen: set) -> set:
+    """Names of the landmarks on BODY_FEATURES curves in the deformer's segment groups
+    (``Deformer.segments``) that hold one of ``chosen``."""
+    names = model.landmark_names
+    body = {n for c in model.harness.curves if c.feature in BODY_FEATURES for n in c.landmarks}
+    out = set()
+    for members in model.deformer.segments.members:
+        group = {names[i] for i in members}
+        if group & chosen:
+            out |= group & body
     return out
 
 
