@@ -697,7 +697,7 @@ def test_the_inner_lip_curve_follows_the_outer_one_less(model):
 
 def test_followers_keep_the_selection_rules(model):
     """The anchor, the selection and what moves with it are never followers; features of
-    the face, body and joints drag nothing."""
+    the face drag nothing; a body stroke drags only the groups it selects two landmarks of."""
     from msketch_widgets.core.sketch.follow import followers
     state = model.state
     nose = followers(model, state, model.harness["profile"], ("se", "prn", "c'", "sn"))
@@ -705,3 +705,53 @@ def test_followers_keep_the_selection_rules(model):
     assert not {"se", "prn", "c'", "sn", "al_r", "ac_r", "sbal_r"} & set(nose)  # twins mirror
     assert followers(model, state, model.harness["profile"], ("sl", "pg", "gn")) == []
     assert followers(model, state, model.harness["jawline_l"], ("go_l", "gn")) == []
+    assert followers(model, state, model.harness["leg_inner_l"], ("crotch", "tibiale_l")) == []
+    shank = followers(model, state, model.harness["leg_inner_l"], ("tibiale_l", "sphyrion_l"))
+    assert {"calf_back_l", "calf_medial_l", "lateral_malleolus_l"} <= set(shank)
+    assert all(n.endswith("_l") for n in shank) and "thigh_front_l" not in shank
+
+
+
+def test_an_arm_stroke_carries_its_segments_rings(model, tmp_path):
+    """A front-view stroke on the left arm's outline (acromion to radiale, both ends of the
+    upper arm's segment group) moves the upper arm's girth ring: the lateral landmark beside
+    the outline takes most of the outline's move there, the medial one across the arm less;
+    landmarks of other groups (the forearm's ring: only radiale of it is selected), the
+    other arm and the legs stay bit-identical; undo is exact and the session replays it."""
+    model.set_symmetry(False)
+    L0, V0 = model.state.landmarks.copy(), model.vertices.copy()
+    tool = SketchTool(model, "front")
+    tool.highlight(through(model, ["acromion_l", "radiale_l"], "front"))
+    assert tool.curve == "arm_outer_l"
+    result = tool.sketch(sample(displaced_section(model, "front", "arm_outer_l", "acromion_l",
+                                                  "radiale_l", -8.0), "smooth", "front"))
+    names = model.landmark_names
+    segments = model.deformer.segments
+    group = {names[i] for i in segments.members[segments.names.index("upperarm_l")]}
+    ring = ["upperarm_lateral_l", "biceps_l", "triceps_l", "upperarm_medial_l"]
+    assert set(ring) | {"deltoid_l"} <= set(result.followed) <= group
+    d = _moved(model, L0, ring)
+    outline = d["upperarm_lateral_l"]
+    assert np.linalg.norm(outline) > 1.0
+    along = {n: d[n] @ outline / (outline @ outline) for n in ring}
+    assert 0.0 < along["upperarm_medial_l"] < along["biceps_l"] < 1.0, along
+    assert 0.0 < along["triceps_l"] < 1.0, along
+    moved = set(result.targets)
+    still = [i for i, n in enumerate(names) if n not in moved]
+    assert {"forearm_front_l", "olecranon_l", "acromion_r", "tibiale_l"} <= {names[i] for i in still}
+    assert np.array_equal(model.state.landmarks[still], L0[still])
+    P = model.deformer.carry
+    far = [segments.names.index(g) for g in segments.names
+           if g.endswith("_r") or g.startswith(("thigh", "shank", "foot"))]
+    far_vertices = np.asarray(P[:, far].sum(axis=1)).ravel() > 0.99    # the other arm, legs
+    assert far_vertices.sum() > 1000
+    assert np.array_equal(model.vertices[far_vertices], V0[far_vertices])
+    assert len(model.folded_faces()) == 0
+    assert fit_errors(model, result)["curve_max"] <= 1.0
+    after, mesh = model.state.landmarks.copy(), model.vertices.copy()
+    replayed = msk.Model.load_session(model.save_session(tmp_path / "arm.json"))
+    assert np.array_equal(replayed.state.landmarks, after)
+    assert np.array_equal(replayed.vertices, mesh)
+    model.undo()
+    assert np.array_equal(model.state.landmarks, L0)
+    assert np.array_equal(model.vertices, V0)
