@@ -10,7 +10,9 @@ times (ms) of
   deformation (one ``Deformer.vertices``) and the report;
 * a same-run baseline: one ``model.vertices`` recompute, and the ratio step / baseline;
 * what the widget asks after a pen-up: ``model.report()`` + ``model.landmark_limits()``
-  called twice on each new State (derived data is computed once per State, then copied).
+  called twice on each new State (derived data is computed once per State, then copied);
+* the same full step for a body stroke (``arm_outer_l`` in the front view, acromion to
+  radiale pushed 5 mm outward), where the upper arm's other landmarks follow (a second fit).
 """
 from __future__ import annotations
 
@@ -34,6 +36,19 @@ def nose_stroke(model, n: int = 200, seed: int = 0) -> np.ndarray:
     pts = c.evaluate(u, model.control_points[c.cp])
     bump = np.exp(-((u - u_of["prn"]) / 0.03) ** 2)
     pts[:, 2] += 6.0 * bump
+    pts += np.random.default_rng(seed).normal(0, 0.15, pts.shape)
+    return pts
+
+
+def arm_stroke(model, n: int = 200, seed: int = 0) -> np.ndarray:
+    """A fuller-shoulder stroke on arm_outer_l from acromion to radiale (front view): the
+    current outline pushed 5 mm outward (+x) in its middle; the upper arm's ring follows."""
+    c = model.harness["arm_outer_l"]
+    u_of = dict(zip(c.landmarks, c.landmark_u))
+    u = np.linspace(u_of["acromion_l"], u_of["radiale_l"], n)
+    pts = c.evaluate(u, model.control_points[c.cp])
+    t = (u - u[0]) / (u[-1] - u[0])
+    pts[:, 0] += 5.0 * np.sin(np.pi * t) ** 2
     pts += np.random.default_rng(seed).normal(0, 0.15, pts.shape)
     return pts
 
@@ -93,6 +108,21 @@ def main() -> None:
     print(f"  report (Reporter.report, uncached): {t_rep:7.2f} ms")
     print(f"ratio step / baseline: {t_step / t_def:.1f}×")
     print(f"report + landmark limits, twice on a new State: {t_twice:7.2f} ms")
+
+    arm_tool = msk.SketchTool(model, view="front")
+    arm_through = model.landmarks.loc[["acromion_l", "radiale_l"]].to_numpy()
+    arm = arm_stroke(model)
+
+    def arm_step():
+        arm_tool.highlight(arm_through)
+        arm_tool.sketch(arm)
+        model.vertices
+        model.report()
+        model.undo()
+
+    t_arm = median_ms(arm_step, args.repeat)
+    print(f"body stroke (arm_outer_l, acromion -> radiale, the upper arm's ring follows): "
+          f"{t_arm:7.2f} ms median, {t_arm / t_def:.1f}x the baseline  (target <= 10 ms)")
 
 
 if __name__ == "__main__":
