@@ -96,7 +96,7 @@ def follow_targets(model, state, moved, curve, view: str, selected,
     fitted = model.propose(offsets=offsets, curves=(curve.name,), state=moved)
     after = model.control_points_of(fitted, sculpted=False)[curve.cp]
     u = np.linspace(0.0, 1.0, SAMPLES, endpoint=not curve.closed)
-    on, moved = curve.evaluate(u, before), curve.evaluate(u, after - before)   # (SAMPLES, 3) mm
+    on, shift = curve.evaluate(u, before), curve.evaluate(u, after - before)   # (SAMPLES, 3) mm
     idx = {n: i for i, n in enumerate(model.landmark_names)}
     reach = curve.dropoff * (SEGMENT_REACH if curve.feature in BODY_FEATURES else 1.0)
     out = {}
@@ -104,6 +104,6 @@ def follow_targets(model, state, moved, curve, view: str, selected,
         p = state.landmarks[idx[n]]
         f = wire_falloff(np.linalg.norm(on - p, axis=1), reach)   # (SAMPLES,)
         if f.max() > 0.0:
-            move = f.max() * (f @ moved) / f.sum()
+            move = f.max() * (f @ shift) / f.sum()
             out[n] = V.with_plane(p, V.project(p + move, view), view)
     return out
